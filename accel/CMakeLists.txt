@@ -1,0 +1,1 @@
+# The accel component arrives with its own issue; nothing to build yet.

@@ -1,0 +1,25 @@
+add_library(hmesh_kernel
+  src/errors.cpp
+  src/threads.cpp
+  src/manifold.cpp
+  src/build.cpp
+  src/edit.cpp
+  src/measures.cpp
+  src/stitch.cpp
+  src/operations.cpp
+  src/io/io.cpp
+  src/io/obj.cpp
+  src/io/off.cpp
+  src/io/ply.cpp
+  src/io/x3d.cpp
+  src/io/stl.cpp
+)
+add_library(hmesh::kernel ALIAS hmesh_kernel)
+set_target_properties(hmesh_kernel PROPERTIES EXPORT_NAME kernel OUTPUT_NAME hmesh_kernel
+                      POSITION_INDEPENDENT_CODE ON)
+target_include_directories(hmesh_kernel PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(hmesh_kernel PUBLIC TBB::tbb Eigen3::Eigen
+                      PRIVATE $<BUILD_INTERFACE:hmesh_warnings>)

@@ -1,0 +1,1 @@
+# The parallel component arrives with its own issue; nothing to build yet.

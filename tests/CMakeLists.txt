@@ -1,0 +1,38 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+add_library(hmesh_test_support STATIC support/shapes.cpp support/test_util.cpp)
+target_include_directories(hmesh_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hmesh_test_support PUBLIC hmesh::kernel GTest::gtest
+                      PRIVATE hmesh_warnings)
+target_compile_definitions(hmesh_test_support PUBLIC
+  HMESH_DATA_DIR="${HMESH_DATA_DIR}"
+  HMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  HMESH_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# One executable per feature file, so a slow or crashing file is isolated.
+function(hmesh_test name)
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+    return()  # a feature whose tests have not landed yet
+  endif()
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE hmesh_test_support GTest::gtest_main hmesh_warnings ${ARGN})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+hmesh_test(test_ids_attributes)
+hmesh_test(test_build)
+hmesh_test(test_manifold)
+hmesh_test(test_measures)
+hmesh_test(test_cleanup)
+hmesh_test(test_edit)
+hmesh_test(test_stitch)
+hmesh_test(test_io_formats)
+hmesh_test(test_io_bad)
+hmesh_test(test_io_roundtrip)
+hmesh_test(test_properties)
+hmesh_test(test_operations)
+hmesh_test(test_determinism)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
+  include(cli.cmake)  # the hmesh command's tests and the install/consumer test
+endif()

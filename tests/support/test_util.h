@@ -1,0 +1,32 @@
+#pragma once
+// Helpers shared by the tests: data folder, byte comparison, temp files.
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "hmesh/manifold.h"
+
+namespace hmesh::test {
+
+/// The shared data folder, or "" when absent (tests then GTEST_SKIP()).
+std::string data_dir();
+/// data_dir()/rel, or "" when the data folder is absent.
+std::string data_path(const std::string& rel);
+/// A fresh empty folder under the system temp directory, removed at exit.
+std::filesystem::path temp_dir();
+
+template <class T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+/// Every raw array of a and b identical byte for byte.
+bool same_arrays(const Manifold& a, const Manifold& b);
+
+}  // namespace hmesh::test
+
+#define HMESH_REQUIRE_DATA()                                           \
+  do {                                                                 \
+    if (::hmesh::test::data_dir().empty())                             \
+      GTEST_SKIP() << "shared data folder not found (HMESH_DATA_DIR)"; \
+  } while (0)

@@ -1,0 +1,1 @@
+# The volume component arrives with its own issue; nothing to build yet.
