@@ -1,0 +1,122 @@
+// The hmesh command: batch processing of mesh files.
+//
+//   hmesh info FILE [--json]
+//   hmesh convert IN OUT
+//   hmesh process IN -o OUT [OP[:key=value,...]]...  [--json]
+//   hmesh ops [--json]
+//
+// Exit codes: 0 success, 1 processing failure, 2 usage error, 3 unreadable or
+// malformed input. No exception leaves main(); errors are one line on stderr
+// starting with "hmesh: ".
+#include <cstdio>
+#include <exception>
+#include <new>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+#include "common.h"
+#include "hmesh/threads.h"
+
+namespace {
+
+using namespace hmesh::cli;
+
+// Exactly one line, whatever the message holds.
+void error_line(std::string msg) {
+  for (char& c : msg)
+    if (c == '\n' || c == '\r') c = ' ';
+  std::fprintf(stderr, "hmesh: %s\n", msg.c_str());
+}
+
+int run(int argc, char** argv) {
+  const hmesh::OperationRegistry registry = make_registry();
+
+  CLI::App app{"hmesh: halfedge mesh batch processing (info, convert, process, ops)", "hmesh"};
+  app.set_version_flag("--version", HMESH_VERSION);
+  app.require_subcommand(1);
+  app.footer(
+      "Exit codes: 0 success, 1 processing failure, 2 usage error, 3 unreadable or malformed "
+      "input.");
+
+  int threads = -1;  // not given: oneTBB's default (all cores)
+  auto add_threads = [&](CLI::App* sub) {
+    sub->add_option("--threads", threads, "Worker threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+  };
+  add_threads(&app);
+
+  InfoOptions info;
+  CLI::App* info_cmd = app.add_subcommand("info", "Summarize a mesh file");
+  info_cmd->add_option("file", info.file, "Mesh file (.obj .off .ply .x3d .stl)")->required();
+  info_cmd->add_flag("--json", info.json, "Print one JSON object instead of text");
+  add_threads(info_cmd);
+
+  ConvertOptions convert;
+  CLI::App* convert_cmd = app.add_subcommand("convert", "Convert a mesh file to another format");
+  convert_cmd->add_option("input", convert.input, "Input mesh file")->required();
+  convert_cmd->add_option("output", convert.output, "Output file; format from its extension")
+      ->required();
+  add_threads(convert_cmd);
+
+  ProcessOptions process;
+  CLI::App* process_cmd =
+      app.add_subcommand("process", "Load a mesh, run operations in order, save the result");
+  process_cmd->add_option("input", process.input, "Input mesh file")->required();
+  process_cmd->add_option("-o,--output", process.output, "Output file; format from its extension")
+      ->required();
+  process_cmd->add_option("operations", process.operations,
+                          "Operations to run in order: NAME or NAME:key=value,key=value "
+                          "(see `hmesh ops`)");
+  process_cmd->add_flag("--json", process.json,
+                        "Print a JSON summary (timings, counts) on stdout instead of the log "
+                        "on stderr");
+  add_threads(process_cmd);
+
+  bool ops_json = false;
+  CLI::App* ops_cmd = app.add_subcommand("ops", "List the operations `process` can run");
+  ops_cmd->add_flag("--json", ops_json, "Print the list as JSON");
+  add_threads(ops_cmd);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);  // prints help/version to stdout, errors to stderr
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+
+  if (threads >= 0) hmesh::set_num_threads(threads);
+
+  if (*info_cmd) return run_info(info);
+  if (*convert_cmd) return run_convert(convert);
+  if (*process_cmd) return run_process(process, registry);
+  if (*ops_cmd) return run_ops(registry, ops_json);
+  return kExitUsage;  // unreachable: require_subcommand(1)
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const UsageError& e) {
+    error_line(e.what());
+    return kExitUsage;
+  } catch (const InputError& e) {
+    error_line(e.what());
+    return kExitInput;
+  } catch (const Failure& e) {
+    error_line(e.what());
+    return kExitFailure;
+  } catch (const std::bad_alloc&) {
+    error_line("out of memory");
+    return kExitFailure;
+  } catch (const std::exception& e) {
+    error_line(e.what());
+    return kExitFailure;
+  } catch (...) {
+    error_line("unknown error");
+    return kExitFailure;
+  }
+}
