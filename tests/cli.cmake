@@ -1,0 +1,26 @@
+# Tests of the hmesh command (tests/cli_test.cmake runs one case per test), the
+# install + find_package consumer test, and the headers-compile-alone check.
+# Included from tests/CMakeLists.txt.
+
+if(TARGET hmesh_cli)
+  set(HMESH_CLI_SAMPLE "${PROJECT_SOURCE_DIR}/data/sample/gel-torus.obj")
+  set(HMESH_CLI_WORK "${CMAKE_CURRENT_BINARY_DIR}/cli_work")
+  foreach(case info_json info_open_mesh info_text threads convert_roundtrip process_flip
+               process_pipeline process_failure ops bad_op usage missing_file bad_garbage
+               bad_corpus)
+    add_test(NAME cli_${case}
+             COMMAND ${CMAKE_COMMAND}
+                     -DHMESH=$<TARGET_FILE:hmesh_cli>
+                     -DCASE=${case}
+                     -DSAMPLE=${HMESH_CLI_SAMPLE}
+                     -DDATA_DIR=${HMESH_DATA_DIR}
+                     -DWORK=${HMESH_CLI_WORK}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+    set_tests_properties(cli_${case} PROPERTIES LABELS cli TIMEOUT 300)
+  endforeach()
+  # These two need the shared data and report "SKIP:" where it is absent.
+  set_tests_properties(cli_bad_garbage cli_bad_corpus PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP: ")
+endif()
+
+include(${CMAKE_CURRENT_LIST_DIR}/install.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/headers.cmake)

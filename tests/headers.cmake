@@ -1,0 +1,24 @@
+# Every public kernel header compiles on its own (and twice, for #pragma once):
+# one generated translation unit per header, containing only its #include.
+# The TUs are written in the build tree at configure time; CONFIGURE_DEPENDS
+# re-globs when a header is added or removed, and file(CONFIGURE) leaves
+# unchanged TUs untouched so they are not rebuilt on every configure.
+file(GLOB HMESH_PUBLIC_HEADERS CONFIGURE_DEPENDS
+     "${PROJECT_SOURCE_DIR}/kernel/include/hmesh/*.h")
+set(_hmesh_header_tus "")
+foreach(header ${HMESH_PUBLIC_HEADERS})
+  get_filename_component(name "${header}" NAME_WE)
+  set(tu "${CMAKE_CURRENT_BINARY_DIR}/header_check/${name}.cpp")
+  file(CONFIGURE OUTPUT "${tu}"
+       CONTENT "#include <hmesh/${name}.h>\n#include <hmesh/${name}.h>\n" @ONLY)
+  list(APPEND _hmesh_header_tus "${tu}")
+endforeach()
+if(_hmesh_header_tus)
+  # Part of the default build, so a header that does not compile alone breaks
+  # the build; the ctest test below names the check in the test report.
+  add_library(hmesh_header_check OBJECT ${_hmesh_header_tus})
+  target_link_libraries(hmesh_header_check PRIVATE hmesh::kernel hmesh_warnings)
+  add_test(NAME headers_compile_alone
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target hmesh_header_check)
+  set_tests_properties(headers_compile_alone PROPERTIES LABELS install TIMEOUT 600)
+endif()
