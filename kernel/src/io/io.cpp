@@ -1,2 +1,237 @@
-// placeholder: filled in by its owner.
-namespace hmesh {}
+// Mesh file I/O: dispatch by extension, whole-file reading, the atomic write
+// helper and the compacted view of a mesh that every saver writes.
+#include "hmesh/io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include <tbb/parallel_for.h>
+
+#include "io/io_util.h"
+#include "io/readers.h"
+
+namespace hmesh {
+namespace detail {
+namespace io {
+
+FileData read_whole_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(path, std::string("cannot open: ") + std::strerror(errno));
+  struct ::stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    fail(path, "not a regular file");
+  }
+  const auto n = static_cast<std::size_t>(st.st_size);
+  std::unique_ptr<char[]> buf(new char[n + 1]);
+  std::size_t got = 0;
+  while (got < n) {
+    const ssize_t r = ::read(fd, buf.get() + got, n - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) {
+      const int err = errno;
+      ::close(fd);
+      fail(path, std::string("read failed: ") + (r == 0 ? "file shrank while reading" : std::strerror(err)));
+    }
+    got += static_cast<std::size_t>(r);
+  }
+  ::close(fd);
+  buf[n] = '\0';
+  return FileData(std::move(buf), n);
+}
+
+void check_not_utf16(const std::string& file, const char* b, const char* e) {
+  const auto n = static_cast<std::size_t>(e - b);
+  if (n == 0) fail(file, "empty file");
+  const auto u0 = static_cast<unsigned char>(b[0]);
+  const auto u1 = n > 1 ? static_cast<unsigned char>(b[1]) : 0u;
+  if ((u0 == 0xff && u1 == 0xfe) || (u0 == 0xfe && u1 == 0xff))
+    fail(file, "looks like UTF-16 (byte order mark); save it as ASCII or UTF-8");
+  // UTF-16 without a mark: every other byte of the start is NUL.
+  const std::size_t m = std::min<std::size_t>(n, 64) & ~std::size_t{1};
+  if (m >= 4) {
+    std::size_t even = 0, odd = 0;
+    for (std::size_t i = 0; i < m; i += 2) {
+      even += b[i] == '\0';
+      odd += b[i + 1] == '\0';
+    }
+    if ((odd == m / 2 && even == 0) || (even == m / 2 && odd == 0))
+      fail(file, "looks like UTF-16 (NUL in every other byte); save it as ASCII or UTF-8");
+  }
+}
+
+const char* check_text(const std::string& file, const char* b, const char* e) {
+  check_not_utf16(file, b, e);
+  if (skip_ws(b, e) == e) fail(file, "no vertices or faces (only whitespace)");
+  if (const void* z = std::memchr(b, '\0', static_cast<std::size_t>(e - b)))
+    fail_line(file, b, static_cast<const char*>(z), "NUL byte in a text file (binary or corrupt data)");
+  if (e - b >= 3 && static_cast<unsigned char>(b[0]) == 0xef &&
+      static_cast<unsigned char>(b[1]) == 0xbb && static_cast<unsigned char>(b[2]) == 0xbf)
+    return b + 3;  // UTF-8 byte order mark
+  return b;
+}
+
+void FileSink::write(const void* data, std::size_t n) {
+  if (n == 0) return;
+  if (std::fwrite(data, 1, n, f_) != n)
+    throw IoError(path_, std::string("write failed: ") + std::strerror(errno));
+}
+
+void write_file_atomic(const std::string& path, const std::function<void(FileSink&)>& body) {
+  static std::atomic<unsigned> counter{0};
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const std::string tmp_name = "." + target.filename().string() + ".tmp-" +
+                               std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  const fs::path tmp = target.parent_path() / tmp_name;
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f)
+    throw IoError(path, "cannot create temporary file " + tmp.string() + ": " + std::strerror(errno));
+  std::setvbuf(f, nullptr, _IOFBF, std::size_t{1} << 20);
+  try {
+    FileSink sink(f, path);
+    body(sink);
+  } catch (...) {
+    std::fclose(f);
+    std::remove(tmp.c_str());
+    throw;
+  }
+  if (std::fclose(f) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw IoError(path, std::string("write failed: ") + std::strerror(err));
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw IoError(path, "cannot replace the file: " + ec.message());
+  }
+}
+
+}  // namespace io
+
+PolygonSoup compact_soup(const Manifold& m) {
+  PolygonSoup s;
+  const std::size_t nva = m.no_allocated_vertices(), nfa = m.no_allocated_faces();
+  std::vector<std::uint32_t> vmap(nva, PolygonSoup::kBadIndex);
+  std::uint32_t k = 0;
+  for (std::size_t i = 0; i < nva; ++i)
+    if (m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)})) vmap[i] = k++;
+  s.positions.resize(k);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        if (vmap[i] != PolygonSoup::kBadIndex)
+                          s.positions[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
+                    });
+  // Face degrees (0 for dead faces), exclusive scan, then fill.
+  std::vector<std::uint32_t> deg(nfa, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 16384),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        const FaceID f{static_cast<std::uint32_t>(i)};
+                        if (!m.face_in_use(f)) continue;
+                        std::uint32_t d = 0;
+                        m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++d; });
+                        deg[i] = d;
+                      }
+                    });
+  std::vector<std::uint64_t> start(nfa + 1, 0);
+  std::size_t nf = 0;
+  for (std::size_t i = 0; i < nfa; ++i) {
+    start[i + 1] = start[i] + deg[i];
+    nf += m.face_in_use(FaceID{static_cast<std::uint32_t>(i)});
+  }
+  if (start[nfa] >= 0xffffffffu) throw InvalidArgument("compact_soup: too many face corners");
+  s.indices.resize(start[nfa]);
+  s.offsets.clear();
+  s.offsets.reserve(nf + 1);
+  s.offsets.push_back(0);
+  for (std::size_t i = 0; i < nfa; ++i)
+    if (m.face_in_use(FaceID{static_cast<std::uint32_t>(i)}))
+      s.offsets.push_back(static_cast<std::uint32_t>(start[i + 1]));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 16384),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        if (!deg[i]) continue;
+                        std::uint32_t* out = s.indices.data() + start[i];
+                        m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(i)},
+                                                 [&](HalfEdgeID h) { *out++ = vmap[m.vert(h).index()]; });
+                      }
+                    });
+  return s;
+}
+
+namespace {
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+}  // namespace
+
+PolygonSoup read_soup(const std::string& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".obj") return read_obj(path);
+  if (ext == ".off") return read_off(path);
+  if (ext == ".ply") return read_ply(path);
+  if (ext == ".x3d") return read_x3d(path);
+  if (ext == ".stl") return read_stl(path);
+  throw IoError(path, "unknown mesh file extension '" + ext + "' (expected .obj .off .ply .x3d .stl)");
+}
+
+/// Shared tail of every loader: run the builder, turning its argument errors
+/// into IoError naming the file.
+Manifold build_from_file(const std::string& path, PolygonSoup&& soup, BuildReport* report) {
+  BuildReport local;
+  try {
+    return build_manifold(std::move(soup), report ? *report : local);
+  } catch (const InvalidArgument& e) {
+    throw IoError(path, e.what());
+  }
+}
+
+}  // namespace detail
+
+Manifold load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_soup(path), report);
+}
+Manifold obj_load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_obj(path), report);
+}
+Manifold off_load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_off(path), report);
+}
+Manifold ply_load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_ply(path), report);
+}
+Manifold x3d_load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_x3d(path), report);
+}
+Manifold stl_load(const std::string& path, BuildReport* report) {
+  return detail::build_from_file(path, detail::read_stl(path), report);
+}
+
+void save(const std::string& path, const Manifold& m) {
+  const std::string ext = detail::lower_extension(path);
+  if (ext == ".obj") return obj_save(path, m);
+  if (ext == ".off") return off_save(path, m);
+  if (ext == ".ply") return ply_save(path, m, true);
+  if (ext == ".x3d") return x3d_save(path, m);
+  if (ext == ".stl") return stl_save(path, m, true);
+  throw IoError(path, "unknown mesh file extension '" + ext + "' (expected .obj .off .ply .x3d .stl)");
+}
+
+}  // namespace hmesh

@@ -1,0 +1,204 @@
+#pragma once
+// Internal helpers shared by the mesh file readers and writers: the whole-file
+// buffer, error construction (line numbers are computed only when an error is
+// thrown), bounds-checked scanning primitives over [p, end) and number parsing
+// with fast_float / std::from_chars. Nothing here allocates per token.
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include <fast_float/fast_float.h>
+
+#include "hmesh/errors.h"
+
+namespace hmesh::detail::io {
+
+/// A whole file read into memory. data()[size()] is a NUL sentinel that is
+/// never part of the content; parsers still stop at end().
+class FileData {
+ public:
+  FileData() = default;
+  FileData(std::unique_ptr<char[]> d, std::size_t n) : data_(std::move(d)), size_(n) {}
+  const char* data() const { return data_.get(); }
+  const char* begin() const { return data_.get(); }
+  const char* end() const { return data_.get() + size_; }
+  std::size_t size() const { return size_; }
+
+ private:
+  std::unique_ptr<char[]> data_;
+  std::size_t size_ = 0;
+};
+
+/// Read path into memory. @throws IoError if it cannot be opened or read.
+FileData read_whole_file(const std::string& path);
+
+/// 1-based line number of p within [begin, p].
+inline std::uint64_t line_of(const char* begin, const char* p) {
+  std::uint64_t line = 1;
+  for (const char* q = begin; q < p;) {
+    const void* nl = std::memchr(q, '\n', static_cast<std::size_t>(p - q));
+    if (!nl) break;
+    ++line;
+    q = static_cast<const char*>(nl) + 1;
+  }
+  return line;
+}
+
+[[noreturn]] inline void fail(const std::string& file, std::string reason) {
+  throw IoError(file, std::move(reason));
+}
+[[noreturn]] inline void fail_line(const std::string& file, const char* begin, const char* p,
+                                   std::string reason) {
+  throw IoError(file, std::move(reason), line_of(begin, p));
+}
+[[noreturn]] inline void fail_byte(const std::string& file, std::uint64_t offset,
+                                   std::string reason) {
+  throw IoError(file, std::move(reason), 0, offset);
+}
+
+/// Checks every text format makes first: empty or whitespace-only content,
+/// UTF-16 (by byte order mark or by NULs in every other byte), NUL bytes.
+/// Returns where parsing should start (after a UTF-8 byte order mark).
+/// @throws IoError naming the line of a NUL byte.
+const char* check_text(const std::string& file, const char* begin, const char* end);
+/// Only the UTF-16 / empty checks (for formats that may be binary).
+void check_not_utf16(const std::string& file, const char* begin, const char* end);
+
+// ------------------------------------------------------------------ scanning
+/// Blank within a line (newline excluded). '\r' counts as blank so CRLF files
+/// need no special case.
+inline bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+inline bool is_ws(char c) { return is_blank(c) || c == '\n'; }
+
+inline const char* skip_blank(const char* p, const char* e) {
+  while (p < e && is_blank(*p)) ++p;
+  return p;
+}
+inline const char* skip_ws(const char* p, const char* e) {
+  while (p < e && is_ws(*p)) ++p;
+  return p;
+}
+/// Past the next '\n' (or e).
+inline const char* skip_line(const char* p, const char* e) {
+  if (p >= e) return e;
+  const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
+  return nl ? static_cast<const char*>(nl) + 1 : e;
+}
+/// Skip whitespace (newlines included) and '#' comments up to the end of their line.
+inline const char* skip_ws_hash(const char* p, const char* e) {
+  for (;;) {
+    p = skip_ws(p, e);
+    if (p < e && *p == '#') {
+      p = skip_line(p, e);
+      continue;
+    }
+    return p;
+  }
+}
+/// End of the token starting at p (first whitespace or e).
+inline const char* token_end(const char* p, const char* e) {
+  while (p < e && !is_ws(*p)) ++p;
+  return p;
+}
+
+// ------------------------------------------------------------------- numbers
+/// Parse a double at p (a leading '+' is accepted). Returns the end of the
+/// number, or nullptr if none is there. Overflow (1e400) yields an infinity,
+/// so the caller's finiteness check rejects it.
+inline const char* parse_double(const char* p, const char* e, double& v) {
+  if (p < e && *p == '+') ++p;
+  const auto r = fast_float::from_chars(p, e, v);
+  if (r.ec == std::errc::result_out_of_range) {
+    v = std::numeric_limits<double>::infinity();
+    return r.ptr;
+  }
+  if (r.ec != std::errc()) return nullptr;
+  return r.ptr;
+}
+/// Parse a decimal integer at p (a leading '+' is accepted). Values beyond
+/// int64 saturate. Returns the end, or nullptr if no integer is there.
+inline const char* parse_int(const char* p, const char* e, std::int64_t& v) {
+  if (p < e && *p == '+') ++p;
+  const auto r = std::from_chars(p, e, v);
+  if (r.ec == std::errc::result_out_of_range) {
+    v = (*p == '-') ? std::numeric_limits<std::int64_t>::min()
+                    : std::numeric_limits<std::int64_t>::max();
+    return r.ptr;
+  }
+  if (r.ec != std::errc()) return nullptr;
+  return r.ptr;
+}
+
+/// kBadIndex for anything that is not a valid 0-based uint32 index.
+inline std::uint32_t to_index(std::int64_t v) {
+  return (v < 0 || v >= 0xffffffffLL) ? 0xffffffffu : static_cast<std::uint32_t>(v);
+}
+
+// -------------------------------------------------------------------- writing
+/// Sequential writer over a FILE*; write() throws IoError on failure.
+class FileSink {
+ public:
+  FileSink(std::FILE* f, const std::string& path) : f_(f), path_(path) {}
+  void write(const void* data, std::size_t n);
+  void write(std::string_view s) { write(s.data(), s.size()); }
+
+ private:
+  std::FILE* f_;
+  const std::string& path_;
+};
+
+/// Write path atomically: body writes into a temporary file in the same
+/// folder, which is then renamed over path. On any failure the temporary is
+/// removed, path is left as it was and IoError is thrown.
+void write_file_atomic(const std::string& path, const std::function<void(FileSink&)>& body);
+
+/// Append the shortest round-trip decimal form of v.
+inline void append_double(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+inline void append_uint(std::string& out, std::uint64_t v) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+}  // namespace hmesh::detail::io
+
+// ------------------------------------------------------- parallel formatting
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+namespace hmesh::detail::io {
+
+/// Format items [0, n) as text: fmt(i, out) appends item i to out. Blocks of
+/// items are formatted in parallel, each into its own string, and written in
+/// block order, a bounded group at a time, so the bytes never depend on the
+/// thread count and memory stays at a few MB.
+template <class Fmt>
+void write_formatted(FileSink& sink, std::size_t n, Fmt&& fmt) {
+  constexpr std::size_t kBlock = 8192, kGroup = 64;
+  std::vector<std::string> blocks(kGroup);
+  for (std::size_t base = 0; base < n; base += kBlock * kGroup) {
+    const std::size_t nb = std::min(kGroup, (n - base + kBlock - 1) / kBlock);
+    tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+      std::string& out = blocks[b];
+      out.clear();
+      const std::size_t lo = base + b * kBlock, hi = std::min(n, lo + kBlock);
+      for (std::size_t i = lo; i < hi; ++i) fmt(i, out);
+    });
+    for (std::size_t b = 0; b < nb; ++b) sink.write(blocks[b]);
+  }
+}
+
+}  // namespace hmesh::detail::io
