@@ -17,6 +17,9 @@ struct BuildReport {
   std::size_t dropped_degenerate = 0;
   /// Faces dropped because an earlier face has the same vertex set.
   std::size_t dropped_duplicate = 0;
+  /// Faces dropped because, after cutting non-manifold edges, they would have
+  /// doubled an edge (two edges between the same two vertices).
+  std::size_t dropped_nonmanifold = 0;
   /// Faces whose vertex order was reversed to agree with their neighbours.
   std::size_t flipped_faces = 0;
   /// Consecutive repeated vertices removed from faces that were kept.
@@ -34,7 +37,7 @@ struct BuildReport {
   /// True when the built mesh differs from the input in any way above
   /// (isolated vertices alone do not count: they are kept as they were).
   bool changed() const {
-    return dropped_bad_index || dropped_degenerate || dropped_duplicate || flipped_faces ||
+    return dropped_bad_index || dropped_degenerate || dropped_duplicate || dropped_nonmanifold || flipped_faces ||
            merged_repeated_corners || cut_edges || split_vertices;
   }
   /// One line, e.g. "dropped 1 duplicate face; split 2 vertices", or "none".

@@ -1,0 +1,472 @@
+// Manifold: storage, builders' front doors, navigation, queries, cleanup.
+// Topology edits live in edit.cpp.
+#include "hmesh/manifold.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <string>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "build_internal.h"
+
+namespace hmesh {
+
+namespace {
+using Range = tbb::blocked_range<std::size_t>;
+constexpr std::uint32_t kNone = Manifold::kNone;
+
+std::string id_str(std::uint32_t i) { return i == kNone ? std::string("invalid") : std::to_string(i); }
+
+void check_finite(std::span<const double> v, const char* fn) {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      throw InvalidArgument(std::string(fn) + ": coordinate " + std::to_string(i % 3) +
+                            " of vertex " + std::to_string(i / 3) + " is not finite");
+}
+
+Manifold build_checked(std::span<const double> vertices, std::vector<std::uint32_t>&& offsets,
+                       std::span<const int> indices, BuildReport* report, const char* fn) {
+  if (vertices.size() % 3 != 0)
+    throw InvalidArgument(std::string(fn) + ": vertex array length " +
+                          std::to_string(vertices.size()) + " is not a multiple of 3");
+  check_finite(vertices, fn);
+  const std::size_t nv = vertices.size() / 3;
+  detail::PolygonSoup soup;
+  soup.positions.resize(nv);
+  if (nv) std::memcpy(soup.positions.data()->data(), vertices.data(), vertices.size() * sizeof(double));
+  soup.indices.resize(indices.size());
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    const int x = indices[i];
+    if (x < 0 || static_cast<std::size_t>(x) >= nv)
+      throw InvalidArgument(std::string(fn) + ": index " + std::to_string(x) + " at position " +
+                            std::to_string(i) + " is outside [0, " + std::to_string(nv) + ")");
+    soup.indices[i] = static_cast<std::uint32_t>(x);
+  }
+  soup.offsets = std::move(offsets);
+  BuildReport local;
+  return detail::build_manifold(std::move(soup), report ? *report : local);
+}
+}  // namespace
+
+// ------------------------------------------------------------------ builders
+
+Manifold Manifold::from_triangles(std::span<const double> vertices, std::span<const int> faces,
+                                  BuildReport* report) {
+  if (faces.size() % 3 != 0)
+    throw InvalidArgument("from_triangles: face array length " + std::to_string(faces.size()) +
+                          " is not a multiple of 3");
+  std::vector<std::uint32_t> offsets(faces.size() / 3 + 1);
+  for (std::size_t f = 0; f < offsets.size(); ++f) offsets[f] = static_cast<std::uint32_t>(3 * f);
+  return build_checked(vertices, std::move(offsets), faces, report, "from_triangles");
+}
+
+Manifold Manifold::from_triangles(std::span<const Vec3> vertices,
+                                  std::span<const std::array<int, 3>> faces, BuildReport* report) {
+  return from_triangles(
+      std::span<const double>(vertices.empty() ? nullptr : vertices.data()->data(), 3 * vertices.size()),
+      std::span<const int>(faces.empty() ? nullptr : faces.data()->data(), 3 * faces.size()), report);
+}
+
+Manifold Manifold::from_polygons(std::span<const double> vertices, std::span<const int> face_sizes,
+                                 std::span<const int> indices, BuildReport* report) {
+  std::vector<std::uint32_t> offsets(face_sizes.size() + 1, 0);
+  std::size_t total = 0;
+  for (std::size_t f = 0; f < face_sizes.size(); ++f) {
+    if (face_sizes[f] < 0)
+      throw InvalidArgument("from_polygons: face " + std::to_string(f) + " has negative size");
+    total += static_cast<std::size_t>(face_sizes[f]);
+    if (total > indices.size())
+      throw InvalidArgument("from_polygons: face sizes add up to more than the " +
+                            std::to_string(indices.size()) + " indices given");
+    offsets[f + 1] = static_cast<std::uint32_t>(total);
+  }
+  if (total != indices.size())
+    throw InvalidArgument("from_polygons: face sizes add up to " + std::to_string(total) +
+                          " but " + std::to_string(indices.size()) + " indices were given");
+  return build_checked(vertices, std::move(offsets), indices, report, "from_polygons");
+}
+
+Manifold Manifold::from_arrays(MeshArrays&& a) {
+  const std::size_t nh = a.he_next.size();
+  if (nh % 2 || a.he_prev.size() != nh || a.he_vert.size() != nh || a.he_face.size() != nh ||
+      a.v_out.size() != a.pos.size())
+    throw InvalidArgument("from_arrays: array sizes do not agree");
+  Manifold m;
+  m.he_next_ = std::move(a.he_next);
+  m.he_prev_ = std::move(a.he_prev);
+  m.he_vert_ = std::move(a.he_vert);
+  m.he_face_ = std::move(a.he_face);
+  m.v_out_ = std::move(a.v_out);
+  m.pos_ = std::move(a.pos);
+  m.f_last_ = std::move(a.f_last);
+  m.e_alive_.assign(nh / 2, 1);
+  m.v_alive_.assign(m.pos_.size(), 1);
+  m.f_alive_.assign(m.f_last_.size(), 1);
+  m.n_edges_ = nh / 2;
+  m.n_vertices_ = m.pos_.size();
+  m.n_faces_ = m.f_last_.size();
+  return m;
+}
+
+void Manifold::merge_with(const Manifold& o) {
+  if (this == &o) {
+    const Manifold copy(o);
+    merge_with(copy);
+    return;
+  }
+  const std::uint32_t ov = u32(pos_.size()), of = u32(f_last_.size()), oh = u32(he_next_.size());
+  if (std::size_t(oh) + o.he_next_.size() > 0xfffffffeu || std::size_t(ov) + o.pos_.size() > 0xfffffffeu)
+    throw InvalidArgument("merge_with: result exceeds 32-bit ids");
+  auto shift = [](std::uint32_t x, std::uint32_t by) { return x == kNone ? kNone : x + by; };
+  const std::size_t nh = o.he_next_.size();
+  he_next_.reserve(oh + nh);
+  for (std::size_t h = 0; h < nh; ++h) {
+    he_next_.push_back(shift(o.he_next_[h], oh));
+    he_prev_.push_back(shift(o.he_prev_[h], oh));
+    he_vert_.push_back(shift(o.he_vert_[h], ov));
+    he_face_.push_back(shift(o.he_face_[h], of));
+  }
+  for (std::size_t v = 0; v < o.pos_.size(); ++v) v_out_.push_back(shift(o.v_out_[v], oh));
+  for (std::size_t f = 0; f < o.f_last_.size(); ++f) f_last_.push_back(shift(o.f_last_[f], oh));
+  pos_.insert(pos_.end(), o.pos_.begin(), o.pos_.end());
+  e_alive_.insert(e_alive_.end(), o.e_alive_.begin(), o.e_alive_.end());
+  v_alive_.insert(v_alive_.end(), o.v_alive_.begin(), o.v_alive_.end());
+  f_alive_.insert(f_alive_.end(), o.f_alive_.begin(), o.f_alive_.end());
+  n_vertices_ += o.n_vertices_;
+  n_faces_ += o.n_faces_;
+  n_edges_ += o.n_edges_;
+  vattr_.append(o.vattr_, ov, o.pos_.size());
+  fattr_.append(o.fattr_, of, o.f_last_.size());
+  hattr_.append(o.hattr_, oh, nh);
+  eattr_.append(o.eattr_, oh / 2, nh / 2);
+}
+
+FaceID Manifold::add_face(std::span<const Vec3> pts) {
+  const std::size_t n = pts.size();
+  if (n < 3) throw InvalidArgument("add_face: a face needs at least 3 points, got " + std::to_string(n));
+  for (const Vec3& p : pts)
+    if (!p.allFinite()) throw InvalidArgument("add_face: point is not finite");
+  std::vector<VertexID> vs(n);
+  std::vector<HalfEdgeID> hs(n);
+  for (std::size_t i = 0; i < n; ++i) vs[i] = add_vertex(pts[i]);
+  for (std::size_t i = 0; i < n; ++i) hs[i] = add_edge_element();
+  const FaceID f = add_face_element();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t j = (i + 1) % n, k = (i + n - 1) % n;
+    // hs[i]: vs[i] -> vs[j], inside the face; opp(hs[i]) on the boundary.
+    link(hs[i], hs[j]);
+    set_vert(hs[i], vs[j]);
+    set_face(hs[i], f);
+    const HalfEdgeID b = opp(hs[i]);
+    set_vert(b, vs[i]);
+    set_face(b, InvalidFaceID);
+    link(b, opp(hs[k]));
+    set_out(vs[i], opp(hs[k]));
+  }
+  set_last(f, hs[0]);
+  return f;
+}
+
+// ------------------------------------------------------------------ storage
+
+VertexID Manifold::add_vertex(const Vec3& p) {
+  if (pos_.size() >= 0xfffffffeu) throw InvalidArgument("add_vertex: 32-bit vertex ids exhausted");
+  pos_.push_back(p);
+  v_out_.push_back(kNone);
+  v_alive_.push_back(1);
+  ++n_vertices_;
+  if (!vattr_.empty()) vattr_.resize(pos_.size());
+  return VertexID{u32(pos_.size() - 1)};
+}
+
+FaceID Manifold::add_face_element() {
+  if (f_last_.size() >= 0xfffffffeu) throw InvalidArgument("add_face: 32-bit face ids exhausted");
+  f_last_.push_back(kNone);
+  f_alive_.push_back(1);
+  ++n_faces_;
+  if (!fattr_.empty()) fattr_.resize(f_last_.size());
+  return FaceID{u32(f_last_.size() - 1)};
+}
+
+HalfEdgeID Manifold::add_edge_element() {
+  if (he_next_.size() >= 0xfffffffcu) throw InvalidArgument("add_edge: 32-bit halfedge ids exhausted");
+  const std::uint32_t h = u32(he_next_.size());
+  for (int i = 0; i < 2; ++i) {
+    he_next_.push_back(kNone);
+    he_prev_.push_back(kNone);
+    he_vert_.push_back(kNone);
+    he_face_.push_back(kNone);
+  }
+  e_alive_.push_back(1);
+  ++n_edges_;
+  if (!hattr_.empty()) hattr_.resize(he_next_.size());
+  if (!eattr_.empty()) eattr_.resize(e_alive_.size());
+  return HalfEdgeID{h};
+}
+
+void Manifold::kill_vertex(VertexID v) {
+  if (v_alive_[v.index()]) {
+    v_alive_[v.index()] = 0;
+    --n_vertices_;
+  }
+}
+void Manifold::kill_face(FaceID f) {
+  if (f_alive_[f.index()]) {
+    f_alive_[f.index()] = 0;
+    --n_faces_;
+  }
+}
+void Manifold::kill_edge(EdgeID e) {
+  if (e_alive_[e.index()]) {
+    e_alive_[e.index()] = 0;
+    --n_edges_;
+  }
+}
+
+void Manifold::swap_positions(std::vector<Vec3>& p) {
+  if (p.size() != pos_.size())
+    throw InvalidArgument("swap_positions: expected " + std::to_string(pos_.size()) +
+                          " positions, got " + std::to_string(p.size()));
+  pos_.swap(p);
+}
+
+CleanupMaps Manifold::cleanup() {
+  CleanupMaps maps;
+  auto make_map = [](const std::vector<std::uint8_t>& alive, std::size_t stride,
+                     std::vector<std::uint32_t>& old_to_new, std::vector<std::uint32_t>& new_to_old) {
+    old_to_new.assign(alive.size() * stride, kNone);
+    new_to_old.clear();
+    std::uint32_t k = 0;
+    for (std::size_t i = 0; i < alive.size(); ++i)
+      if (alive[i]) {
+        for (std::size_t s = 0; s < stride; ++s) {
+          old_to_new[i * stride + s] = k * static_cast<std::uint32_t>(stride) + static_cast<std::uint32_t>(s);
+          new_to_old.push_back(static_cast<std::uint32_t>(i * stride + s));
+        }
+        ++k;
+      }
+  };
+  std::vector<std::uint32_t> v_keep, f_keep, h_keep;
+  make_map(v_alive_, 1, maps.vertex, v_keep);
+  make_map(f_alive_, 1, maps.face, f_keep);
+  make_map(e_alive_, 2, maps.halfedge, h_keep);
+  auto remap = [](const std::vector<std::uint32_t>& map, std::uint32_t x) {
+    return x == kNone || x >= map.size() ? kNone : map[x];
+  };
+
+  const std::size_t nh = h_keep.size(), nv = v_keep.size(), nf = f_keep.size();
+  std::vector<std::uint32_t> nn(nh), np(nh), nvt(nh), nfc(nh), vo(nv), fl(nf);
+  std::vector<Vec3> ps(nv);
+  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const std::uint32_t o = h_keep[i];
+      nn[i] = remap(maps.halfedge, he_next_[o]);
+      np[i] = remap(maps.halfedge, he_prev_[o]);
+      nvt[i] = remap(maps.vertex, he_vert_[o]);
+      nfc[i] = remap(maps.face, he_face_[o]);
+    }
+  });
+  tbb::parallel_for(Range(0, nv, 8192), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      vo[i] = remap(maps.halfedge, v_out_[v_keep[i]]);
+      ps[i] = pos_[v_keep[i]];
+    }
+  });
+  tbb::parallel_for(Range(0, nf, 8192), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) fl[i] = remap(maps.halfedge, f_last_[f_keep[i]]);
+  });
+  he_next_.swap(nn);
+  he_prev_.swap(np);
+  he_vert_.swap(nvt);
+  he_face_.swap(nfc);
+  v_out_.swap(vo);
+  pos_.swap(ps);
+  f_last_.swap(fl);
+  e_alive_.assign(nh / 2, 1);
+  v_alive_.assign(nv, 1);
+  f_alive_.assign(nf, 1);
+  n_edges_ = nh / 2;
+  n_vertices_ = nv;
+  n_faces_ = nf;
+  if (!vattr_.empty()) vattr_.gather(v_keep);
+  if (!fattr_.empty()) fattr_.gather(f_keep);
+  if (!hattr_.empty()) hattr_.gather(h_keep);
+  if (!eattr_.empty()) {
+    std::vector<std::uint32_t> e_keep(nh / 2);
+    for (std::size_t i = 0; i < e_keep.size(); ++i) e_keep[i] = h_keep[2 * i] / 2;
+    eattr_.gather(e_keep);
+  }
+  return maps;
+}
+
+// ------------------------------------------------------------- id checking
+
+void Manifold::check_vertex(VertexID v, const char* fn) const {
+  if (!vertex_in_use(v))
+    throw InvalidArgument(std::string(fn) + ": vertex " + id_str(v.index()) + " is not in use");
+}
+void Manifold::check_face(FaceID f, const char* fn) const {
+  if (!face_in_use(f))
+    throw InvalidArgument(std::string(fn) + ": face " + id_str(f.index()) + " is not in use");
+}
+void Manifold::check_halfedge(HalfEdgeID h, const char* fn) const {
+  if (!halfedge_in_use(h))
+    throw InvalidArgument(std::string(fn) + ": halfedge " + id_str(h.index()) + " is not in use");
+}
+
+// --------------------------------------------------------------- navigation
+
+HalfEdgeID Manifold::next_halfedge(HalfEdgeID h) const {
+  check_halfedge(h, "next_halfedge");
+  return next(h);
+}
+HalfEdgeID Manifold::prev_halfedge(HalfEdgeID h) const {
+  check_halfedge(h, "prev_halfedge");
+  return prev(h);
+}
+HalfEdgeID Manifold::opposite_halfedge(HalfEdgeID h) const {
+  check_halfedge(h, "opposite_halfedge");
+  return opp(h);
+}
+FaceID Manifold::incident_face(HalfEdgeID h) const {
+  check_halfedge(h, "incident_face");
+  return face(h);
+}
+VertexID Manifold::incident_vertex(HalfEdgeID h) const {
+  check_halfedge(h, "incident_vertex");
+  return vert(h);
+}
+
+std::vector<std::uint32_t> Manifold::circulate_vertex(VertexID vid, char mode) const {
+  check_vertex(vid, "circulate_vertex");
+  if (mode != 'v' && mode != 'f' && mode != 'h')
+    throw InvalidArgument(std::string("circulate_vertex: mode must be 'v', 'f' or 'h', got '") + mode + "'");
+  std::vector<std::uint32_t> r;
+  for_each_outgoing(vid, [&](HalfEdgeID h) {
+    if (mode == 'v') r.push_back(vert(h).index());
+    else if (mode == 'h') r.push_back(h.index());
+    else if (face(h).valid()) r.push_back(face(h).index());
+  });
+  return r;
+}
+
+std::vector<std::uint32_t> Manifold::circulate_face(FaceID fid, char mode) const {
+  check_face(fid, "circulate_face");
+  if (mode != 'v' && mode != 'f' && mode != 'h')
+    throw InvalidArgument(std::string("circulate_face: mode must be 'v', 'f' or 'h', got '") + mode + "'");
+  std::vector<std::uint32_t> r;
+  for_each_face_halfedge(fid, [&](HalfEdgeID h) {
+    if (mode == 'v') r.push_back(vert(h).index());
+    else if (mode == 'h') r.push_back(h.index());
+    else if (face(opp(h)).valid()) r.push_back(face(opp(h)).index());
+  });
+  return r;
+}
+
+// ------------------------------------------------------------------ queries
+
+bool Manifold::is_halfedge_at_boundary(HalfEdgeID h) const {
+  check_halfedge(h, "is_halfedge_at_boundary");
+  return !face(h).valid() || !face(opp(h)).valid();
+}
+
+bool Manifold::is_vertex_at_boundary(VertexID v) const {
+  check_vertex(v, "is_vertex_at_boundary");
+  const HalfEdgeID h = out(v);
+  return h.valid() && !face(h).valid();
+}
+
+double Manifold::edge_length(HalfEdgeID h) const {
+  check_halfedge(h, "edge_length");
+  return (pos(vert(h)) - pos(source(h))).norm();
+}
+
+int Manifold::valency(VertexID v) const {
+  check_vertex(v, "valency");
+  int n = 0;
+  for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
+  return n;
+}
+
+bool Manifold::connected(VertexID v0, VertexID v1) const {
+  check_vertex(v0, "connected");
+  check_vertex(v1, "connected");
+  bool found = false;
+  for_each_outgoing(v0, [&](HalfEdgeID h) { found |= vert(h) == v1; });
+  return found;
+}
+
+int Manifold::no_edges(FaceID f) const {
+  check_face(f, "no_edges");
+  int n = 0;
+  for_each_face_halfedge(f, [&](HalfEdgeID) { ++n; });
+  return n;
+}
+
+namespace {
+Vec3 newell(const Manifold& m, FaceID f) {
+  Vec3 n = Vec3::Zero();
+  m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
+    const Vec3& a = m.pos(m.source(h));
+    const Vec3& b = m.pos(m.vert(h));
+    n += a.cross(b);
+  });
+  return n;
+}
+}  // namespace
+
+Vec3 Manifold::face_normal(FaceID f) const {
+  check_face(f, "face_normal");
+  const Vec3 n = newell(*this, f);
+  const double l = n.norm();
+  return l > 0 ? Vec3(n / l) : Vec3::Zero();
+}
+
+double Manifold::area(FaceID f) const {
+  check_face(f, "area");
+  return 0.5 * newell(*this, f).norm();
+}
+
+double Manifold::perimeter(FaceID f) const {
+  check_face(f, "perimeter");
+  double s = 0;
+  for_each_face_halfedge(f, [&](HalfEdgeID h) { s += (pos(vert(h)) - pos(source(h))).norm(); });
+  return s;
+}
+
+Vec3 Manifold::centre(FaceID f) const {
+  check_face(f, "centre");
+  Vec3 c = Vec3::Zero();
+  int n = 0;
+  for_each_face_halfedge(f, [&](HalfEdgeID h) {
+    c += pos(vert(h));
+    ++n;
+  });
+  return c / n;
+}
+
+Vec3 Manifold::vertex_normal(VertexID v) const {
+  check_vertex(v, "vertex_normal");
+  Vec3 n = Vec3::Zero();
+  const Vec3& p = pos(v);
+  for_each_outgoing(v, [&](HalfEdgeID h) {
+    const FaceID f = face(h);
+    if (!f.valid()) return;
+    const Vec3 a = pos(vert(h)) - p;
+    const Vec3 b = pos(source(prev(h))) - p;
+    const double la = a.norm(), lb = b.norm();
+    if (la == 0 || lb == 0) return;
+    const double c = std::clamp(a.dot(b) / (la * lb), -1.0, 1.0);
+    const Vec3 fn = newell(*this, f);
+    const double l = fn.norm();
+    if (l > 0) n += std::acos(c) * fn / l;
+  });
+  const double l = n.norm();
+  return l > 0 ? Vec3(n / l) : Vec3::Zero();
+}
+
+}  // namespace hmesh

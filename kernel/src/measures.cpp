@@ -1,0 +1,300 @@
+// Whole-mesh checks and measures. Floating-point sums use
+// parallel_deterministic_reduce with a fixed grain, so they do not depend on
+// the number of threads.
+#include "hmesh/measures.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+namespace hmesh {
+
+namespace {
+using Range = tbb::blocked_range<std::size_t>;
+constexpr std::uint32_t kNone = Manifold::kNone;
+constexpr std::size_t kGrain = 4096;
+
+template <class F>
+double det_sum(std::size_t n, F&& term) {
+  return tbb::parallel_deterministic_reduce(
+      Range(0, n, kGrain), 0.0,
+      [&](const Range& r, double s) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) s += term(i);
+        return s;
+      },
+      [](double a, double b) { return a + b; });
+}
+
+Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
+  Vec3 n = Vec3::Zero(), c = Vec3::Zero();
+  int k = 0;
+  m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
+    const Vec3& a = m.pos(m.source(h));
+    const Vec3& b = m.pos(m.vert(h));
+    n += a.cross(b);
+    c += b;
+    ++k;
+  });
+  if (centroid) *centroid = c / k;
+  return 0.5 * n;
+}
+}  // namespace
+
+bool valid(const Manifold& m) {
+  const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
+                    nf = m.no_allocated_faces();
+  std::atomic<bool> ok{true};
+  auto fail = [&] { ok.store(false, std::memory_order_relaxed); };
+  auto h_ok = [&](std::uint32_t h) { return h < nh && m.halfedge_in_use(HalfEdgeID{h}); };
+
+  // Per halfedge: links, pairing, and count of outgoing halfedges per vertex
+  // and of halfedges per face (to detect several fans or loops).
+  std::vector<std::uint32_t> out_count(nv, 0), face_count(nf, 0);
+  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
+      const HalfEdgeID h{static_cast<std::uint32_t>(i)};
+      if (!m.halfedge_in_use(h)) continue;
+      const HalfEdgeID n = m.next(h), p = m.prev(h);
+      if (!h_ok(n.index()) || !h_ok(p.index()) || m.prev(n) != h || m.next(p) != h) { fail(); continue; }
+      const VertexID v = m.vert(h), s = m.source(h);
+      if (!m.vertex_in_use(v) || !m.vertex_in_use(s) || v == s) { fail(); continue; }
+      if (m.source(n) != v) { fail(); continue; }
+      const FaceID f = m.face(h);
+      if (f.valid() && !m.face_in_use(f)) { fail(); continue; }
+      if (m.face(n) != f) { fail(); continue; }
+      if (!f.valid() && !m.face(Manifold::opp(h)).valid()) { fail(); continue; }  // dangling edge
+      std::atomic_ref<std::uint32_t>(out_count[s.index()]).fetch_add(1, std::memory_order_relaxed);
+      if (f.valid()) std::atomic_ref<std::uint32_t>(face_count[f.index()]).fetch_add(1, std::memory_order_relaxed);
+    }
+  });
+  if (!ok) return false;
+
+  // Per face: one loop of at least 3 halfedges.
+  tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
+      const FaceID f{static_cast<std::uint32_t>(i)};
+      if (!m.face_in_use(f)) continue;
+      const HalfEdgeID h0 = m.last(f);
+      if (!h_ok(h0.index()) || m.face(h0) != f) { fail(); continue; }
+      std::uint32_t k = 0;
+      HalfEdgeID h = h0;
+      do {
+        h = m.next(h);
+        ++k;
+      } while (h != h0 && k <= face_count[i]);
+      if (h != h0 || k != face_count[i] || k < 3) fail();
+    }
+  });
+  if (!ok) return false;
+
+  // Per vertex: one fan holding every outgoing halfedge, out() on the
+  // boundary where there is one, no neighbour twice.
+  tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
+    std::vector<std::uint32_t> nbrs;
+    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
+      const VertexID v{static_cast<std::uint32_t>(i)};
+      if (!m.vertex_in_use(v)) continue;
+      const HalfEdgeID h0 = m.out(v);
+      if (!h0.valid()) {
+        if (out_count[i]) fail();
+        continue;
+      }
+      if (!h_ok(h0.index()) || m.source(h0) != v) { fail(); continue; }
+      nbrs.clear();
+      std::uint32_t k = 0, boundary = 0;
+      HalfEdgeID h = h0;
+      do {
+        if (m.source(h) != v) break;
+        nbrs.push_back(m.vert(h).index());
+        boundary += !m.face(h).valid();
+        h = Manifold::opp(m.prev(h));
+        ++k;
+      } while (h != h0 && k <= out_count[i]);
+      if (h != h0 || k != out_count[i] || boundary > 1 || (boundary == 1 && m.face(h0).valid())) {
+        fail();
+        continue;
+      }
+      std::sort(nbrs.begin(), nbrs.end());
+      if (std::adjacent_find(nbrs.begin(), nbrs.end()) != nbrs.end()) fail();
+    }
+  });
+  return ok.load();
+}
+
+bool closed(const Manifold& m) {
+  const std::size_t nh = m.no_allocated_halfedges();
+  std::atomic<bool> ok{true};
+  tbb::parallel_for(Range(0, nh, 16384), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const HalfEdgeID h{static_cast<std::uint32_t>(i)};
+      if (m.halfedge_in_use(h) && !m.face(h).valid()) {
+        ok.store(false, std::memory_order_relaxed);
+        return;
+      }
+    }
+  });
+  return ok.load();
+}
+
+double area(const Manifold& m) {
+  return det_sum(m.no_allocated_faces(), [&](std::size_t i) {
+    const FaceID f{static_cast<std::uint32_t>(i)};
+    return m.face_in_use(f) ? vector_area(m, f, nullptr).norm() : 0.0;
+  });
+}
+
+double volume(const Manifold& m) {
+  // Divergence theorem with each face's vector area at its centroid, which
+  // equals the volume of the fan of triangles around the centroid (so no
+  // triangulation choice is involved). Relative to the bbox centre for accuracy.
+  const auto [lo, hi] = bbox(m);
+  const Vec3 c = 0.5 * (lo + hi);
+  return det_sum(m.no_allocated_faces(), [&](std::size_t i) {
+           const FaceID f{static_cast<std::uint32_t>(i)};
+           if (!m.face_in_use(f)) return 0.0;
+           Vec3 centroid;
+           const Vec3 a = vector_area(m, f, &centroid);
+           return (centroid - c).dot(a);
+         }) / 3.0;
+}
+
+std::pair<Vec3, Vec3> bbox(const Manifold& m) {
+  struct Box {
+    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+    Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  };
+  const Box b = tbb::parallel_reduce(
+      Range(0, m.no_allocated_vertices(), 8192), Box{},
+      [&](const Range& r, Box x) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const VertexID v{static_cast<std::uint32_t>(i)};
+          if (!m.vertex_in_use(v)) continue;
+          x.lo = x.lo.cwiseMin(m.pos(v));
+          x.hi = x.hi.cwiseMax(m.pos(v));
+        }
+        return x;
+      },
+      [](Box a, const Box& b) {
+        a.lo = a.lo.cwiseMin(b.lo);
+        a.hi = a.hi.cwiseMax(b.hi);
+        return a;
+      });
+  if (m.no_vertices() == 0) return {Vec3::Zero(), Vec3::Zero()};
+  return {b.lo, b.hi};
+}
+
+std::pair<Vec3, double> bsphere(const Manifold& m) {
+  // Ritter's sphere from the most distant pair among the axis extremes, then
+  // one growing pass over every vertex (each outside vertex pulls the sphere
+  // just enough to contain it), repeated until nothing is outside.
+  std::vector<VertexID> vs;
+  vs.reserve(m.no_vertices());
+  for (VertexID v : m.vertices()) vs.push_back(v);
+  if (vs.empty()) return {Vec3::Zero(), 0.0};
+  std::array<VertexID, 6> ext;
+  ext.fill(vs[0]);
+  for (VertexID v : vs)
+    for (int k = 0; k < 3; ++k) {
+      if (m.pos(v)[k] < m.pos(ext[2 * k])[k]) ext[2 * k] = v;
+      if (m.pos(v)[k] > m.pos(ext[2 * k + 1])[k]) ext[2 * k + 1] = v;
+    }
+  int best = 0;
+  double best_d = -1;
+  for (int k = 0; k < 3; ++k) {
+    const double d = (m.pos(ext[2 * k]) - m.pos(ext[2 * k + 1])).squaredNorm();
+    if (d > best_d) {
+      best_d = d;
+      best = k;
+    }
+  }
+  Vec3 c = 0.5 * (m.pos(ext[2 * best]) + m.pos(ext[2 * best + 1]));
+  double r = 0.5 * std::sqrt(best_d);
+  for (int pass = 0; pass < 4; ++pass) {
+    bool grew = false;
+    for (VertexID v : vs) {
+      const Vec3& p = m.pos(v);
+      const double d = (p - c).norm();
+      if (d > r) {
+        const double nr = 0.5 * (r + d);
+        c += (nr - r) / d * (p - c);
+        r = nr;
+        grew = true;
+      }
+    }
+    if (!grew) break;
+  }
+  // Guard against rounding: make sure every vertex is inside.
+  double rmax = 0;
+  for (VertexID v : vs) rmax = std::max(rmax, (m.pos(v) - c).norm());
+  return {c, std::max(r, rmax)};
+}
+
+double average_edge_length(const Manifold& m) {
+  if (m.no_edges() == 0) return 0.0;
+  const double s = det_sum(m.no_allocated_edges(), [&](std::size_t e) {
+    const HalfEdgeID h{static_cast<std::uint32_t>(2 * e)};
+    return m.halfedge_in_use(h) ? (m.pos(m.vert(h)) - m.pos(m.source(h))).norm() : 0.0;
+  });
+  return s / static_cast<double>(m.no_edges());
+}
+
+double median_edge_length(const Manifold& m) {
+  std::vector<double> l;
+  l.reserve(m.no_edges());
+  for (EdgeID e : m.edges()) {
+    const HalfEdgeID h = halfedge_of(e);
+    l.push_back((m.pos(m.vert(h)) - m.pos(m.source(h))).norm());
+  }
+  if (l.empty()) return 0.0;
+  auto mid = l.begin() + static_cast<std::ptrdiff_t>(l.size() / 2);
+  std::nth_element(l.begin(), mid, l.end());
+  return *mid;
+}
+
+std::size_t connected_components(const Manifold& m, std::vector<std::uint32_t>* labels) {
+  const std::size_t nf = m.no_allocated_faces();
+  std::vector<std::uint32_t> lab(nf, kNone);
+  std::vector<FaceID> stack;
+  std::uint32_t n = 0;
+  for (FaceID f : m.faces()) {
+    if (lab[f.index()] != kNone) continue;
+    lab[f.index()] = n;
+    stack.push_back(f);
+    while (!stack.empty()) {
+      const FaceID g = stack.back();
+      stack.pop_back();
+      m.for_each_face_halfedge(g, [&](HalfEdgeID h) {
+        const FaceID o = m.face(Manifold::opp(h));
+        if (o.valid() && lab[o.index()] == kNone) {
+          lab[o.index()] = n;
+          stack.push_back(o);
+        }
+      });
+    }
+    ++n;
+  }
+  if (labels) *labels = std::move(lab);
+  return n;
+}
+
+std::size_t count_boundary_curves(const Manifold& m) {
+  std::vector<std::uint8_t> seen(m.no_allocated_halfedges(), 0);
+  std::size_t n = 0;
+  for (HalfEdgeID h : m.halfedges()) {
+    if (m.face(h).valid() || seen[h.index()]) continue;
+    ++n;
+    HalfEdgeID g = h;
+    do {
+      seen[g.index()] = 1;
+      g = m.next(g);
+    } while (g != h && !seen[g.index()]);
+  }
+  return n;
+}
+
+}  // namespace hmesh
