@@ -3,6 +3,7 @@
 // buffer, error construction (line numbers are computed only when an error is
 // thrown), bounds-checked scanning primitives over [p, end) and number parsing
 // with fast_float / std::from_chars. Nothing here allocates per token.
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -56,6 +57,13 @@ inline std::uint64_t line_of(const char* begin, const char* p) {
 }
 [[noreturn]] inline void fail_line(const std::string& file, const char* begin, const char* p,
                                    std::string reason) {
+  throw IoError(file, std::move(reason), line_of(begin, p));
+}
+/// For "ran out of data" errors at p: names the line of the last token, not
+/// the empty line after a final newline.
+[[noreturn]] inline void fail_eof(const std::string& file, const char* begin, const char* p,
+                                  std::string reason) {
+  while (p > begin && (p[-1] == '\n' || p[-1] == '\r' || p[-1] == ' ' || p[-1] == '\t')) --p;
   throw IoError(file, std::move(reason), line_of(begin, p));
 }
 [[noreturn]] inline void fail_byte(const std::string& file, std::uint64_t offset,

@@ -138,7 +138,6 @@ PolygonSoup parse_off_binary(const std::string& name, const char* fb, const char
   auto take = [&](Try& t) {
     s.offsets = std::move(t.faces.offsets);
     s.indices = std::move(t.faces.indices);
-    if (s.positions.empty() && s.no_faces() == 0) io::fail(name, "no vertices or faces");
     return std::move(s);
   };
   Try pmp = parse_faces(false);
@@ -188,7 +187,7 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
   std::int64_t cnt[2];
   for (std::int64_t& c : cnt) {
     p = io::skip_ws_hash(p, e);
-    if (p == e) io::fail_line(name, fb, p, "truncated header: vertex and face counts missing");
+    if (p == e) io::fail_eof(name, fb, p, "truncated header: vertex and face counts missing");
     const char* r = io::parse_int(p, e, c);
     if (!r || (r < e && !io::is_ws(*r) && *r != '#'))
       io::fail_line(name, fb, p, "bad OFF counts (expected integers)");
@@ -211,15 +210,14 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
     io::fail_line(name, fb, p, "declared counts (" + std::to_string(nv) + " vertices, " +
                                    std::to_string(nf) + " faces) cannot fit in " +
                                    std::to_string(data.size()) + " bytes");
-  if (nv == 0 && nf == 0) io::fail(name, "no vertices or faces");
-
+  // "OFF 0 0 0" declares an empty mesh, which is loaded as such.
   PolygonSoup s;
   s.positions.resize(static_cast<std::size_t>(nv));
   for (std::int64_t i = 0; i < nv; ++i) {
     double x[3];
     for (double& xi : x) {
       p = io::skip_ws_hash(p, e);
-      if (p == e) io::fail_line(name, fb, p, "truncated vertex list at vertex " + std::to_string(i));
+      if (p == e) io::fail_eof(name, fb, p, "truncated vertex list at vertex " + std::to_string(i));
       const char* r = io::parse_double(p, e, xi);
       if (!r || (r < e && !io::is_ws(*r) && *r != '#'))
         io::fail_line(name, fb, p, "non-numeric coordinate at vertex " + std::to_string(i));
@@ -234,7 +232,7 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
   s.indices.reserve(std::min<std::uint64_t>(static_cast<std::uint64_t>(nf) * 3, body / 2));
   for (std::int64_t f = 0; f < nf; ++f) {
     p = io::skip_ws_hash(p, e);
-    if (p == e) io::fail_line(name, fb, p, "truncated face list at face " + std::to_string(f));
+    if (p == e) io::fail_eof(name, fb, p, "truncated face list at face " + std::to_string(f));
     std::int64_t d;
     const char* r = io::parse_int(p, e, d);
     if (!r || (r < e && !io::is_ws(*r) && *r != '#'))
@@ -245,7 +243,7 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
     p = r;
     for (std::int64_t k = 0; k < d; ++k) {
       p = io::skip_ws_hash(p, e);
-      if (p == e) io::fail_line(name, fb, p, "truncated face " + std::to_string(f));
+      if (p == e) io::fail_eof(name, fb, p, "truncated face " + std::to_string(f));
       std::int64_t v;
       r = io::parse_int(p, e, v);
       if (!r || (r < e && !io::is_ws(*r) && *r != '#'))

@@ -177,7 +177,8 @@ class PlyReader {
       else
         p = binary_element(el, p, is_vertex, is_face);
     }
-    if (soup_.positions.empty() && soup_.no_faces() == 0) io::fail(name_, "no vertices or faces");
+    // An explicit "element vertex 0" declares an empty mesh; no vertex element is an error.
+    if (!seen_vertex) io::fail(name_, "no vertex element in the header");
     return std::move(soup_);
   }
 
@@ -285,7 +286,8 @@ class PlyReader {
       if (el.count > (body + 1) / per || need + el.count * per > body + 1)
         io::fail_line(name_, fb_, el.line,
                       "element '" + el.name + "' declares " + std::to_string(el.count) +
-                          " records; the body has only " + std::to_string(body) + " bytes");
+                          " records but the body has only " + std::to_string(body) +
+                          " bytes (truncated file or wrong count)");
       need += el.count * per;
     }
   }
@@ -297,7 +299,7 @@ class PlyReader {
     auto token = [&](std::uint64_t rec) {
       p = io::skip_ws(p, e_);
       if (p == e_)
-        io::fail_line(name_, fb_, p, "truncated: element '" + el.name + "' ends at record " + std::to_string(rec) +
+        io::fail_eof(name_, fb_, p, "truncated: element '" + el.name + "' ends at record " + std::to_string(rec) +
                                          " of " + std::to_string(el.count));
       const char* b = p;
       p = io::token_end(p, e_);
@@ -371,8 +373,8 @@ class PlyReader {
     if (min_rec > 0 && el.count > remaining / min_rec)
       io::fail_byte(name_, offset,
                     "element '" + el.name + "' declares " + std::to_string(el.count) + " records of >= " +
-                        std::to_string(min_rec) + " bytes; only " + std::to_string(remaining) +
-                        " bytes remain (truncated?)");
+                        std::to_string(min_rec) + " bytes but only " + std::to_string(remaining) +
+                        " bytes remain (truncated file or wrong count)");
     if (!el.has_list()) {
       if (is_vertex) vertices_fixed(el, ro, p, min_rec);
       return p + el.count * min_rec;

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "build_internal.h"
+#include "../build_internal.h"
 
 namespace hmesh::detail {
 

@@ -231,7 +231,7 @@ class X3dReader {
       }
       if (s.indices.size() >= PolygonSoup::kBadIndex) io::fail(name_, "too many face corners");
     }
-    if (s.positions.empty() && s.no_faces() == 0) io::fail(name_, "no vertices or faces");
+    // A face set with a Coordinate, both empty, declares an empty mesh.
     return s;
   }
 
