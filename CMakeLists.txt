@@ -41,6 +41,9 @@ if(HMESH_SANITIZE)
 endif()
 
 add_subdirectory(kernel)
+# The public headers need C++20 (<span>, <=>); PUBLIC so that users of the
+# installed package get it too (the consumer test in tests/install.cmake checks).
+target_compile_features(hmesh_kernel PUBLIC cxx_std_20)
 add_subdirectory(parallel)
 add_subdirectory(accel)
 add_subdirectory(volume)

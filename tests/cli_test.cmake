@@ -85,6 +85,7 @@ endfunction()
 set(info_keys file vertices faces edges halfedges boundary_loops components closed valid
     euler genus area volume bbox_min bbox_max face_degrees repairs load_seconds)
 set(repair_keys input_vertices input_faces dropped_bad_index dropped_degenerate dropped_duplicate
+    dropped_nonmanifold
     flipped_faces merged_repeated_corners cut_edges split_vertices isolated_vertices messages
     changed)
 
@@ -265,14 +266,22 @@ elseif(CASE STREQUAL "process_pipeline")
 
 elseif(CASE STREQUAL "process_failure")
   # A value of the right type but out of range is refused when the operation runs.
-  run(1 process "${SAMPLE}" -o "${work}/never.obj" "stitch:rad=-1")
+  # With --json stderr holds the error line only; without, the log comes first.
+  run(1 process "${SAMPLE}" -o "${work}/never.obj" "stitch:rad=-1" --json)
   expect_one_error_line("${err}")
   expect_contains("${err}" "rad" "error line")
+  if(NOT out STREQUAL "")
+    fail("a failed pipeline printed a JSON summary:\n${out}")
+  endif()
+  run(1 process "${SAMPLE}" -o "${work}/never.obj" flip_orientation "stitch:rad=-1")
+  string(REGEX MATCH "[^\n]*\n?$" last "${err}")
+  expect_one_error_line("${last}")
+  expect_contains("${last}" "stitch:rad=-1" "last stderr line")
   if(EXISTS "${work}/never.obj")
     fail("a failed pipeline wrote its output")
   endif()
   # An output that cannot be written.
-  run(1 process "${SAMPLE}" -o "${work}/no/such/dir/out.obj" flip_orientation)
+  run(1 process "${SAMPLE}" -o "${work}/no/such/dir/out.obj" flip_orientation --json)
   expect_one_error_line("${err}")
 
 elseif(CASE STREQUAL "ops")

@@ -55,6 +55,7 @@ Json report_json(const BuildReport& r) {
   j["dropped_bad_index"] = r.dropped_bad_index;
   j["dropped_degenerate"] = r.dropped_degenerate;
   j["dropped_duplicate"] = r.dropped_duplicate;
+  j["dropped_nonmanifold"] = r.dropped_nonmanifold;
   j["flipped_faces"] = r.flipped_faces;
   j["merged_repeated_corners"] = r.merged_repeated_corners;
   j["cut_edges"] = r.cut_edges;
