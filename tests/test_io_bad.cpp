@@ -83,7 +83,7 @@ const Expect kTable[] = {
     {"octahedron_reference.obj", nullptr},
     {"off_bad_keyword.off", "not an OFF file", Where::kLine},
     {"off_count_2pow31.off", "cannot fit", Where::kLine},
-    {"off_face_degree_huge.off", "degree 1000000000", Where::kLine},
+    {"off_face_degree_huge.off", nullptr},  // the huge face is past the 3 declared ones
     {"off_negative_counts.off", "cannot fit", Where::kLine},
     {"ply_bad_magic.ply", "not a PLY file", Where::kLine},
     {"ply_face_count_uint32max.ply", "truncated file or wrong count", Where::kByte},
@@ -164,7 +164,9 @@ TEST(BadFiles, EachLoadsOrFailsAsDecided) {
       // Every vertex record stays (isolated ones too); splits only add copies.
       EXPECT_EQ(m.no_vertices(), soup.positions.size() + r.split_vertices);
       EXPECT_LE(m.no_faces(), soup.no_faces());
-      if (m.no_faces() < soup.no_faces()) EXPECT_TRUE(r.changed()) << "faces were dropped silently";
+      if (m.no_faces() < soup.no_faces()) {
+        EXPECT_TRUE(r.changed()) << "faces were dropped silently";
+      }
       continue;
     }
     try {
@@ -205,7 +207,6 @@ TEST(BadFiles, ErrorsNameTheRightLine) {
       {"nan_inf.obj", "nan"},
       {"nan_inf.off", "NaN"},
       {"nonnumeric_coords.obj", "zero"},
-      {"off_face_degree_huge.off", "1000000000"},
       {"garbage.obj", std::string(1, '\0')},
   };
   for (const Case& c : cases) {
@@ -359,6 +360,6 @@ TEST(BadInput, ComplexCountsAreTreatedAsTruncation) {
     ADD_FAILURE() << "no error";
   } catch (const IoError& e) {
     EXPECT_NE(e.reason().find("truncated"), std::string::npos) << e.what();
-    EXPECT_EQ(e.line(), 12u);
+    EXPECT_EQ(e.line(), 13u);  // the last line, holding the first face
   }
 }

@@ -165,6 +165,8 @@ class PlyReader {
       if (const void* z = std::memchr(p, '\0', static_cast<std::size_t>(e_ - p)))
         io::fail_line(name_, fb_, static_cast<const char*>(z), "NUL byte in an ASCII PLY body");
       check_ascii_counts();
+    } else {
+      check_binary_counts();
     }
     bool seen_vertex = false, seen_face = false;
     for (const Elem& el : elems_) {
@@ -176,6 +178,13 @@ class PlyReader {
         p = ascii_element(el, p, is_vertex, is_face);
       else
         p = binary_element(el, p, is_vertex, is_face);
+    }
+    // Structural errors come first; a non-finite coordinate is reported last.
+    if (bad_vertex_ != kNone) {
+      if (format_ == Format::kAscii)
+        io::fail_line(name_, fb_, bad_pos_, "non-finite coordinate at vertex " + std::to_string(bad_vertex_));
+      io::fail_byte(name_, static_cast<std::uint64_t>(bad_pos_ - fb_),
+                    "non-finite coordinate at vertex " + std::to_string(bad_vertex_));
     }
     // An explicit "element vertex 0" declares an empty mesh; no vertex element is an error.
     if (!seen_vertex) io::fail(name_, "no vertex element in the header");
@@ -292,6 +301,29 @@ class PlyReader {
     }
   }
 
+  void check_binary_counts() const {
+    const auto body = static_cast<std::uint64_t>(e_ - body_);
+    std::uint64_t need = 0;
+    for (const Elem& el : elems_) {
+      std::uint64_t rec = 0;
+      for (const Prop& pr : el.props) rec += pr.list ? type_size(pr.count_type) : type_size(pr.type);
+      if (rec == 0) continue;
+      if (el.count > body / rec || need + el.count * rec > body)
+        io::fail_byte(name_, static_cast<std::uint64_t>(body_ - fb_),
+                      "element '" + el.name + "' declares " + std::to_string(el.count) + " records of >= " +
+                          std::to_string(rec) + " bytes but the body has only " + std::to_string(body) +
+                          " bytes (truncated file or wrong count)");
+      need += el.count * rec;
+    }
+  }
+
+  void note_bad_vertex(std::uint64_t i, const char* where) {
+    if (bad_vertex_ == kNone || i < bad_vertex_) {
+      bad_vertex_ = i;
+      bad_pos_ = where;
+    }
+  }
+
   const char* ascii_element(const Elem& el, const char* p, bool is_vertex, bool is_face) {
     const Roles ro = roles(el, is_vertex, is_face);
     if (is_vertex) soup_.positions.resize(el.count);
@@ -326,13 +358,12 @@ class PlyReader {
             const char* te = t.data() + t.size();
             const char* r = io::parse_double(t.data(), te, xyz[axis]);
             if (r != te) io::fail_line(name_, fb_, t.data(), "non-numeric coordinate at vertex " + std::to_string(i));
-            if (!std::isfinite(xyz[axis]))
-              io::fail_line(name_, fb_, t.data(), "non-finite coordinate at vertex " + std::to_string(i));
+            if (!std::isfinite(xyz[axis])) note_bad_vertex(i, t.data());
           }
           continue;
         }
         const std::string_view ct = token(i);
-        std::int64_t n;
+        std::int64_t n = 0;
         if (!as_int(ct, n)) io::fail_line(name_, fb_, ct.data(), "bad list count in element '" + el.name + "'");
         if (n < 0) io::fail_line(name_, fb_, ct.data(), "negative list count in element '" + el.name + "'");
         if (static_cast<std::uint64_t>(n) > static_cast<std::uint64_t>(e_ - p) / 2 + 1)
@@ -342,7 +373,7 @@ class PlyReader {
         for (std::int64_t k = 0; k < n; ++k) {
           const std::string_view t = token(i);
           if (!indices) continue;
-          std::int64_t v;
+          std::int64_t v = 0;
           if (!as_int(t, v)) io::fail_line(name_, fb_, t.data(), "bad vertex index in face " + std::to_string(i));
           soup_.indices.push_back(io::to_index(v));
         }
@@ -421,9 +452,7 @@ class PlyReader {
         p += static_cast<std::size_t>(n) * isz;
       }
       if (is_vertex) {
-        if (!std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2]))
-          io::fail_byte(name_, static_cast<std::uint64_t>(rec_start - fb_),
-                        "non-finite coordinate at vertex " + std::to_string(i));
+        if (!std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2])) note_bad_vertex(i, rec_start);
         soup_.positions[i] = Vec3(xyz[0], xyz[1], xyz[2]);
       }
     }
@@ -462,9 +491,7 @@ class PlyReader {
       }
     });
     const std::uint64_t bad = first_bad.load();
-    if (bad != ~std::uint64_t{0})
-      io::fail_byte(name_, static_cast<std::uint64_t>(p + bad * rec - fb_),
-                    "non-finite coordinate at vertex " + std::to_string(bad));
+    if (bad != ~std::uint64_t{0}) note_bad_vertex(bad, p + bad * rec);
   }
 
   /// Faces that are all triangles with one list and fixed-size other
@@ -522,6 +549,9 @@ class PlyReader {
   bool swap_ = false;
   std::vector<Elem> elems_;
   PolygonSoup soup_;
+  static constexpr std::uint64_t kNone = ~std::uint64_t{0};
+  std::uint64_t bad_vertex_ = kNone;  // first vertex with a non-finite coordinate
+  const char* bad_pos_ = nullptr;
 };
 
 }  // namespace
