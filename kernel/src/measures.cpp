@@ -12,6 +12,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
+#include <Eigen/Dense>
+
 namespace hmesh {
 
 namespace {
@@ -92,8 +94,10 @@ bool valid(const Manifold& m) {
   });
   if (!ok) return false;
 
-  // Per vertex: one fan holding every outgoing halfedge, out() on the
-  // boundary where there is one, no neighbour twice.
+  // Per vertex: one cycle holding every outgoing halfedge, out() on the
+  // boundary where there is one, no neighbour twice. As in GEL, a vertex may
+  // touch several holes (remove_face can leave one so); the builder never
+  // makes such vertices.
   tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
     std::vector<std::uint32_t> nbrs;
     for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
@@ -115,7 +119,7 @@ bool valid(const Manifold& m) {
         h = Manifold::opp(m.prev(h));
         ++k;
       } while (h != h0 && k <= out_count[i]);
-      if (h != h0 || k != out_count[i] || boundary > 1 || (boundary == 1 && m.face(h0).valid())) {
+      if (h != h0 || k != out_count[i] || (boundary > 0 && m.face(h0).valid())) {
         fail();
         continue;
       }
@@ -188,50 +192,97 @@ std::pair<Vec3, Vec3> bbox(const Manifold& m) {
   return {b.lo, b.hi};
 }
 
-std::pair<Vec3, double> bsphere(const Manifold& m) {
-  // Ritter's sphere from the most distant pair among the axis extremes, then
-  // one growing pass over every vertex (each outside vertex pulls the sphere
-  // just enough to contain it), repeated until nothing is outside.
-  std::vector<VertexID> vs;
-  vs.reserve(m.no_vertices());
-  for (VertexID v : m.vertices()) vs.push_back(v);
-  if (vs.empty()) return {Vec3::Zero(), 0.0};
-  std::array<VertexID, 6> ext;
-  ext.fill(vs[0]);
-  for (VertexID v : vs)
-    for (int k = 0; k < 3; ++k) {
-      if (m.pos(v)[k] < m.pos(ext[2 * k])[k]) ext[2 * k] = v;
-      if (m.pos(v)[k] > m.pos(ext[2 * k + 1])[k]) ext[2 * k + 1] = v;
-    }
-  int best = 0;
-  double best_d = -1;
-  for (int k = 0; k < 3; ++k) {
-    const double d = (m.pos(ext[2 * k]) - m.pos(ext[2 * k + 1])).squaredNorm();
-    if (d > best_d) {
-      best_d = d;
-      best = k;
-    }
-  }
-  Vec3 c = 0.5 * (m.pos(ext[2 * best]) + m.pos(ext[2 * best + 1]));
-  double r = 0.5 * std::sqrt(best_d);
-  for (int pass = 0; pass < 4; ++pass) {
-    bool grew = false;
-    for (VertexID v : vs) {
-      const Vec3& p = m.pos(v);
-      const double d = (p - c).norm();
-      if (d > r) {
-        const double nr = 0.5 * (r + d);
-        c += (nr - r) / d * (p - c);
-        r = nr;
-        grew = true;
+namespace {
+struct Ball {
+  Vec3 c = Vec3::Zero();
+  double r2 = -1;  // empty
+};
+
+/// The smallest ball with all of pts (1 to 4 points) on its boundary, or,
+/// where they are affinely dependent, the least-squares centre of their
+/// circumscribed ball in their affine hull.
+Ball ball_through(const Vec3* pts, int n) {
+  Ball b;
+  if (n == 0) return b;
+  b.c = pts[0];
+  b.r2 = 0;
+  if (n == 1) return b;
+  // centre = p0 + Q * lambda with 2 Q^T Q lambda = diag(Q^T Q).
+  Eigen::Matrix<double, 3, Eigen::Dynamic> q(3, n - 1);
+  for (int i = 1; i < n; ++i) q.col(i - 1) = pts[i] - pts[0];
+  const Eigen::MatrixXd a = 2.0 * q.transpose() * q;
+  Eigen::VectorXd rhs(n - 1);
+  for (int i = 0; i < n - 1; ++i) rhs[i] = q.col(i).squaredNorm();
+  const Eigen::VectorXd lambda = a.completeOrthogonalDecomposition().solve(rhs);
+  b.c = pts[0] + q * lambda;
+  b.r2 = 0;
+  for (int i = 0; i < n; ++i) b.r2 = std::max(b.r2, (pts[i] - b.c).squaredNorm());
+  return b;
+}
+
+/// Welzl's move-to-front recursion (Gaertner's formulation): the recursion
+/// depth is at most 4, the work expected linear for a random point order.
+struct Miniball {
+  std::vector<Vec3> p;
+  std::vector<std::uint32_t> next;  // singly linked list, for move-to-front
+  std::uint32_t head = 0;
+  double tol2 = 0;
+  static constexpr std::uint32_t kEnd = 0xffffffffu;
+
+  Ball run(std::uint32_t end, Vec3* support, int ns) {
+    Ball b = ball_through(support, ns);
+    if (ns == 4) return b;
+    std::uint32_t prev = kEnd;
+    for (std::uint32_t i = head; i != end && i != kEnd;) {
+      const std::uint32_t nx = next[i];
+      if (b.r2 < 0 || (p[i] - b.c).squaredNorm() > b.r2 + tol2) {
+        support[ns] = p[i];
+        b = run(i, support, ns + 1);
+        // move i to the front
+        if (prev != kEnd) {
+          next[prev] = nx;
+          next[i] = head;
+          head = i;
+        }
+      } else {
+        prev = i;
       }
+      i = nx;
     }
-    if (!grew) break;
+    return b;
   }
-  // Guard against rounding: make sure every vertex is inside.
-  double rmax = 0;
-  for (VertexID v : vs) rmax = std::max(rmax, (m.pos(v) - c).norm());
-  return {c, std::max(r, rmax)};
+};
+}  // namespace
+
+std::pair<Vec3, double> bsphere(const Manifold& m) {
+  // The minimal enclosing ball (Welzl), over the live vertices in a fixed
+  // pseudo-random order (a hash of the index), so the result is reproducible.
+  Miniball mb;
+  for (VertexID v : m.vertices()) mb.p.push_back(m.pos(v));
+  const std::size_t n = mb.p.size();
+  if (n == 0) return {Vec3::Zero(), 0.0};
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t x = i + 0x9e3779b97f4a7c15ull;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+    order[i] = {x ^ (x >> 31), static_cast<std::uint32_t>(i)};
+  }
+  std::sort(order.begin(), order.end());
+  std::vector<Vec3> shuffled(n);
+  for (std::size_t i = 0; i < n; ++i) shuffled[i] = mb.p[order[i].second];
+  mb.p.swap(shuffled);
+  mb.next.resize(n);
+  for (std::size_t i = 0; i < n; ++i) mb.next[i] = i + 1 < n ? static_cast<std::uint32_t>(i + 1) : Miniball::kEnd;
+  const auto [lo, hi] = bbox(m);
+  const double scale = (hi - lo).squaredNorm();
+  mb.tol2 = 1e-20 * scale;
+  Vec3 support[4];
+  const Ball b = mb.run(Miniball::kEnd, support, 0);
+  // Guard against rounding: every vertex inside.
+  double r2 = b.r2;
+  for (const Vec3& q : mb.p) r2 = std::max(r2, (q - b.c).squaredNorm());
+  return {b.c, std::sqrt(r2)};
 }
 
 double average_edge_length(const Manifold& m) {

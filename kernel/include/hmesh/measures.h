@@ -10,7 +10,8 @@ namespace hmesh {
 
 /// Check every invariant of the halfedge structure: pairing, next/prev
 /// inverse, face loops, vertex fans, out() pointing at a boundary halfedge
-/// where there is one, no bow-tie or duplicated edge. Runs in parallel.
+/// where there is one, no two edges between the same vertices. A vertex may
+/// touch several holes (GEL allows it; remove_face can leave one so). Parallel.
 bool valid(const Manifold& m);
 /// True if no live halfedge lacks a face.
 bool closed(const Manifold& m);
@@ -22,9 +23,8 @@ double area(const Manifold& m);
 double volume(const Manifold& m);
 /// Min and max corners of the live vertices (both zero for an empty mesh).
 std::pair<Vec3, Vec3> bbox(const Manifold& m);
-/// A bounding sphere (centre, radius) of the live vertices: Ritter's start
-/// refined by Welzl-style growth, so every vertex is inside and the radius is
-/// within a few percent of the minimal one.
+/// The minimal bounding sphere (centre, radius) of the live vertices (Welzl's
+/// algorithm; every vertex is inside). GEL's bsphere is looser.
 std::pair<Vec3, double> bsphere(const Manifold& m);
 double average_edge_length(const Manifold& m);
 double median_edge_length(const Manifold& m);
