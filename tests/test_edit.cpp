@@ -702,9 +702,11 @@ TEST(StitchBoundaryEdges, ClosingACut) {
 }
 
 // ---------------------------------------------------------- random stress
-TEST(EditStress, RandomEditsOnIcosphere) {
+class EditStress : public ::testing::TestWithParam<unsigned> {};
+
+TEST_P(EditStress, RandomEditsOnIcosphere) {
   Manifold m = shapes::icosphere(3);
-  std::mt19937 rng(12345);
+  std::mt19937 rng(GetParam());
   auto pick = [&](std::size_t n) { return static_cast<std::uint32_t>(rng() % std::max<std::size_t>(n, 1)); };
   auto rand_h = [&]() -> HalfEdgeID {
     for (int t = 0; t < 1000; ++t) {
@@ -792,10 +794,17 @@ TEST(EditStress, RandomEditsOnIcosphere) {
             << "refusal changed the mesh: iteration " << it << " kind " << kind;
     }
   }
-  for (int k = 0; k < 10; ++k) EXPECT_GT(done[k], 0) << "edit kind " << k << " never succeeded";
+  int iterations = 0;
+  for (int k = 0; k < 11; ++k) iterations += done[k] + refused[k];
+  EXPECT_EQ(iterations, 2000);
+  for (int k = 0; k < 11; ++k) {
+    EXPECT_GT(done[k], 0) << "edit kind " << k << " never succeeded";
+  }
   m.cleanup();
   EXPECT_TRUE(valid(m));
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, EditStress, ::testing::Values(12345u, 1u, 2u, 3u, 4u, 5u));
 
 }  // namespace
 }  // namespace hmesh
