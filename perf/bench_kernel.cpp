@@ -54,6 +54,21 @@ bool prepare(benchmark::State& st, F&& f) {
   return true;
 }
 
+/// Minor page faults per iteration, counted over the loop (the untimed parts
+/// of the loops below only free memory, which does not fault).
+class FaultCounter {
+ public:
+  explicit FaultCounter(benchmark::State& st) : st_(st), f0_(perf::minor_faults()) {}
+  ~FaultCounter() {
+    if (st_.iterations() > 0)
+      st_.counters["faults_per_iter"] =
+          static_cast<double>(perf::minor_faults() - f0_) / static_cast<double>(st_.iterations());
+  }
+ private:
+  benchmark::State& st_;
+  std::int64_t f0_;
+};
+
 void set_mesh_counters(benchmark::State& st, const Manifold& m) {
   st.counters["vertices"] = static_cast<double>(m.no_vertices());
   st.counters["faces"] = static_cast<double>(m.no_faces());
@@ -65,6 +80,7 @@ template <class Load>
 void run_load(benchmark::State& st, const std::string& path, Load&& load) {
   Manifold m;
   std::size_t faces = 0;
+  FaultCounter faults(st);
   for (auto _ : st) {
     st.PauseTiming();
     m = Manifold();
@@ -112,6 +128,7 @@ void BM_from_triangles(benchmark::State& st) {
   const perf::TriangleSoup* s = nullptr;
   if (!prepare(st, [&](int id) { s = &perf::soup(id); })) return;
   Manifold m;
+  FaultCounter faults(st);
   for (auto _ : st) {
     st.PauseTiming();
     m = Manifold();
@@ -129,6 +146,7 @@ void BM_valid(benchmark::State& st) {
   const Manifold* m = nullptr;
   if (!prepare(st, [&](int id) { m = &perf::mesh(id); })) return;
   bool ok = false;
+  FaultCounter faults(st);
   for (auto _ : st) {
     ok = hmesh::valid(*m);
     benchmark::DoNotOptimize(ok);
@@ -145,15 +163,20 @@ void BM_valid(benchmark::State& st) {
 void BM_cleanup(benchmark::State& st) {
   const Manifold* half = nullptr;
   if (!prepare(st, [&](int id) { half = &perf::half_removed(id); })) return;
+  std::int64_t faults = 0;  // in the timed region only (the copy faults too)
   for (auto _ : st) {
     Manifold m = *half;
+    const std::int64_t f0 = perf::minor_faults();
     const auto t0 = std::chrono::steady_clock::now();
     hmesh::CleanupMaps maps = m.cleanup();
     const auto t1 = std::chrono::steady_clock::now();
+    faults += perf::minor_faults() - f0;
     benchmark::DoNotOptimize(maps.vertex.data());
     benchmark::DoNotOptimize(m.next_array().data());
     st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
   }
+  if (st.iterations() > 0)
+    st.counters["faults_per_iter"] = static_cast<double>(faults) / static_cast<double>(st.iterations());
   set_mesh_counters(st, *half);
   st.counters["allocated_faces"] = static_cast<double>(half->no_allocated_faces());
   st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(half->no_allocated_faces()));
@@ -168,6 +191,7 @@ void run_save(benchmark::State& st, const std::string& ext, Save&& save) {
         path = perf::temp_path("save-" + perf::name(id) + ext);
       }))
     return;
+  FaultCounter faults(st);
   for (auto _ : st) {
     save(path, *m);
     benchmark::ClobberMemory();

@@ -1,5 +1,6 @@
 #include "perf_support.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -237,6 +238,12 @@ std::size_t peak_resident_bytes() {
       return kb * 1024;
     }
   return 0;
+}
+
+std::int64_t minor_faults() {
+  rusage u{};
+  if (::getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  return u.ru_minflt;
 }
 
 }  // namespace hmesh::perf

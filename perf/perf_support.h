@@ -60,5 +60,9 @@ std::size_t resident_bytes();
 bool reset_peak_resident();
 /// Peak resident set size (VmHWM from /proc/self/status), 0 if unknown.
 std::size_t peak_resident_bytes();
+/// Minor page faults of the process so far (getrusage). First touches of
+/// fresh memory: on a virtual machine each can cost tens of microseconds, so
+/// the benchmarks report faults per iteration next to the time.
+std::int64_t minor_faults();
 
 }  // namespace hmesh::perf
