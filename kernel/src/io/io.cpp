@@ -3,6 +3,7 @@
 #include "hmesh/io.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -22,6 +23,18 @@ namespace hmesh {
 namespace detail {
 namespace io {
 
+FileData::~FileData() {
+  if (mapped_) ::munmap(const_cast<char*>(data_), size_);
+}
+
+void hint_huge_pages(const void* p, std::size_t bytes) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  if (bytes < 2 * kHuge) return;
+  const auto a = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t lo = (a + kHuge - 1) & ~(kHuge - 1), hi = (a + bytes) & ~(kHuge - 1);
+  if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+
 FileData read_whole_file(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) fail(path, std::string("cannot open: ") + std::strerror(errno));
@@ -31,21 +44,16 @@ FileData read_whole_file(const std::string& path) {
     fail(path, "not a regular file");
   }
   const auto n = static_cast<std::size_t>(st.st_size);
-  std::unique_ptr<char[]> buf(new char[n + 1]);
-  std::size_t got = 0;
-  while (got < n) {
-    const ssize_t r = ::read(fd, buf.get() + got, n - got);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) {
-      const int err = errno;
-      ::close(fd);
-      fail(path, std::string("read failed: ") + (r == 0 ? "file shrank while reading" : std::strerror(err)));
-    }
-    got += static_cast<std::size_t>(r);
+  if (n == 0) {
+    ::close(fd);
+    return FileData(nullptr, 0, false);
   }
+  void* m = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd, 0);
+  const int err = errno;
   ::close(fd);
-  buf[n] = '\0';
-  return FileData(std::move(buf), n);
+  if (m == MAP_FAILED) fail(path, std::string("cannot map the file: ") + std::strerror(err));
+  ::madvise(m, n, MADV_WILLNEED);
+  return FileData(static_cast<const char*>(m), n, true);
 }
 
 void check_not_utf16(const std::string& file, const char* b, const char* e) {
@@ -122,52 +130,56 @@ void write_file_atomic(const std::string& path, const std::function<void(FileSin
 PolygonSoup compact_soup(const Manifold& m) {
   PolygonSoup s;
   const std::size_t nva = m.no_allocated_vertices(), nfa = m.no_allocated_faces();
-  std::vector<std::uint32_t> vmap(nva, PolygonSoup::kBadIndex);
+  std::vector<std::uint32_t> vmap;
+  io::resize_huge(vmap, nva);
   std::uint32_t k = 0;
   for (std::size_t i = 0; i < nva; ++i)
-    if (m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)})) vmap[i] = k++;
-  s.positions.resize(k);
+    vmap[i] = m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)}) ? k++ : PolygonSoup::kBadIndex;
+  io::resize_huge(s.positions, k);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       for (std::size_t i = r.begin(); i != r.end(); ++i)
                         if (vmap[i] != PolygonSoup::kBadIndex)
                           s.positions[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
                     });
-  // Face degrees (0 for dead faces), exclusive scan, then fill.
-  std::vector<std::uint32_t> deg(nfa, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 16384),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        const FaceID f{static_cast<std::uint32_t>(i)};
-                        if (!m.face_in_use(f)) continue;
-                        std::uint32_t d = 0;
-                        m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++d; });
-                        deg[i] = d;
-                      }
-                    });
-  std::vector<std::uint64_t> start(nfa + 1, 0);
-  std::size_t nf = 0;
-  for (std::size_t i = 0; i < nfa; ++i) {
-    start[i + 1] = start[i] + deg[i];
-    nf += m.face_in_use(FaceID{static_cast<std::uint32_t>(i)});
+  // Faces in fixed blocks of allocated ids: count live faces and corners per
+  // block, scan the blocks, then each block writes its own range.
+  constexpr std::size_t kBlock = 16384;
+  const std::size_t nb = (nfa + kBlock - 1) / kBlock;
+  std::vector<std::uint64_t> bf(nb + 1, 0), bc(nb + 1, 0);
+  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+    std::uint64_t faces = 0, corners = 0;
+    for (std::size_t i = b * kBlock, e = std::min(nfa, i + kBlock); i < e; ++i) {
+      const FaceID f{static_cast<std::uint32_t>(i)};
+      if (!m.face_in_use(f)) continue;
+      ++faces;
+      m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++corners; });
+    }
+    bf[b + 1] = faces;
+    bc[b + 1] = corners;
+  });
+  for (std::size_t b = 0; b < nb; ++b) {
+    bf[b + 1] += bf[b];
+    bc[b + 1] += bc[b];
   }
-  if (start[nfa] >= 0xffffffffu) throw InvalidArgument("compact_soup: too many face corners");
-  s.indices.resize(start[nfa]);
-  s.offsets.clear();
-  s.offsets.reserve(nf + 1);
-  s.offsets.push_back(0);
-  for (std::size_t i = 0; i < nfa; ++i)
-    if (m.face_in_use(FaceID{static_cast<std::uint32_t>(i)}))
-      s.offsets.push_back(static_cast<std::uint32_t>(start[i + 1]));
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 16384),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        if (!deg[i]) continue;
-                        std::uint32_t* out = s.indices.data() + start[i];
-                        m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(i)},
-                                                 [&](HalfEdgeID h) { *out++ = vmap[m.vert(h).index()]; });
-                      }
-                    });
+  if (bc[nb] >= PolygonSoup::kBadIndex) throw InvalidArgument("compact_soup: too many face corners");
+  io::resize_huge(s.indices, bc[nb]);
+  io::resize_huge(s.offsets, bf[nb] + 1);
+  s.offsets[0] = 0;
+  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+    std::uint32_t* out = s.indices.data() + bc[b];
+    std::uint32_t* ofs = s.offsets.data() + bf[b] + 1;
+    auto c = static_cast<std::uint32_t>(bc[b]);
+    for (std::size_t i = b * kBlock, e = std::min(nfa, i + kBlock); i < e; ++i) {
+      const FaceID f{static_cast<std::uint32_t>(i)};
+      if (!m.face_in_use(f)) continue;
+      m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
+        *out++ = vmap[m.vert(h).index()];
+        ++c;
+      });
+      *ofs++ = c;
+    }
+  });
   return s;
 }
 

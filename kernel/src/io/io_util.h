@@ -21,23 +21,53 @@
 
 namespace hmesh::detail::io {
 
-/// A whole file read into memory. data()[size()] is a NUL sentinel that is
-/// never part of the content; parsers still stop at end().
+/// A whole file, memory-mapped read-only (or empty). Parsers must stay within
+/// [begin(), end()): there is no sentinel after the last byte.
 class FileData {
  public:
   FileData() = default;
-  FileData(std::unique_ptr<char[]> d, std::size_t n) : data_(std::move(d)), size_(n) {}
-  const char* data() const { return data_.get(); }
-  const char* begin() const { return data_.get(); }
-  const char* end() const { return data_.get() + size_; }
+  FileData(const char* d, std::size_t n, bool mapped) : data_(d), size_(n), mapped_(mapped) {}
+  FileData(FileData&& o) noexcept : data_(o.data_), size_(o.size_), mapped_(o.mapped_) {
+    o.data_ = nullptr;
+    o.size_ = 0;
+    o.mapped_ = false;
+  }
+  FileData(const FileData&) = delete;
+  FileData& operator=(const FileData&) = delete;
+  FileData& operator=(FileData&&) = delete;
+  ~FileData();
+  const char* data() const { return data_; }
+  const char* begin() const { return data_; }
+  const char* end() const { return data_ + size_; }
   std::size_t size() const { return size_; }
 
  private:
-  std::unique_ptr<char[]> data_;
+  const char* data_ = nullptr;
   std::size_t size_ = 0;
+  bool mapped_ = false;
 };
 
-/// Read path into memory. @throws IoError if it cannot be opened or read.
+/// Ask for transparent huge pages on the 2 MiB-aligned interior of a fresh
+/// (not yet touched) allocation of >= 4 MiB. First-touch page faults dominate
+/// big loads on virtual machines (measured: 200 MB of fresh 4 KiB pages took
+/// 1.4 s here, 0.05 s with huge pages); this is only a hint.
+void hint_huge_pages(const void* p, std::size_t bytes);
+
+/// reserve(n), then hint_huge_pages on the new storage (before it is touched).
+template <class V>
+void reserve_huge(V& v, std::size_t n) {
+  if (v.capacity() >= n) return;
+  v.reserve(n);
+  hint_huge_pages(v.data(), n * sizeof(typename V::value_type));
+}
+/// resize(n) of a vector whose storage gets the huge-page hint first.
+template <class V>
+void resize_huge(V& v, std::size_t n) {
+  reserve_huge(v, n);
+  v.resize(n);
+}
+
+/// Map path into memory. @throws IoError if it cannot be opened or mapped.
 FileData read_whole_file(const std::string& path);
 
 /// 1-based line number of p within [begin, p].

@@ -41,6 +41,12 @@ inline bool kw_end(const char* q, const char* e) { return q == e || is_ws(*q) ||
 void parse_chunk(ObjChunk& c) {
   const char* p = c.begin;
   const char* const e = c.end;
+  // Upper bounds ("v 0 0 0\n" is 8 bytes, a face corner 2): reserved address
+  // space only; untouched pages cost nothing.
+  const auto bytes = static_cast<std::size_t>(e - p);
+  io::reserve_huge(c.pos, bytes / 8 + 1);
+  io::reserve_huge(c.idx, bytes / 2 + 1);
+  io::reserve_huge(c.face_end, bytes / 2 + 1);
   auto error = [&](const char* where, const char* why) {
     c.err_pos = where;
     c.err = why;
@@ -104,8 +110,8 @@ PolygonSoup parse_obj(std::string_view data, const std::string& name) {
   const char* const e = data.data() + data.size();
   const char* const b = io::check_text(name, file_begin, e);
 
-  // Chunks of ~1 MiB cut after a newline; the cut points depend only on the data.
-  constexpr std::size_t kChunk = std::size_t{1} << 20;
+  // Chunks of ~4 MiB cut after a newline; the cut points depend only on the data.
+  constexpr std::size_t kChunk = std::size_t{4} << 20;
   std::vector<ObjChunk> chunks;
   for (const char* p = b; p < e;) {
     const char* q = (static_cast<std::size_t>(e - p) <= kChunk) ? e : io::skip_line(p + kChunk, e);
@@ -132,9 +138,10 @@ PolygonSoup parse_obj(std::string_view data, const std::string& name) {
   if (vbase[n] == 0 && fbase[n] == 0) io::fail(name, "no vertices or faces");
 
   PolygonSoup s;
-  s.positions.resize(vbase[n]);
-  s.offsets.assign(fbase[n] + 1, 0);
-  s.indices.resize(ibase[n]);
+  io::resize_huge(s.positions, vbase[n]);
+  io::resize_huge(s.offsets, fbase[n] + 1);
+  io::resize_huge(s.indices, ibase[n]);
+  s.offsets[0] = 0;
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
     ObjChunk& c = chunks[i];
     std::copy(c.pos.begin(), c.pos.end(), s.positions.begin() + static_cast<std::ptrdiff_t>(vbase[i]));
@@ -148,6 +155,7 @@ PolygonSoup parse_obj(std::string_view data, const std::string& name) {
     // Free chunk memory as soon as it is copied.
     std::vector<Vec3>().swap(c.pos);
     std::vector<std::uint32_t>().swap(c.idx);
+    std::vector<std::uint32_t>().swap(c.face_end);
   });
   return s;
 }

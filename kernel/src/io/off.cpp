@@ -73,7 +73,7 @@ PolygonSoup parse_off_binary(const std::string& name, const char* fb, const char
   if (nv >= PolygonSoup::kBadIndex) io::fail_byte(name, off(p), "too many vertices");
   const char* q = p + 12;
   PolygonSoup s;
-  s.positions.resize(nv);
+  io::resize_huge(s.positions, nv);
   std::uint64_t bad = ~std::uint64_t{0};
   for (std::uint64_t i = 0; i < nv; ++i, q += vrec) {
     const Vec3 x(load_f32(q, swap), load_f32(q + 4, swap), load_f32(q + 8, swap));
@@ -212,7 +212,7 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
                                    std::to_string(data.size()) + " bytes");
   // "OFF 0 0 0" declares an empty mesh, which is loaded as such.
   PolygonSoup s;
-  s.positions.resize(static_cast<std::size_t>(nv));
+  io::resize_huge(s.positions, static_cast<std::size_t>(nv));
   for (std::int64_t i = 0; i < nv; ++i) {
     double x[3];
     for (double& xi : x) {
@@ -228,8 +228,8 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
     s.positions[static_cast<std::size_t>(i)] = Vec3(x[0], x[1], x[2]);
     p = io::skip_line(p, e);  // normals, colours, w on the same line
   }
-  s.offsets.reserve(static_cast<std::size_t>(nf) + 1);
-  s.indices.reserve(std::min<std::uint64_t>(static_cast<std::uint64_t>(nf) * 3, body / 2));
+  io::reserve_huge(s.offsets, static_cast<std::size_t>(nf) + 1);
+  io::reserve_huge(s.indices, std::min<std::uint64_t>(static_cast<std::uint64_t>(nf) * 3, body / 2));
   for (std::int64_t f = 0; f < nf; ++f) {
     p = io::skip_ws_hash(p, e);
     if (p == e) io::fail_eof(name, fb, p, "truncated face list at face " + std::to_string(f));

@@ -326,8 +326,8 @@ class PlyReader {
 
   const char* ascii_element(const Elem& el, const char* p, bool is_vertex, bool is_face) {
     const Roles ro = roles(el, is_vertex, is_face);
-    if (is_vertex) soup_.positions.resize(el.count);
-    if (is_face) soup_.offsets.reserve(el.count + 1);
+    if (is_vertex) io::resize_huge(soup_.positions, el.count);
+    if (is_face) io::reserve_huge(soup_.offsets, el.count + 1);
     auto token = [&](std::uint64_t rec) {
       p = io::skip_ws(p, e_);
       if (p == e_)
@@ -413,11 +413,11 @@ class PlyReader {
     if (is_face) {
       if (const char* q = faces_triangles(el, ro, p)) return q;
     }
-    if (is_vertex) soup_.positions.resize(el.count);
+    if (is_vertex) io::resize_huge(soup_.positions, el.count);
     if (is_face) {
       soup_.offsets.assign(1, 0);
       soup_.indices.clear();
-      soup_.offsets.reserve(el.count + 1);
+      io::reserve_huge(soup_.offsets, el.count + 1);
     }
     for (std::uint64_t i = 0; i < el.count; ++i) {
       const char* const rec_start = p;
@@ -473,7 +473,7 @@ class PlyReader {
       acc += type_size(el.props[j].type);
     }
     const std::size_t n = el.count;
-    soup_.positions.resize(n);
+    io::resize_huge(soup_.positions, n);
     std::atomic<std::uint64_t> first_bad{~std::uint64_t{0}};
     const bool swap = swap_;
     Vec3* out = soup_.positions.data();
@@ -519,8 +519,8 @@ class PlyReader {
         },
         [](bool a, bool b) { return a && b; });
     if (!all3) return nullptr;
-    soup_.offsets.resize(n + 1);
-    soup_.indices.resize(3 * n);
+    io::resize_huge(soup_.offsets, n + 1);
+    io::resize_huge(soup_.indices, 3 * n);
     std::uint32_t* idx = soup_.indices.data();
     std::uint32_t* ofs = soup_.offsets.data();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -612,8 +612,11 @@ void ply_save(const std::string& path, const Manifold& m, bool binary) {
       if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap64(v);
       std::memcpy(q, &v, 8);
     };
-    // Vertex block: 24 bytes per vertex.
-    {
+    // Vertex block: 24 bytes per vertex, which on a little-endian host is
+    // exactly the compacted position array.
+    if constexpr (std::endian::native == std::endian::little && sizeof(Vec3) == 24) {
+      out.write(s.positions.data(), nv * 24);
+    } else {
       std::unique_ptr<char[]> buf(new char[nv * 24 + 1]);
       char* b = buf.get();
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -628,6 +631,7 @@ void ply_save(const std::string& path, const Manifold& m, bool binary) {
       const std::size_t bytes = nf * cs + 4 * std::size_t{s.offsets[nf]};
       std::unique_ptr<char[]> buf(new char[bytes + 1]);
       char* b = buf.get();
+      detail::io::hint_huge_pages(b, bytes + 1);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t f = r.begin(); f != r.end(); ++f) {
           char* q = b + f * cs + 4 * std::size_t{s.offsets[f]};

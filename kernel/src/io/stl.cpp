@@ -37,7 +37,7 @@ PolygonSoup parse_stl_binary(const char* fb, const char* e, const std::string& n
   if (n == 0) io::fail(name, "no faces (binary STL with 0 triangles)");
   if (3 * n >= PolygonSoup::kBadIndex) io::fail(name, "too many triangles");
   PolygonSoup s;
-  s.positions.resize(3 * n);
+  io::resize_huge(s.positions, 3 * n);
   std::atomic<std::uint64_t> first_bad{~std::uint64_t{0}};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
     std::uint64_t bad = ~std::uint64_t{0};
@@ -56,8 +56,8 @@ PolygonSoup parse_stl_binary(const char* fb, const char* e, const std::string& n
   });
   if (first_bad.load() != ~std::uint64_t{0})
     io::fail_byte(name, 84 + 50 * first_bad.load(), "non-finite coordinate in triangle " + std::to_string(first_bad.load()));
-  s.indices.resize(3 * n);
-  s.offsets.resize(n + 1);
+  io::resize_huge(s.indices, 3 * n);
+  io::resize_huge(s.offsets, n + 1);
   for (std::size_t i = 0; i < 3 * n; ++i) s.indices[i] = static_cast<std::uint32_t>(i);
   for (std::size_t t = 0; t <= n; ++t) s.offsets[t] = static_cast<std::uint32_t>(3 * t);
   return s;
@@ -136,7 +136,8 @@ void weld_exact(PolygonSoup& soup) {
   if (n == 0) return;
   std::vector<Vec3>& p = soup.positions;
   for (Vec3& x : p) x += Vec3::Zero();  // -0 + 0 == +0: one representation of zero
-  std::vector<std::uint32_t> order(n);
+  std::vector<std::uint32_t> order;
+  io::resize_huge(order, n);
   std::iota(order.begin(), order.end(), 0u);
   // Total order (position, then corner index): the sorted sequence is unique,
   // whatever the thread count.
@@ -148,15 +149,18 @@ void weld_exact(PolygonSoup& soup) {
     return a < b;
   });
   // rep[c]: first corner (smallest index) with c's position.
-  std::vector<std::uint32_t> rep(n);
+  std::vector<std::uint32_t> rep;
+  io::resize_huge(rep, n);
   for (std::size_t i = 0; i < n;) {
     std::size_t j = i + 1;
     while (j < n && p[order[j]] == p[order[i]]) ++j;
     for (std::size_t k = i; k < j; ++k) rep[order[k]] = order[i];
     i = j;
   }
-  std::vector<std::uint32_t> id(n);
+  std::vector<std::uint32_t> id;
+  io::resize_huge(id, n);
   std::vector<Vec3> welded;
+  io::reserve_huge(welded, n);
   for (std::size_t c = 0; c < n; ++c) {
     if (rep[c] == c) {
       id[c] = static_cast<std::uint32_t>(welded.size());
@@ -221,6 +225,7 @@ void stl_save(const std::string& path, const Manifold& m, bool binary) {
       out.write(&n32, 4);
       std::unique_ptr<char[]> buf(new char[50 * nt + 1]);
       char* b = buf.get();
+      detail::io::hint_huge_pages(b, 50 * nt + 1);
       auto putf = [](char* q, double d) {
         auto v = std::bit_cast<std::uint32_t>(static_cast<float>(d));
         if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap32(v);
