@@ -109,7 +109,7 @@ TEST(ObjReader, PointSetWithoutFacesLoads) {
 // joins must give exactly what absolute indices give, on 1 and 2 threads.
 TEST(ObjReader, RelativeIndicesAcrossChunks) {
   std::string abs, rel;
-  const int n = 120000;
+  const int n = 400000;
   for (int i = 0; i < n; ++i) {
     const std::string v = "v " + std::to_string(i) + ".25 " + std::to_string(i % 7) + " -" + std::to_string(i % 13) + "\n";
     abs += v;
@@ -119,7 +119,7 @@ TEST(ObjReader, RelativeIndicesAcrossChunks) {
       rel += "f -3 -2 -1\n";
     }
   }
-  ASSERT_GT(rel.size(), 3u << 20);
+  ASSERT_GT(rel.size(), 12u << 20);  // several 4 MiB chunks
   PolygonSoup a, r1, r2;
   hmesh::with_threads(1, [&] { a = d::parse_obj(abs, "abs.obj"); r1 = d::parse_obj(rel, "rel.obj"); });
   hmesh::with_threads(2, [&] { r2 = d::parse_obj(rel, "rel.obj"); });
@@ -167,6 +167,37 @@ TEST(OffReader, HeaderVariantsAndExtraPerVertexData) {
     ASSERT_EQ(s.no_faces(), 1u);
     EXPECT_EQ(faces_of(s)[0], (std::vector<std::uint32_t>{0, 1, 2}));
   }
+}
+
+// Big regular files take the parallel line path; a comment line or a face
+// spread over lines makes the reader fall back to the serial tokenizer. Both
+// must give the same soup, on any thread count.
+TEST(OffReader, ParallelLinePathEqualsSerialPath) {
+  const int n = 300000;
+  std::string head = "OFF\n" + std::to_string(n) + " " + std::to_string(n - 2) + " 0\n", verts, faces, faces_split;
+  for (int i = 0; i < n; ++i)
+    verts += std::to_string(i) + ".5 " + std::to_string(i % 11) + " " + std::to_string(-i % 5) + " 0.1 0.2 0.3\n";
+  for (int i = 0; i + 2 < n; ++i) {
+    const std::string a = std::to_string(i), b = std::to_string(i + 1), c = std::to_string(i + 2);
+    faces += "3 " + a + " " + b + " " + c + " 255 0 0\n";
+    faces_split += "3 " + a + "\n" + b + " " + c + " 255 0 0\n";
+  }
+  const std::string regular = head + verts + faces;
+  ASSERT_GT(regular.size(), 12u << 20);
+  PolygonSoup a1, a2, b, c;
+  hmesh::with_threads(1, [&] { a1 = d::parse_off(regular, "r.off"); });
+  hmesh::with_threads(2, [&] {
+    a2 = d::parse_off(regular, "r.off");
+    b = d::parse_off(head + "# comment\n" + verts + faces, "c.off");
+    c = d::parse_off(head + verts + faces_split, "s.off");
+  });
+  ASSERT_EQ(a1.positions.size(), static_cast<std::size_t>(n));
+  ASSERT_EQ(a1.no_faces(), static_cast<std::size_t>(n - 2));
+  EXPECT_EQ(a1.positions[n - 1], Vec3(n - 1 + 0.5, (n - 1) % 11, -((n - 1) % 5)));
+  EXPECT_EQ(faces_of(a1)[n - 3], (std::vector<std::uint32_t>{static_cast<std::uint32_t>(n - 3), static_cast<std::uint32_t>(n - 2), static_cast<std::uint32_t>(n - 1)}));
+  EXPECT_TRUE(same_soup(a1, a2));
+  EXPECT_TRUE(same_soup(a1, b));
+  EXPECT_TRUE(same_soup(a1, c));
 }
 
 TEST(OffReader, FacesSpreadOverLinesMatchCounts) {
@@ -391,6 +422,14 @@ TEST(StlReader, BinaryEvenWhenItStartsWithSolid) {
   const PolygonSoup s = d::parse_stl(b, "b.stl");
   ASSERT_EQ(s.positions.size(), 4u);
   EXPECT_EQ(faces_of(s)[1], (std::vector<std::uint32_t>{1, 3, 2}));
+}
+
+TEST(StlReader, FacetOnOneLine) {
+  const PolygonSoup s = d::parse_stl(
+      "solid x\nfacet normal 0 0 1 outer loop vertex 0 0 0 vertex 1 0 0 vertex 0 1 0 endloop endfacet\nendsolid x\n",
+      "o.stl");
+  EXPECT_EQ(s.positions.size(), 3u);
+  EXPECT_EQ(s.no_faces(), 1u);
 }
 
 // ------------------------------------------------------- whole-mesh loads

@@ -238,6 +238,17 @@ TEST(Determinism, LoadsAndSavesDoNotDependOnThreads) {
                          "formats/bunny-little_binary_le.ply", "formats/gel-small.x3d",
                          "meshes/quad_polygon/gel-arma_quads.obj", "formats/pmp-beetle-binary.off"};
   const auto dir = t::temp_dir();
+  // Data files are small; this one spans several parse chunks.
+  const std::string big = (dir / "big.obj").string();
+  hmesh::obj_save(big, hmesh::shapes::triangle_grid(400, 400));
+  ASSERT_GT(fs::file_size(big), 8u << 20);
+  {
+    Manifold a, b;
+    hmesh::with_threads(1, [&] { a = hmesh::load(big); });
+    hmesh::with_threads(2, [&] { b = hmesh::load(big); });
+    EXPECT_EQ(a.no_faces(), 2u * 400u * 400u);
+    EXPECT_TRUE(t::same_arrays(a, b));
+  }
   for (const char* f : files) {
     SCOPED_TRACE(f);
     Manifold a, b;

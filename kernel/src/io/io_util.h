@@ -125,6 +125,9 @@ inline const char* skip_ws(const char* p, const char* e) {
 }
 /// Past the next '\n' (or e).
 inline const char* skip_line(const char* p, const char* e) {
+  // Parsers usually call this right at the line end ("\n" or "\r\n").
+  if (p < e && *p == '\n') return p + 1;
+  if (e - p >= 2 && p[0] == '\r' && p[1] == '\n') return p + 2;
   if (p >= e) return e;
   const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(e - p));
   return nl ? static_cast<const char*>(nl) + 1 : e;

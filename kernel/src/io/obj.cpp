@@ -41,12 +41,13 @@ inline bool kw_end(const char* q, const char* e) { return q == e || is_ws(*q) ||
 void parse_chunk(ObjChunk& c) {
   const char* p = c.begin;
   const char* const e = c.end;
-  // Upper bounds ("v 0 0 0\n" is 8 bytes, a face corner 2): reserved address
-  // space only; untouched pages cost nothing.
+  // Generous estimates (a vertex line is rarely under 16 bytes, a corner under
+  // 4, a face line under 12), so vectors seldom grow; untouched reserved
+  // pages cost nothing, and the total stays within ~3x the chunk.
   const auto bytes = static_cast<std::size_t>(e - p);
-  io::reserve_huge(c.pos, bytes / 8 + 1);
-  io::reserve_huge(c.idx, bytes / 2 + 1);
-  io::reserve_huge(c.face_end, bytes / 2 + 1);
+  io::reserve_huge(c.pos, bytes / 16 + 1);
+  io::reserve_huge(c.idx, bytes / 4 + 1);
+  io::reserve_huge(c.face_end, bytes / 12 + 1);
   auto error = [&](const char* where, const char* why) {
     c.err_pos = where;
     c.err = why;

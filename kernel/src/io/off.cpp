@@ -14,6 +14,7 @@
 // after each face. We accept both byte orders (chosen by which one makes the
 // counts fit the file) and both face layouts (the one that consumes exactly
 // the file wins; pmp's is tried first).
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -148,6 +149,107 @@ PolygonSoup parse_off_binary(const std::string& name, const char* fb, const char
   io::fail_byte(name, pmp.error_offset, pmp.error);
 }
 
+/// The common layout of big ASCII OFF files, parsed in parallel: after the
+/// header, exactly one vertex per line, then one face per line, no blank or
+/// comment lines in between. The body is cut into fixed 4 MiB chunks at line
+/// starts; a parallel pass counts lines per chunk, so every chunk knows the
+/// index of its first line and thus which of its lines are vertices or faces.
+/// Each line is parsed by the same rules as the serial reader (3 numbers then
+/// the rest of the line skipped; a degree and that many indices then the rest
+/// skipped), so on success the result equals the serial one; anything else
+/// (a record over several lines, a blank or comment line, a bad number)
+/// returns false and the serial reader, which also words the errors, runs.
+bool parse_off_lines_parallel(const char* p, const char* e, std::uint64_t nv, std::uint64_t nf,
+                              PolygonSoup& s) {
+  constexpr std::size_t kChunk = std::size_t{4} << 20;
+  struct Chunk {
+    const char* b;
+    const char* e;
+    std::uint64_t first_line = 0, lines = 0;
+    std::vector<std::uint32_t> face_end, idx;
+    bool ok = true;
+  };
+  std::vector<Chunk> chunks;
+  for (const char* q = p; q < e;) {
+    const char* r = (static_cast<std::size_t>(e - q) <= kChunk) ? e : io::skip_line(q + kChunk, e);
+    Chunk c;
+    c.b = q;
+    c.e = r;
+    chunks.push_back(std::move(c));
+    q = r;
+  }
+  if (chunks.size() < 2) return false;
+  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t i) {
+    Chunk& c = chunks[i];
+    c.lines = static_cast<std::uint64_t>(std::count(c.b, c.e, '\n')) + (c.e[-1] != '\n' ? 1 : 0);
+  });
+  std::uint64_t line = 0;
+  for (Chunk& c : chunks) {
+    c.first_line = line;
+    line += c.lines;
+  }
+  if (line < nv + nf) return false;
+  io::resize_huge(s.positions, nv);
+  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t ci) {
+    Chunk& c = chunks[ci];
+    if (c.first_line >= nv + nf) return;
+    const char* q = c.b;
+    for (std::uint64_t l = c.first_line; q < c.e && l < nv + nf; ++l) {
+      const char* le = static_cast<const char*>(std::memchr(q, '\n', static_cast<std::size_t>(c.e - q)));
+      if (!le) le = c.e;
+      auto number_end = [&](const char* r) { return r == le || io::is_blank(*r) || *r == '#'; };
+      if (l < nv) {
+        double x[3];
+        for (double& xi : x) {
+          q = io::skip_blank(q, le);
+          const char* r = q < le ? io::parse_double(q, le, xi) : nullptr;
+          if (!r || !number_end(r) || !std::isfinite(xi)) { c.ok = false; return; }
+          q = r;
+        }
+        s.positions[l] = Vec3(x[0], x[1], x[2]);
+      } else {
+        q = io::skip_blank(q, le);
+        std::int64_t d;
+        const char* r = q < le ? io::parse_int(q, le, d) : nullptr;
+        if (!r || !number_end(r) || d < 0 || d > (le - r) / 2 + 1) { c.ok = false; return; }
+        q = r;
+        for (std::int64_t k = 0; k < d; ++k) {
+          q = io::skip_blank(q, le);
+          std::int64_t v;
+          r = q < le ? io::parse_int(q, le, v) : nullptr;
+          if (!r || !number_end(r)) { c.ok = false; return; }
+          c.idx.push_back(io::to_index(v));
+          q = r;
+        }
+        c.face_end.push_back(static_cast<std::uint32_t>(c.idx.size()));
+      }
+      q = le < c.e ? le + 1 : c.e;
+    }
+  });
+  std::uint64_t corners = 0, faces = 0;
+  for (const Chunk& c : chunks) {
+    if (!c.ok) return false;
+    corners += c.idx.size();
+    faces += c.face_end.size();
+  }
+  if (faces != nf || corners >= PolygonSoup::kBadIndex) return false;
+  io::resize_huge(s.offsets, nf + 1);
+  io::resize_huge(s.indices, corners);
+  s.offsets[0] = 0;
+  std::vector<std::uint64_t> fbase(chunks.size() + 1, 0), ibase(chunks.size() + 1, 0);
+  for (std::size_t i = 0; i < chunks.size(); ++i) {
+    fbase[i + 1] = fbase[i] + chunks[i].face_end.size();
+    ibase[i + 1] = ibase[i] + chunks[i].idx.size();
+  }
+  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t i) {
+    const Chunk& c = chunks[i];
+    std::copy(c.idx.begin(), c.idx.end(), s.indices.begin() + static_cast<std::ptrdiff_t>(ibase[i]));
+    const auto ib = static_cast<std::uint32_t>(ibase[i]);
+    for (std::size_t f = 0; f < c.face_end.size(); ++f) s.offsets[fbase[i] + f + 1] = ib + c.face_end[f];
+  });
+  return true;
+}
+
 }  // namespace
 
 PolygonSoup parse_off(std::string_view data, const std::string& name) {
@@ -212,6 +314,10 @@ PolygonSoup parse_off(std::string_view data, const std::string& name) {
                                    std::to_string(data.size()) + " bytes");
   // "OFF 0 0 0" declares an empty mesh, which is loaded as such.
   PolygonSoup s;
+  if (body > (std::uint64_t{8} << 20)) {
+    if (parse_off_lines_parallel(p, e, static_cast<std::uint64_t>(nv), static_cast<std::uint64_t>(nf), s)) return s;
+    s = PolygonSoup();
+  }
   io::resize_huge(s.positions, static_cast<std::size_t>(nv));
   for (std::int64_t i = 0; i < nv; ++i) {
     double x[3];

@@ -87,7 +87,14 @@ PolygonSoup parse_stl_ascii(const char* fb, const char* b, const char* e, const 
       open = true;
       in_facet = 0;
       facet_at = p;
-      p = io::skip_line(we, e);  // "normal nx ny nz" is recomputed, not read
+      // "normal nx ny nz" is not used (the builder's faces define it); skip
+      // its tokens, not the line, since some writers put a facet on one line.
+      p = io::skip_blank(we, e);
+      const char* ne = io::token_end(p, e);
+      if (word_is(p, ne, "normal")) {
+        p = ne;
+        for (int k = 0; k < 3; ++k) p = io::token_end(io::skip_ws(p, e), e);
+      }
       continue;
     }
     if (word_is(p, we, "vertex")) {
