@@ -37,8 +37,8 @@ bool prepare(benchmark::State& st, F&& f) {
   hmesh::set_num_threads(static_cast<int>(st.range(0)));
   const int id = static_cast<int>(st.range(1));
   if (!perf::available(id)) {
-    messages.push_back("mesh " + std::to_string(id) + " not available (no data folder at " +
-                       perf::real_mesh_path() + ")");
+    messages.push_back("mesh " + std::to_string(id) + " not available: " + perf::real_mesh_path() +
+                       " not found (set HMESH_DATA_DIR)");
     st.SkipWithError(messages.back().c_str());
     return false;
   }
