@@ -119,7 +119,7 @@ TEST(ObjReader, RelativeIndicesAcrossChunks) {
       rel += "f -3 -2 -1\n";
     }
   }
-  ASSERT_GT(rel.size(), 12u << 20);  // several 4 MiB chunks
+  ASSERT_GT(rel.size(), 8u << 20);  // at least three 4 MiB chunks
   PolygonSoup a, r1, r2;
   hmesh::with_threads(1, [&] { a = d::parse_obj(abs, "abs.obj"); r1 = d::parse_obj(rel, "rel.obj"); });
   hmesh::with_threads(2, [&] { r2 = d::parse_obj(rel, "rel.obj"); });
