@@ -22,7 +22,9 @@
 namespace hmesh::detail::io {
 
 /// A whole file, memory-mapped read-only (or empty). Parsers must stay within
-/// [begin(), end()): there is no sentinel after the last byte.
+/// [begin(), end()): there is no sentinel after the last byte. Caveat of any
+/// mapping: a file truncated by another process while it is being parsed
+/// raises SIGBUS; files are expected to be stable while they load.
 class FileData {
  public:
   FileData() = default;
