@@ -541,9 +541,9 @@ TEST(RemoveFace, BoundaryFaceLosesItsBoundaryEdgesAndCorner) {
   EXPECT_TRUE(valid(m));
 }
 
-TEST(RemoveFace, PinchedVertexIsSplit) {
-  // Remove two diagonally opposite quads of a 2x2 grid: the centre vertex would
-  // touch two holes; it is split, one copy per remaining quad.
+TEST(RemoveFace, PinchedVertexIsKept) {
+  // Remove two diagonally opposite quads of a 2x2 grid: the centre vertex
+  // touches two holes, which is allowed (as in GEL): no vertex is added.
   Manifold m = shapes::grid(2, 2);
   std::vector<FaceID> corners;
   VertexID centre;
@@ -559,9 +559,10 @@ TEST(RemoveFace, PinchedVertexIsSplit) {
   EXPECT_TRUE(valid(m));
   EXPECT_EQ(m.no_faces(), 2u);
   EXPECT_EQ(m.no_edges(), 8u);
-  EXPECT_EQ(m.no_vertices(), 8u);
+  EXPECT_EQ(m.no_vertices(), 7u);
   EXPECT_EQ(connected_components(m), 2u);
-  EXPECT_EQ(m.pos(centre), Vec3(1, 1, 0));
+  EXPECT_TRUE(m.is_vertex_at_boundary(centre));
+  EXPECT_EQ(m.valency(centre), 4);
 }
 
 TEST(RemoveFace, AllFacesOfCube) {

@@ -144,8 +144,9 @@ TEST(MergeCoincidentBoundaryVertices, PairsAreMerged) {
   ASSERT_EQ(m.no_vertices(), 6u);
   merge_coincident_boundary_vertices(m);
   EXPECT_EQ(m.no_vertices(), 5u);
-  // The merged vertex lies on two holes, which valid() rejects (as GEL's
-  // result, it is a pinch); every other invariant holds: circulate it.
+  // The merged vertex lies on two holes (a pinch, as in GEL), which valid()
+  // accepts.
+  EXPECT_TRUE(valid(m));
   VertexID pinch;
   for (VertexID v : m.vertices())
     if (m.pos(v) == Vec3(0, 0, 0)) pinch = v;

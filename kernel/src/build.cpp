@@ -28,10 +28,22 @@
 #include <tbb/parallel_sort.h>
 
 #include "build_internal.h"
+#include "io/io_util.h"
 
 namespace hmesh::detail {
 
 namespace {
+
+using io::reserve_huge;
+using io::resize_huge;
+
+/// assign(n, x) on storage that got the huge-page hint first (first-touch
+/// page faults dominate big builds on virtual machines).
+template <class V, class T>
+void assign_huge(V& v, std::size_t n, const T& x) {
+  reserve_huge(v, n);
+  v.assign(n, x);
+}
 
 constexpr std::uint32_t kNone = 0xffffffffu;
 constexpr std::size_t kMaxMessages = 8;
@@ -66,9 +78,40 @@ struct Faces {
 
 /// Step 1: drop faces with bad indices or too few distinct vertices, merge
 /// consecutive repeated corners. Keeps face order.
-Faces clean_faces(const PolygonSoup& soup, BuildReport& report) {
+Faces clean_faces(PolygonSoup& soup, BuildReport& report) {
   const std::size_t nf = soup.no_faces();
   const std::uint32_t nv = static_cast<std::uint32_t>(soup.positions.size());
+  // Fast path: every index in range and every face a proper triangle or
+  // polygon without repeated corners. Then the soup is used as it is.
+  {
+    std::atomic<bool> dirty{false};
+    tbb::parallel_for(Range(0, nf, 8192), [&](const Range& r) {
+      for (std::size_t f = r.begin(); f != r.end(); ++f) {
+        const std::uint32_t b = soup.offsets[f], k = soup.offsets[f + 1] - b;
+        const std::uint32_t* idx = soup.indices.data() + b;
+        bool bad = k < 3 || k > 32;  // big polygons take the sorting path
+        for (std::uint32_t i = 0; i < k && !bad; ++i) bad = idx[i] >= nv;
+        if (!bad) {
+          if (k == 3) {
+            bad = idx[0] == idx[1] || idx[1] == idx[2] || idx[2] == idx[0];
+          } else {
+            for (std::uint32_t i = 0; i < k && !bad; ++i)
+              for (std::uint32_t j = i + 1; j < k && !bad; ++j) bad = idx[i] == idx[j];
+          }
+        }
+        if (bad) {
+          dirty.store(true, std::memory_order_relaxed);
+          return;
+        }
+      }
+    });
+    if (!dirty.load()) {
+      Faces same;
+      same.offsets = std::move(soup.offsets);
+      same.indices = std::move(soup.indices);
+      return same;
+    }
+  }
   std::vector<std::uint8_t> status(nf, kKeep);
   std::vector<std::uint32_t> new_size(nf, 0);
   std::vector<std::uint32_t> merged(nf, 0);
@@ -169,7 +212,8 @@ struct Pairing {
 
 /// Which face each corner belongs to.
 std::vector<std::uint32_t> corner_faces(const Faces& fc) {
-  std::vector<std::uint32_t> cf(fc.indices.size());
+  std::vector<std::uint32_t> cf;
+  resize_huge(cf, fc.indices.size());
   tbb::parallel_for(Range(0, fc.size(), 4096), [&](const Range& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f)
       for (std::uint32_t c = fc.offsets[f]; c < fc.offsets[f + 1]; ++c)
@@ -194,7 +238,7 @@ struct EdgeBuckets {
 EdgeBuckets bucket_edges(const Faces& fc, const std::vector<std::uint32_t>& cf, std::size_t nv) {
   const std::size_t nc = fc.indices.size();
   EdgeBuckets b;
-  b.start.assign(nv + 1, 0);
+  assign_huge(b.start, nv + 1, 0u);
   tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const std::uint32_t a = fc.indices[c], d = fc.indices[next_corner(fc, cf, static_cast<std::uint32_t>(c))];
@@ -202,8 +246,9 @@ EdgeBuckets bucket_edges(const Faces& fc, const std::vector<std::uint32_t>& cf, 
     }
   });
   exclusive_scan_inplace(b.start);
-  std::vector<std::uint32_t> cursor(nv, 0);
-  b.keys.resize(nc);
+  std::vector<std::uint32_t> cursor;
+  assign_huge(cursor, nv, 0u);
+  resize_huge(b.keys, nc);
   tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const std::uint32_t a = fc.indices[c], d = fc.indices[next_corner(fc, cf, static_cast<std::uint32_t>(c))];
@@ -250,9 +295,10 @@ Pairing pair_corners(const Faces& fc, const std::vector<std::uint32_t>& cf, cons
                      std::size_t nv) {
   Pairing p;
   const std::size_t nc = fc.indices.size();
-  p.corner_he.assign(nc, kNone);
-  std::vector<std::uint32_t> edges_in(nv + 1, 0);
-  std::vector<std::uint32_t> bad_in(nv, 0);
+  assign_huge(p.corner_he, nc, kNone);
+  std::vector<std::uint32_t> edges_in, bad_in;
+  assign_huge(edges_in, nv + 1, 0u);
+  assign_huge(bad_in, nv, 0u);
 
   auto is_forward = [&](std::uint64_t key, std::size_t v) {
     return fc.indices[static_cast<std::uint32_t>(key)] == v;
@@ -453,11 +499,11 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   const std::size_t nc = fc.indices.size();
   const std::size_t nh = 2 * std::size_t{pr.n_edges};
   MeshArrays a;
-  a.he_next.assign(nh, kNone);
-  a.he_prev.assign(nh, kNone);
-  a.he_vert.resize(nh);
-  a.he_face.assign(nh, kNone);
-  a.f_last.resize(nf);
+  assign_huge(a.he_next, nh, kNone);
+  assign_huge(a.he_prev, nh, kNone);
+  resize_huge(a.he_vert, nh);
+  assign_huge(a.he_face, nh, kNone);
+  resize_huge(a.f_last, nf);
 
   // Face loops.
   tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
@@ -482,7 +528,9 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   });
 
   // Vertex fans: degree (outgoing interior halfedges) and the smallest of them.
-  std::vector<std::uint32_t> deg(nv0, 0), first(nv0, kNone);
+  std::vector<std::uint32_t> deg, first;
+  assign_huge(deg, nv0, 0u);
+  assign_huge(first, nv0, kNone);
   tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const std::uint32_t v = fc.indices[c], h = pr.corner_he[c];
@@ -522,8 +570,9 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
     return std::pair{count, bout};
   };
 
-  a.v_out.assign(nv0, kNone);
-  std::vector<std::uint8_t> multi_fan(nv0, 0);
+  assign_huge(a.v_out, nv0, kNone);
+  std::vector<std::uint8_t> multi_fan;
+  assign_huge(multi_fan, nv0, std::uint8_t{0});
   tbb::parallel_for(Range(0, nv0, 4096), [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       if (!deg[v]) continue;

@@ -154,37 +154,8 @@ void Manifold::fix_out(VertexID v) {
 // --------------------------------------------------------------------- removal
 bool Manifold::remove_face(FaceID fid) {
   check_face(fid, "remove_face");
-  // A corner of a removed face can end up on two holes (GEL accepts that; our
-  // valid() does not, as the builder does not: it splits bow-ties). Give every
-  // fan between two holes its own vertex: at the pinch the holes' loops are
-  // relinked so that each fan closes on itself, and the fans after the first get
-  // a copy of v (position and attributes).
-  auto split_pinched_vertex = [this](VertexID v) {
-    std::vector<HalfEdgeID> rot;  // outgoing halfedges, ccw from out(v)
-    for_each_outgoing(v, [&](HalfEdgeID h) { rot.push_back(h); });
-    std::vector<std::size_t> bi;  // positions of the boundary ones
-    for (std::size_t i = 0; i < rot.size(); ++i)
-      if (!face(rot[i]).valid()) bi.push_back(i);
-    const std::size_t k = bi.size();
-    if (k < 2) return;
-    // Fan i runs from just after boundary halfedge b[i-1] to b[i] (inclusive):
-    // its incoming boundary halfedge is prev(b[i-1]), which must now lead into
-    // b[i] instead of b[i-1].
-    std::vector<HalfEdgeID> b(k), pin(k);
-    for (std::size_t i = 0; i < k; ++i) {
-      b[i] = rot[bi[i]];
-      pin[i] = prev(b[i]);
-    }
-    for (std::size_t i = 0; i < k; ++i) link(pin[(i + k - 1) % k], b[i]);
-    for (std::size_t i = 1; i < k; ++i) {
-      const VertexID nv = add_vertex(pos(v));
-      vattr_.copy_element(v.index(), nv.index());
-      for (std::size_t j = bi[i - 1] + 1; j <= bi[i]; ++j) set_vert(opp(rot[j]), nv);
-      set_out(nv, b[i]);
-    }
-    // Fan 0 (wrapping past the end of rot) stays with v.
-    set_out(v, b[0]);
-  };
+  // A corner of a removed face can end up touching two holes; as in GEL that
+  // is allowed (valid() accepts it), so vertex ids stay stable.
   std::vector<HalfEdgeID> loop;
   std::vector<VertexID> corners;
   for_each_face_halfedge(fid, [&](HalfEdgeID h) {
@@ -197,10 +168,7 @@ bool Manifold::remove_face(FaceID fid) {
   for (HalfEdgeID h : loop)
     if (halfedge_in_use(h) && !face(opp(h)).valid()) remove_faceless_edge(*this, h);
   for (VertexID v : corners) {
-    if (vertex_in_use(v)) {
-      fix_out(v);
-      split_pinched_vertex(v);
-    }
+    if (vertex_in_use(v)) fix_out(v);
   }
   return true;
 }

@@ -48,86 +48,115 @@ Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
 }  // namespace
 
 bool valid(const Manifold& m) {
+  // Each halfedge is checked locally (links inverse, pairing, faces agree
+  // along next). next is then a permutation of the live halfedges, and so is
+  // the rotation h -> opp(prev(h)) about a vertex; so if the face loops
+  // walked from last(f) add up to the number of halfedges that have a face,
+  // every such halfedge is in its face's one loop, and if the vertex cycles
+  // walked from out(v) add up to the number of live halfedges, every vertex
+  // has one cycle. No per-element counters or atomics are needed.
   const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
                     nf = m.no_allocated_faces();
-  std::atomic<bool> ok{true};
-  auto fail = [&] { ok.store(false, std::memory_order_relaxed); };
   auto h_ok = [&](std::uint32_t h) { return h < nh && m.halfedge_in_use(HalfEdgeID{h}); };
+  constexpr std::size_t kFail = ~std::size_t{0};
+  auto plus = [](std::size_t a, std::size_t b) { return a == kFail || b == kFail ? kFail : a + b; };
 
-  // Per halfedge: links, pairing, and count of outgoing halfedges per vertex
-  // and of halfedges per face (to detect several fans or loops).
-  std::vector<std::uint32_t> out_count(nv, 0), face_count(nf, 0);
-  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
-    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
-      const HalfEdgeID h{static_cast<std::uint32_t>(i)};
-      if (!m.halfedge_in_use(h)) continue;
-      const HalfEdgeID n = m.next(h), p = m.prev(h);
-      if (!h_ok(n.index()) || !h_ok(p.index()) || m.prev(n) != h || m.next(p) != h) { fail(); continue; }
-      const VertexID v = m.vert(h), s = m.source(h);
-      if (!m.vertex_in_use(v) || !m.vertex_in_use(s) || v == s) { fail(); continue; }
-      if (m.source(n) != v) { fail(); continue; }
-      const FaceID f = m.face(h);
-      if (f.valid() && !m.face_in_use(f)) { fail(); continue; }
-      if (m.face(n) != f) { fail(); continue; }
-      if (!f.valid() && !m.face(Manifold::opp(h)).valid()) { fail(); continue; }  // dangling edge
-      std::atomic_ref<std::uint32_t>(out_count[s.index()]).fetch_add(1, std::memory_order_relaxed);
-      if (f.valid()) std::atomic_ref<std::uint32_t>(face_count[f.index()]).fetch_add(1, std::memory_order_relaxed);
-    }
-  });
-  if (!ok) return false;
+  // Per halfedge; returns the number of live halfedges with a face.
+  const std::size_t with_face = tbb::parallel_reduce(
+      Range(0, nh, 8192), std::size_t{0},
+      [&](const Range& r, std::size_t acc) {
+        if (acc == kFail) return acc;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const HalfEdgeID h{static_cast<std::uint32_t>(i)};
+          if (!m.halfedge_in_use(h)) continue;
+          const HalfEdgeID n = m.next(h), p = m.prev(h);
+          if (!h_ok(n.index()) || !h_ok(p.index()) || m.prev(n) != h || m.next(p) != h) return kFail;
+          const VertexID v = m.vert(h), s = m.source(h);
+          if (!m.vertex_in_use(v) || !m.vertex_in_use(s) || v == s || m.source(n) != v) return kFail;
+          const FaceID f = m.face(h);
+          if (m.face(n) != f) return kFail;
+          if (f.valid()) {
+            if (!m.face_in_use(f)) return kFail;
+            ++acc;
+          } else if (!m.face(Manifold::opp(h)).valid()) {
+            return kFail;  // an edge with no face on either side
+          }
+        }
+        return acc;
+      },
+      plus);
+  if (with_face == kFail) return false;
 
-  // Per face: one loop of at least 3 halfedges.
-  tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
-    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
-      const FaceID f{static_cast<std::uint32_t>(i)};
-      if (!m.face_in_use(f)) continue;
-      const HalfEdgeID h0 = m.last(f);
-      if (!h_ok(h0.index()) || m.face(h0) != f) { fail(); continue; }
-      std::uint32_t k = 0;
-      HalfEdgeID h = h0;
-      do {
-        h = m.next(h);
-        ++k;
-      } while (h != h0 && k <= face_count[i]);
-      if (h != h0 || k != face_count[i] || k < 3) fail();
-    }
-  });
-  if (!ok) return false;
+  // Per face: walk the loop from last(f); at least 3 halfedges.
+  const std::size_t loops = tbb::parallel_reduce(
+      Range(0, nf, 4096), std::size_t{0},
+      [&](const Range& r, std::size_t acc) {
+        if (acc == kFail) return acc;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const FaceID f{static_cast<std::uint32_t>(i)};
+          if (!m.face_in_use(f)) continue;
+          const HalfEdgeID h0 = m.last(f);
+          if (!h_ok(h0.index()) || m.face(h0) != f) return kFail;
+          std::size_t k = 0;
+          HalfEdgeID h = h0;
+          do {
+            h = m.next(h);
+            ++k;
+          } while (h != h0 && k <= nh);
+          if (h != h0 || k < 3) return kFail;
+          acc += k;
+        }
+        return acc;
+      },
+      plus);
+  if (loops != with_face) return false;
 
-  // Per vertex: one cycle holding every outgoing halfedge, out() on the
-  // boundary where there is one, no neighbour twice. As in GEL, a vertex may
-  // touch several holes (remove_face can leave one so); the builder never
-  // makes such vertices.
-  tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
-    std::vector<std::uint32_t> nbrs;
-    for (std::size_t i = r.begin(); i != r.end() && ok.load(std::memory_order_relaxed); ++i) {
-      const VertexID v{static_cast<std::uint32_t>(i)};
-      if (!m.vertex_in_use(v)) continue;
-      const HalfEdgeID h0 = m.out(v);
-      if (!h0.valid()) {
-        if (out_count[i]) fail();
-        continue;
-      }
-      if (!h_ok(h0.index()) || m.source(h0) != v) { fail(); continue; }
-      nbrs.clear();
-      std::uint32_t k = 0, boundary = 0;
-      HalfEdgeID h = h0;
-      do {
-        if (m.source(h) != v) break;
-        nbrs.push_back(m.vert(h).index());
-        boundary += !m.face(h).valid();
-        h = Manifold::opp(m.prev(h));
-        ++k;
-      } while (h != h0 && k <= out_count[i]);
-      if (h != h0 || k != out_count[i] || (boundary > 0 && m.face(h0).valid())) {
-        fail();
-        continue;
-      }
-      std::sort(nbrs.begin(), nbrs.end());
-      if (std::adjacent_find(nbrs.begin(), nbrs.end()) != nbrs.end()) fail();
-    }
-  });
-  return ok.load();
+  // Per vertex: walk the cycle from out(v); out() on the boundary where there
+  // is one; no neighbour twice. As in GEL, a vertex may touch several holes
+  // (remove_face can leave one so); the builder never makes such vertices.
+  const std::size_t live_h = m.no_halfedges();
+  const std::size_t cycles = tbb::parallel_reduce(
+      Range(0, nv, 4096), std::size_t{0},
+      [&](const Range& r, std::size_t acc) {
+        if (acc == kFail) return acc;
+        std::uint32_t small[32];
+        std::vector<std::uint32_t> big;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const VertexID v{static_cast<std::uint32_t>(i)};
+          if (!m.vertex_in_use(v)) continue;
+          const HalfEdgeID h0 = m.out(v);
+          if (!h0.valid()) continue;  // isolated
+          if (!h_ok(h0.index()) || m.source(h0) != v) return kFail;
+          std::size_t k = 0;
+          bool boundary = false;
+          big.clear();
+          HalfEdgeID h = h0;
+          do {
+            if (m.source(h) != v) return kFail;
+            const std::uint32_t w = m.vert(h).index();
+            if (k < 32) {
+              for (std::size_t j = 0; j < k; ++j)
+                if (small[j] == w) return kFail;
+              small[k] = w;
+            } else {
+              if (big.empty()) big.assign(small, small + 32);
+              big.push_back(w);
+            }
+            boundary |= !m.face(h).valid();
+            h = Manifold::opp(m.prev(h));
+            ++k;
+          } while (h != h0 && k <= live_h);
+          if (h != h0 || (boundary && m.face(h0).valid())) return kFail;
+          if (!big.empty()) {
+            std::sort(big.begin(), big.end());
+            if (std::adjacent_find(big.begin(), big.end()) != big.end()) return kFail;
+          }
+          acc += k;
+        }
+        return acc;
+      },
+      plus);
+  return cycles == live_h;
 }
 
 bool closed(const Manifold& m) {

@@ -220,7 +220,8 @@ class Manifold {
   bool remove_face(FaceID fid);
   /// Remove the faces on both sides of the edge and the edge itself.
   bool remove_edge(HalfEdgeID hid);
-  /// GEL's three tests: both faces triangles, both end points of valency > 3,
+  /// GEL's three tests: both faces triangles, end points of valency > 3 (GEL lets
+  /// a boundary end point have valency 3),
   /// the new diagonal's end points not connected yet.
   bool precond_flip_edge(HalfEdgeID hid) const;
   bool flip_edge(HalfEdgeID hid);
