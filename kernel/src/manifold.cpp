@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "build_internal.h"
+#include "io/io_util.h"
 
 namespace hmesh {
 
@@ -234,33 +235,72 @@ void Manifold::swap_positions(std::vector<Vec3>& p) {
   pos_.swap(p);
 }
 
+namespace {
+/// Old-to-new map (stride consecutive slots per element) and its inverse,
+/// by a blocked count, scan and fill: parallel, and the same for any thread
+/// count.
+void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
+               std::vector<std::uint32_t>& old_to_new, std::vector<std::uint32_t>& new_to_old) {
+  const std::size_t n = alive.size();
+  constexpr std::size_t kBlock = 16384;
+  const std::size_t nb = (n + kBlock - 1) / kBlock;
+  std::vector<std::uint32_t> count(nb + 1, 0);
+  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+    std::uint32_t c = 0;
+    for (std::size_t i = b * kBlock, e = std::min(n, i + kBlock); i < e; ++i) c += alive[i];
+    count[b] = c;
+  });
+  std::uint32_t total = 0;
+  for (auto& c : count) {
+    const std::uint32_t t = c;
+    c = total;
+    total += t;
+  }
+  detail::io::resize_huge(old_to_new, n * stride);
+  detail::io::resize_huge(new_to_old, std::size_t{total} * stride);
+  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+    std::uint32_t k = count[b];
+    for (std::size_t i = b * kBlock, e = std::min(n, i + kBlock); i < e; ++i)
+      for (std::uint32_t s = 0; s < stride; ++s) {
+        if (alive[i]) {
+          old_to_new[i * stride + s] = k * stride + s;
+          new_to_old[std::size_t{k} * stride + s] = static_cast<std::uint32_t>(i * stride + s);
+        } else {
+          old_to_new[i * stride + s] = kNone;
+        }
+        if (s + 1 == stride) k += alive[i];
+      }
+  });
+}
+
+template <class V>
+void fresh(V& v, std::size_t n) {
+  V t;
+  detail::io::resize_huge(t, n);
+  v.swap(t);
+}
+}  // namespace
+
 CleanupMaps Manifold::cleanup() {
   CleanupMaps maps;
-  auto make_map = [](const std::vector<std::uint8_t>& alive, std::size_t stride,
-                     std::vector<std::uint32_t>& old_to_new, std::vector<std::uint32_t>& new_to_old) {
-    old_to_new.assign(alive.size() * stride, kNone);
-    new_to_old.clear();
-    std::uint32_t k = 0;
-    for (std::size_t i = 0; i < alive.size(); ++i)
-      if (alive[i]) {
-        for (std::size_t s = 0; s < stride; ++s) {
-          old_to_new[i * stride + s] = k * static_cast<std::uint32_t>(stride) + static_cast<std::uint32_t>(s);
-          new_to_old.push_back(static_cast<std::uint32_t>(i * stride + s));
-        }
-        ++k;
-      }
-  };
   std::vector<std::uint32_t> v_keep, f_keep, h_keep;
-  make_map(v_alive_, 1, maps.vertex, v_keep);
-  make_map(f_alive_, 1, maps.face, f_keep);
-  make_map(e_alive_, 2, maps.halfedge, h_keep);
+  make_maps(v_alive_, 1, maps.vertex, v_keep);
+  make_maps(f_alive_, 1, maps.face, f_keep);
+  make_maps(e_alive_, 2, maps.halfedge, h_keep);
   auto remap = [](const std::vector<std::uint32_t>& map, std::uint32_t x) {
     return x == kNone || x >= map.size() ? kNone : map[x];
   };
 
   const std::size_t nh = h_keep.size(), nv = v_keep.size(), nf = f_keep.size();
-  std::vector<std::uint32_t> nn(nh), np(nh), nvt(nh), nfc(nh), vo(nv), fl(nf);
-  std::vector<Vec3> ps(nv);
+  std::vector<std::uint32_t> nn, np, nvt, nfc, vo, fl;
+  std::vector<Vec3> ps;
+  fresh(nn, nh);
+  fresh(np, nh);
+  fresh(nvt, nh);
+  fresh(nfc, nh);
+  fresh(vo, nv);
+  fresh(fl, nf);
+  fresh(ps, nv);
   tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const std::uint32_t o = h_keep[i];
@@ -287,8 +327,11 @@ CleanupMaps Manifold::cleanup() {
   pos_.swap(ps);
   f_last_.swap(fl);
   e_alive_.assign(nh / 2, 1);
+  e_alive_.shrink_to_fit();
   v_alive_.assign(nv, 1);
+  v_alive_.shrink_to_fit();
   f_alive_.assign(nf, 1);
+  f_alive_.shrink_to_fit();
   n_edges_ = nh / 2;
   n_vertices_ = nv;
   n_faces_ = nf;
