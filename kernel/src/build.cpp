@@ -20,7 +20,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cstring>
+#include <memory>
 #include <numeric>
+#include <type_traits>
 #include <string>
 
 #include <tbb/blocked_range.h>
@@ -34,6 +36,7 @@ namespace hmesh::detail {
 
 namespace {
 
+using Range = tbb::blocked_range<std::size_t>;
 using io::reserve_huge;
 using io::resize_huge;
 
@@ -46,11 +49,35 @@ void assign_huge(V& v, std::size_t n, const T& x) {
 }
 
 constexpr std::uint32_t kNone = 0xffffffffu;
+
+/// A scratch array of a trivial type whose storage is not touched on
+/// allocation (std::vector would memset it on one thread first): it gets the
+/// huge-page hint and is filled in parallel by its user.
+template <class T>
+class Scratch {
+  static_assert(std::is_trivial_v<T>);
+
+ public:
+  Scratch() = default;
+  explicit Scratch(std::size_t n) : p_(new T[n]), n_(n) { io::hint_huge_pages(p_.get(), n * sizeof(T)); }
+  /// Allocate n elements set to x, filled in parallel.
+  Scratch(std::size_t n, T x) : Scratch(n) {
+    tbb::parallel_for(Range(0, n, 1 << 16), [&](const Range& r) { std::fill(p_.get() + r.begin(), p_.get() + r.end(), x); });
+  }
+  T& operator[](std::size_t i) { return p_[i]; }
+  const T& operator[](std::size_t i) const { return p_[i]; }
+  T* data() { return p_.get(); }
+  const T* data() const { return p_.get(); }
+  std::size_t size() const { return n_; }
+
+ private:
+  std::unique_ptr<T[]> p_;
+  std::size_t n_ = 0;
+};
 constexpr std::size_t kMaxMessages = 8;
 
 enum FaceStatus : std::uint8_t { kKeep = 0, kBadIndex = 1, kDegenerate = 2, kDuplicate = 3 };
 
-using Range = tbb::blocked_range<std::size_t>;
 
 /// Exclusive prefix sum in place; returns the total. Sequential: it is a
 /// single streaming pass, far cheaper than the loops around it.
@@ -205,7 +232,7 @@ Faces clean_faces(PolygonSoup& soup, BuildReport& report) {
 
 /// Result of pairing corners into edges.
 struct Pairing {
-  std::vector<std::uint32_t> corner_he;  // halfedge of each corner
+  Scratch<std::uint32_t> corner_he;  // halfedge of each corner
   std::uint32_t n_edges = 0;
   std::size_t bad_groups = 0;  // groups with 3+ corners or same-direction pairs
 };
@@ -222,42 +249,41 @@ std::vector<std::uint32_t> corner_faces(const Faces& fc) {
   return cf;
 }
 
-inline std::uint32_t next_corner(const Faces& fc, const std::vector<std::uint32_t>& cf,
-                                 std::uint32_t c) {
-  const std::uint32_t f = cf[c];
-  return c + 1 < fc.offsets[f + 1] ? c + 1 : fc.offsets[f];
-}
 
 /// The corner lists of every unordered vertex pair, bucketed by the smaller
 /// vertex; entries are (larger vertex << 32 | corner), sorted within a bucket.
 struct EdgeBuckets {
   std::vector<std::uint32_t> start;  // nv + 1
-  std::vector<std::uint64_t> keys;
+  Scratch<std::uint64_t> keys;
 };
 
-EdgeBuckets bucket_edges(const Faces& fc, const std::vector<std::uint32_t>& cf, std::size_t nv) {
-  const std::size_t nc = fc.indices.size();
+EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
+  const std::size_t nc = fc.indices.size(), nf = fc.size();
   EdgeBuckets b;
   assign_huge(b.start, nv + 1, 0u);
-  tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
-      const std::uint32_t a = fc.indices[c], d = fc.indices[next_corner(fc, cf, static_cast<std::uint32_t>(c))];
-      std::atomic_ref<std::uint32_t>(b.start[std::min(a, d)]).fetch_add(1, std::memory_order_relaxed);
-    }
+  // Visit every corner edge (c -> next corner of its face), face by face.
+  auto for_corner_edges = [&](auto&& visit) {
+    tbb::parallel_for(Range(0, nf, 2048), [&](const Range& r) {
+      for (std::size_t f = r.begin(); f != r.end(); ++f) {
+        const std::uint32_t lo = fc.offsets[f], hi = fc.offsets[f + 1];
+        for (std::uint32_t c = lo; c < hi; ++c) visit(c, fc.indices[c], fc.indices[c + 1 < hi ? c + 1 : lo]);
+      }
+    });
+  };
+  for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) {
+    std::atomic_ref<std::uint32_t>(b.start[std::min(a, d)]).fetch_add(1, std::memory_order_relaxed);
   });
   exclusive_scan_inplace(b.start);
-  std::vector<std::uint32_t> cursor;
-  assign_huge(cursor, nv, 0u);
-  resize_huge(b.keys, nc);
-  tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
-      const std::uint32_t a = fc.indices[c], d = fc.indices[next_corner(fc, cf, static_cast<std::uint32_t>(c))];
-      const std::uint32_t lo = std::min(a, d), hi = std::max(a, d);
-      const std::uint32_t slot =
-          b.start[lo] + std::atomic_ref<std::uint32_t>(cursor[lo]).fetch_add(1, std::memory_order_relaxed);
-      b.keys[slot] = (std::uint64_t(hi) << 32) | c;
-    }
+  b.keys = Scratch<std::uint64_t>(nc);
+  // start[v] doubles as bucket v's cursor; afterwards it holds the bucket's
+  // end, and shifting by one restores the starts.
+  for_corner_edges([&](std::uint32_t c, std::uint32_t a, std::uint32_t d) {
+    const std::uint32_t lo = std::min(a, d), hi = std::max(a, d);
+    const std::uint32_t slot = std::atomic_ref<std::uint32_t>(b.start[lo]).fetch_add(1, std::memory_order_relaxed);
+    b.keys[slot] = (std::uint64_t(hi) << 32) | c;
   });
+  std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
+  b.start[0] = 0;
   // Sort each bucket: makes the order independent of the fill order above.
   tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
@@ -291,14 +317,13 @@ void for_each_group(const EdgeBuckets& b, std::size_t v, F&& f) {
 /// Step 2: pair corners into edges. Forward corners (from the smaller vertex)
 /// are paired with backward ones in corner order; anything left over gets an
 /// edge of its own (a cut).
-Pairing pair_corners(const Faces& fc, const std::vector<std::uint32_t>& cf, const EdgeBuckets& b,
-                     std::size_t nv) {
+Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
   Pairing p;
   const std::size_t nc = fc.indices.size();
-  assign_huge(p.corner_he, nc, kNone);
-  std::vector<std::uint32_t> edges_in, bad_in;
+  p.corner_he = Scratch<std::uint32_t>(nc);  // every corner is written below
+  std::vector<std::uint32_t> edges_in;
   assign_huge(edges_in, nv + 1, 0u);
-  assign_huge(bad_in, nv, 0u);
+  std::atomic<std::size_t> bad_total{0};
 
   auto is_forward = [&](std::uint64_t key, std::size_t v) {
     return fc.indices[static_cast<std::uint32_t>(key)] == v;
@@ -316,11 +341,11 @@ Pairing pair_corners(const Faces& fc, const std::vector<std::uint32_t>& cf, cons
         bad += (n > 2 || (n == 2 && pairs == 0));
       });
       edges_in[v] = ne;
-      bad_in[v] = bad;
+      if (bad) bad_total.fetch_add(bad, std::memory_order_relaxed);
     }
   });
   p.n_edges = exclusive_scan_inplace(edges_in);
-  for (std::size_t v = 0; v < nv; ++v) p.bad_groups += bad_in[v];
+  p.bad_groups = bad_total.load();
   // Pass B: assign halfedges to corners.
   tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
     std::vector<std::uint32_t> fw, bw;
@@ -456,7 +481,7 @@ void orient_faces(Faces& fc, BuildReport& report) {
   const std::size_t nv_guess = fc.indices.empty() ? 0
       : *std::max_element(fc.indices.begin(), fc.indices.end()) + std::size_t{1};
   const auto cf = corner_faces(fc);
-  const EdgeBuckets b = bucket_edges(fc, cf, nv_guess);
+  const EdgeBuckets b = bucket_edges(fc, nv_guess);
   ParityUnionFind uf(fc.size());
   for (std::size_t v = 0; v < nv_guess; ++v) {
     for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) {
@@ -528,9 +553,7 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   });
 
   // Vertex fans: degree (outgoing interior halfedges) and the smallest of them.
-  std::vector<std::uint32_t> deg, first;
-  assign_huge(deg, nv0, 0u);
-  assign_huge(first, nv0, kNone);
+  Scratch<std::uint32_t> deg(nv0, 0u), first(nv0, kNone);
   tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const std::uint32_t v = fc.indices[c], h = pr.corner_he[c];
@@ -680,15 +703,13 @@ Manifold build_manifold(PolygonSoup&& soup, BuildReport& report) {
   soup.offsets = {};
   soup.indices = {};
 
-  auto cf = corner_faces(fc);
-  EdgeBuckets buckets = bucket_edges(fc, cf, nv0);
-  Pairing pr = pair_corners(fc, cf, buckets, nv0);
+  EdgeBuckets buckets = bucket_edges(fc, nv0);
+  Pairing pr = pair_corners(fc, buckets, nv0);
   if (pr.bad_groups) {
     drop_duplicate_faces(fc, report);
     orient_faces(fc, report);
-    cf = corner_faces(fc);
-    buckets = bucket_edges(fc, cf, nv0);
-    pr = pair_corners(fc, cf, buckets, nv0);
+    buckets = bucket_edges(fc, nv0);
+    pr = pair_corners(fc, buckets, nv0);
     report.cut_edges = pr.bad_groups;
     if (pr.bad_groups)
       add_message(report, std::to_string(pr.bad_groups) +
@@ -719,9 +740,8 @@ Manifold build_manifold(PolygonSoup&& soup, BuildReport& report) {
       kept.offsets.push_back(static_cast<std::uint32_t>(kept.indices.size()));
     }
     fc = std::move(kept);
-    cf = corner_faces(fc);
-    buckets = bucket_edges(fc, cf, nv0);
-    pr = pair_corners(fc, cf, buckets, nv0);
+    buckets = bucket_edges(fc, nv0);
+    pr = pair_corners(fc, buckets, nv0);
   }
 }
 

@@ -10,6 +10,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include "build_internal.h"
 #include "io/io_util.h"
@@ -22,11 +23,25 @@ constexpr std::uint32_t kNone = Manifold::kNone;
 
 std::string id_str(std::uint32_t i) { return i == kNone ? std::string("invalid") : std::to_string(i); }
 
+/// Position of the first element for which bad(i) holds, or n (parallel).
+template <class F>
+std::size_t first_bad(std::size_t n, F&& bad) {
+  return tbb::parallel_reduce(
+      Range(0, n, 1 << 14), n,
+      [&](const Range& r, std::size_t best) {
+        if (r.begin() >= best) return best;
+        for (std::size_t i = r.begin(); i != r.end(); ++i)
+          if (bad(i)) return std::min(best, i);
+        return best;
+      },
+      [](std::size_t a, std::size_t b) { return std::min(a, b); });
+}
+
 void check_finite(std::span<const double> v, const char* fn) {
-  for (std::size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i]))
-      throw InvalidArgument(std::string(fn) + ": coordinate " + std::to_string(i % 3) +
-                            " of vertex " + std::to_string(i / 3) + " is not finite");
+  const std::size_t i = first_bad(v.size(), [&](std::size_t k) { return !std::isfinite(v[k]); });
+  if (i != v.size())
+    throw InvalidArgument(std::string(fn) + ": coordinate " + std::to_string(i % 3) +
+                          " of vertex " + std::to_string(i / 3) + " is not finite");
 }
 
 Manifold build_checked(std::span<const double> vertices, std::vector<std::uint32_t>&& offsets,
@@ -36,17 +51,22 @@ Manifold build_checked(std::span<const double> vertices, std::vector<std::uint32
                           std::to_string(vertices.size()) + " is not a multiple of 3");
   check_finite(vertices, fn);
   const std::size_t nv = vertices.size() / 3;
+  const std::size_t bad = first_bad(indices.size(), [&](std::size_t k) {
+    return indices[k] < 0 || static_cast<std::size_t>(indices[k]) >= nv;
+  });
+  if (bad != indices.size())
+    throw InvalidArgument(std::string(fn) + ": index " + std::to_string(indices[bad]) + " at position " +
+                          std::to_string(bad) + " is outside [0, " + std::to_string(nv) + ")");
   detail::PolygonSoup soup;
-  soup.positions.resize(nv);
-  if (nv) std::memcpy(soup.positions.data()->data(), vertices.data(), vertices.size() * sizeof(double));
-  soup.indices.resize(indices.size());
-  for (std::size_t i = 0; i < indices.size(); ++i) {
-    const int x = indices[i];
-    if (x < 0 || static_cast<std::size_t>(x) >= nv)
-      throw InvalidArgument(std::string(fn) + ": index " + std::to_string(x) + " at position " +
-                            std::to_string(i) + " is outside [0, " + std::to_string(nv) + ")");
-    soup.indices[i] = static_cast<std::uint32_t>(x);
-  }
+  detail::io::resize_huge(soup.positions, nv);
+  detail::io::resize_huge(soup.indices, indices.size());
+  tbb::parallel_for(Range(0, nv, 1 << 14), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      soup.positions[i] = Vec3(vertices[3 * i], vertices[3 * i + 1], vertices[3 * i + 2]);
+  });
+  tbb::parallel_for(Range(0, indices.size(), 1 << 15), [&](const Range& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) soup.indices[i] = static_cast<std::uint32_t>(indices[i]);
+  });
   soup.offsets = std::move(offsets);
   BuildReport local;
   return detail::build_manifold(std::move(soup), report ? *report : local);
@@ -60,8 +80,11 @@ Manifold Manifold::from_triangles(std::span<const double> vertices, std::span<co
   if (faces.size() % 3 != 0)
     throw InvalidArgument("from_triangles: face array length " + std::to_string(faces.size()) +
                           " is not a multiple of 3");
-  std::vector<std::uint32_t> offsets(faces.size() / 3 + 1);
-  for (std::size_t f = 0; f < offsets.size(); ++f) offsets[f] = static_cast<std::uint32_t>(3 * f);
+  std::vector<std::uint32_t> offsets;
+  detail::io::resize_huge(offsets, faces.size() / 3 + 1);
+  tbb::parallel_for(Range(0, offsets.size(), 1 << 15), [&](const Range& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) offsets[f] = static_cast<std::uint32_t>(3 * f);
+  });
   return build_checked(vertices, std::move(offsets), faces, report, "from_triangles");
 }
 
