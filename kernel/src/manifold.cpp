@@ -10,6 +10,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 
 #include "build_internal.h"
@@ -263,7 +264,8 @@ namespace {
 /// by a blocked count, scan and fill: parallel, and the same for any thread
 /// count.
 void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
-               std::vector<std::uint32_t>& old_to_new, std::vector<std::uint32_t>& new_to_old) {
+               std::vector<std::uint32_t>& old_to_new, std::vector<std::uint32_t>& new_to_old,
+               bool want_inverse) {
   const std::size_t n = alive.size();
   constexpr std::size_t kBlock = 16384;
   const std::size_t nb = (n + kBlock - 1) / kBlock;
@@ -280,14 +282,15 @@ void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
     total += t;
   }
   detail::io::resize_huge(old_to_new, n * stride);
-  detail::io::resize_huge(new_to_old, std::size_t{total} * stride);
+  const bool inverse = want_inverse;
+  if (inverse) detail::io::resize_huge(new_to_old, std::size_t{total} * stride);
   tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
     std::uint32_t k = count[b];
     for (std::size_t i = b * kBlock, e = std::min(n, i + kBlock); i < e; ++i)
       for (std::uint32_t s = 0; s < stride; ++s) {
         if (alive[i]) {
           old_to_new[i * stride + s] = k * stride + s;
-          new_to_old[std::size_t{k} * stride + s] = static_cast<std::uint32_t>(i * stride + s);
+          if (inverse) new_to_old[std::size_t{k} * stride + s] = static_cast<std::uint32_t>(i * stride + s);
         } else {
           old_to_new[i * stride + s] = kNone;
         }
@@ -296,65 +299,65 @@ void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
   });
 }
 
-template <class V>
-void fresh(V& v, std::size_t n) {
-  V t;
-  detail::io::resize_huge(t, n);
-  v.swap(t);
+}  // namespace
+
+namespace {
+/// Move the live elements of a (stride slots per alive flag) to the front,
+/// keeping their order, and shrink it. new index <= old index, so one forward
+/// pass does it in place without fresh memory (on virtual machines first-touch
+/// page faults cost more than the copy).
+template <class T>
+void compact_in_place(std::vector<T>& a, const std::vector<std::uint8_t>& alive, std::size_t stride) {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < alive.size(); ++i) {
+    if (!alive[i]) continue;
+    for (std::size_t s = 0; s < stride; ++s) a[k * stride + s] = a[i * stride + s];
+    ++k;
+  }
+  a.resize(k * stride);
 }
 }  // namespace
 
 CleanupMaps Manifold::cleanup() {
   CleanupMaps maps;
   std::vector<std::uint32_t> v_keep, f_keep, h_keep;
-  make_maps(v_alive_, 1, maps.vertex, v_keep);
-  make_maps(f_alive_, 1, maps.face, f_keep);
-  make_maps(e_alive_, 2, maps.halfedge, h_keep);
+  make_maps(v_alive_, 1, maps.vertex, v_keep, !vattr_.empty());
+  make_maps(f_alive_, 1, maps.face, f_keep, !fattr_.empty());
+  make_maps(e_alive_, 2, maps.halfedge, h_keep, !hattr_.empty() || !eattr_.empty());
   auto remap = [](const std::vector<std::uint32_t>& map, std::uint32_t x) {
     return x == kNone || x >= map.size() ? kNone : map[x];
   };
-
-  const std::size_t nh = h_keep.size(), nv = v_keep.size(), nf = f_keep.size();
-  std::vector<std::uint32_t> nn, np, nvt, nfc, vo, fl;
-  std::vector<Vec3> ps;
-  fresh(nn, nh);
-  fresh(np, nh);
-  fresh(nvt, nh);
-  fresh(nfc, nh);
-  fresh(vo, nv);
-  fresh(fl, nf);
-  fresh(ps, nv);
-  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      const std::uint32_t o = h_keep[i];
-      nn[i] = remap(maps.halfedge, he_next_[o]);
-      np[i] = remap(maps.halfedge, he_prev_[o]);
-      nvt[i] = remap(maps.vertex, he_vert_[o]);
-      nfc[i] = remap(maps.face, he_face_[o]);
+  // Renumber references in place (parallel: each slot is its own), then
+  // compact every array in place (one task per array).
+  const std::size_t nh_old = he_next_.size();
+  tbb::parallel_for(Range(0, nh_old, 8192), [&](const Range& r) {
+    for (std::size_t o = r.begin(); o != r.end(); ++o) {
+      if (!e_alive_[o >> 1]) continue;
+      he_next_[o] = remap(maps.halfedge, he_next_[o]);
+      he_prev_[o] = remap(maps.halfedge, he_prev_[o]);
+      he_vert_[o] = remap(maps.vertex, he_vert_[o]);
+      he_face_[o] = remap(maps.face, he_face_[o]);
     }
   });
-  tbb::parallel_for(Range(0, nv, 8192), [&](const Range& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      vo[i] = remap(maps.halfedge, v_out_[v_keep[i]]);
-      ps[i] = pos_[v_keep[i]];
-    }
+  tbb::parallel_for(Range(0, v_out_.size(), 8192), [&](const Range& r) {
+    for (std::size_t o = r.begin(); o != r.end(); ++o)
+      if (v_alive_[o]) v_out_[o] = remap(maps.halfedge, v_out_[o]);
   });
-  tbb::parallel_for(Range(0, nf, 8192), [&](const Range& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) fl[i] = remap(maps.halfedge, f_last_[f_keep[i]]);
+  tbb::parallel_for(Range(0, f_last_.size(), 8192), [&](const Range& r) {
+    for (std::size_t o = r.begin(); o != r.end(); ++o)
+      if (f_alive_[o]) f_last_[o] = remap(maps.halfedge, f_last_[o]);
   });
-  he_next_.swap(nn);
-  he_prev_.swap(np);
-  he_vert_.swap(nvt);
-  he_face_.swap(nfc);
-  v_out_.swap(vo);
-  pos_.swap(ps);
-  f_last_.swap(fl);
+  tbb::parallel_invoke([&] { compact_in_place(he_next_, e_alive_, 2); },
+                       [&] { compact_in_place(he_prev_, e_alive_, 2); },
+                       [&] { compact_in_place(he_vert_, e_alive_, 2); },
+                       [&] { compact_in_place(he_face_, e_alive_, 2); },
+                       [&] { compact_in_place(v_out_, v_alive_, 1); },
+                       [&] { compact_in_place(pos_, v_alive_, 1); },
+                       [&] { compact_in_place(f_last_, f_alive_, 1); });
+  const std::size_t nh = he_next_.size(), nv = pos_.size(), nf = f_last_.size();
   e_alive_.assign(nh / 2, 1);
-  e_alive_.shrink_to_fit();
   v_alive_.assign(nv, 1);
-  v_alive_.shrink_to_fit();
   f_alive_.assign(nf, 1);
-  f_alive_.shrink_to_fit();
   n_edges_ = nh / 2;
   n_vertices_ = nv;
   n_faces_ = nf;
