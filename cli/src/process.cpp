@@ -10,15 +10,6 @@
 namespace hmesh::cli {
 namespace {
 
-const char* type_name(OpParam::Type t) {
-  switch (t) {
-    case OpParam::Type::Int: return "int";
-    case OpParam::Type::Double: return "double";
-    case OpParam::Type::Bool: return "bool";
-    case OpParam::Type::String: return "string";
-  }
-  return "?";
-}
 
 }  // namespace
 

@@ -17,15 +17,6 @@
 namespace hmesh {
 namespace {
 
-const char* type_name(OpParam::Type t) {
-  switch (t) {
-    case OpParam::Type::Int: return "int";
-    case OpParam::Type::Double: return "double";
-    case OpParam::Type::Bool: return "bool";
-    case OpParam::Type::String: return "string";
-  }
-  return "?";
-}
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -102,6 +93,16 @@ const char* expected(OpParam::Type t) {
 }
 
 }  // namespace
+
+const char* type_name(OpParam::Type t) {
+  switch (t) {
+    case OpParam::Type::Int: return "int";
+    case OpParam::Type::Double: return "double";
+    case OpParam::Type::Bool: return "bool";
+    case OpParam::Type::String: return "string";
+  }
+  return "?";
+}
 
 // ------------------------------------------------------------------ OpArgs
 

@@ -21,6 +21,9 @@ struct OpParam {
   std::string help;
 };
 
+/// "int", "double", "bool" or "string".
+const char* type_name(OpParam::Type t);
+
 /// Parsed, typed arguments of one operation call (defaults filled in).
 class OpArgs {
  public:
