@@ -5,6 +5,9 @@
 // sorting each small bucket by (other end point, corner). No hash map per
 // edge. Every step is a parallel loop with one writer per slot, so the result
 // is the same for any thread count; atomics only count or take minima.
+// Big scratch arrays are left untouched on allocation, get the transparent
+// huge-page hint and are first written by the parallel loops: on virtual
+// machines first-touch page faults otherwise cost more than the build itself.
 //
 // Repairs (all counted in the BuildReport):
 //  - faces with an index out of range, or fewer than 3 distinct vertices after
@@ -675,13 +678,8 @@ std::vector<std::uint8_t> faces_on_multi_edges(const Manifold& m) {
     for (std::size_t i = 1; i < nb.size(); ++i) {
       if (nb[i].first != nb[i - 1].first) continue;
       const HalfEdgeID h{nb[i].second};
-      bool any = false;
       for (FaceID f : {m.face(h), m.face(Manifold::opp(h))})
-        if (f.valid()) {
-          drop[f.index()] = 1;
-          any = true;
-        }
-      (void)any;
+        if (f.valid()) drop[f.index()] = 1;
     }
   }
   return drop;
