@@ -1,9 +1,10 @@
-# The `hmesh` command: batch processing of mesh files (info, convert, process, ops).
+# The `hmesh` command: batch processing of mesh files (info, convert, process, ops, batch).
 find_package(CLI11 CONFIG REQUIRED)          # Debian libcli11-dev (header only)
 find_package(nlohmann_json CONFIG REQUIRED)  # Debian nlohmann-json3-dev (header only)
 
 add_executable(hmesh_cli
   src/main.cpp
+  src/batch.cpp
   src/common.cpp
   src/info.cpp
   src/process.cpp

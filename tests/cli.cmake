@@ -20,6 +20,20 @@ if(TARGET hmesh_cli)
   endforeach()
   # These two need the shared data and report "SKIP:" where it is absent.
   set_tests_properties(cli_bad_garbage cli_bad_corpus PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP: ")
+
+  # hmesh batch (tests/batch_test.cmake).
+  foreach(case mixed all_ok text shard resume jobs timeout signal usage)
+    add_test(NAME cli_batch_${case}
+             COMMAND ${CMAKE_COMMAND}
+                     -DHMESH=$<TARGET_FILE:hmesh_cli>
+                     -DCASE=${case}
+                     -DSAMPLE=${HMESH_CLI_SAMPLE}
+                     -DDATA_DIR=${HMESH_DATA_DIR}
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/batch_work
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/batch_test.cmake)
+    set_tests_properties(cli_batch_${case} PROPERTIES LABELS "cli;batch" TIMEOUT 120
+                         SKIP_REGULAR_EXPRESSION "SKIP: ")
+  endforeach()
 endif()
 
 include(${CMAKE_CURRENT_LIST_DIR}/install.cmake)

@@ -32,4 +32,17 @@ int run_process(const ProcessOptions& o, const OperationRegistry& registry);
 
 int run_ops(const OperationRegistry& registry, bool json);
 
+struct BatchOptions {
+  std::string manifest, log;
+  int jobs = 1;             // children at once; 0 = one per core
+  int threads = -1;         // oneTBB threads per child; -1 = cores / jobs
+  std::string shard;        // "I/N", empty = all items
+  bool resume = false;
+  double timeout = 0;       // seconds per item; 0 = none
+  std::vector<std::string> ops;  // for items without "ops" (text manifests)
+};
+/// Exit 0 if every item ran, 1 if any failed or timed out, 128 + signal when
+/// interrupted by SIGINT/SIGTERM.
+int run_batch(const BatchOptions& o, const OperationRegistry& registry);
+
 }  // namespace hmesh::cli

@@ -45,6 +45,11 @@ void check_output_extension(const std::string& path);
 /// The BuildReport as a JSON object: every counter, messages, changed.
 Json report_json(const BuildReport& r);
 
+/// What `hmesh info --json` prints for mesh m loaded from file (shared with
+/// `hmesh batch`, whose info_before/info_after have exactly these keys).
+Json info_json(const std::string& file, const Manifold& m, const BuildReport& report,
+               double load_seconds);
+
 class Stopwatch {
  public:
   double seconds() const {

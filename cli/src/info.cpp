@@ -125,6 +125,11 @@ void print_text(const std::string& file, const Summary& s, const BuildReport& r,
 
 }  // namespace
 
+Json info_json(const std::string& file, const Manifold& m, const BuildReport& report,
+               double load_seconds) {
+  return to_json(file, summarize(m), report, load_seconds);
+}
+
 int run_info(const InfoOptions& o) {
   BuildReport report;
   Stopwatch clock;

@@ -4,6 +4,8 @@
 //   hmesh convert IN OUT
 //   hmesh process IN -o OUT [OP[:key=value,...]]...  [--json]
 //   hmesh ops [--json]
+//   hmesh batch MANIFEST --log RESULTS.jsonl [--jobs N] [--shard I/N] [--resume]
+//               [--timeout S] [--ops OP...]
 //
 // Exit codes: 0 success, 1 processing failure, 2 usage error, 3 unreadable or
 // malformed input. No exception leaves main(); errors are one line on stderr
@@ -33,7 +35,7 @@ void error_line(std::string msg) {
 int run(int argc, char** argv) {
   const hmesh::OperationRegistry registry = make_registry();
 
-  CLI::App app{"hmesh: halfedge mesh batch processing (info, convert, process, ops)", "hmesh"};
+  CLI::App app{"hmesh: halfedge mesh batch processing (info, convert, process, ops, batch)", "hmesh"};
   app.set_version_flag("--version", HMESH_VERSION);
   app.require_subcommand(1);
   app.footer(
@@ -79,6 +81,25 @@ int run(int argc, char** argv) {
   ops_cmd->add_flag("--json", ops_json, "Print the list as JSON");
   add_threads(ops_cmd);
 
+  BatchOptions batch;
+  CLI::App* batch_cmd = app.add_subcommand(
+      "batch", "Run operations on every mesh of a manifest, each in its own process");
+  batch_cmd->add_option("manifest", batch.manifest,
+                        "JSON lines {\"input\": PATH, \"output\": PATH, \"ops\": [...]}, or "
+                        "one path per line; relative paths are relative to its folder")
+      ->required();
+  batch_cmd->add_option("--log", batch.log, "Results, one JSON line per item")->required();
+  batch_cmd->add_option("-j,--jobs", batch.jobs, "Items run at once (0 = one per core)")
+      ->check(CLI::NonNegativeNumber);
+  batch_cmd->add_option("--shard", batch.shard, "I/N: only items whose index % N == I");
+  batch_cmd->add_flag("--resume", batch.resume,
+                      "Skip items already in the log and append to it (else it is truncated)");
+  batch_cmd->add_option("--timeout", batch.timeout, "Seconds per item, then killed (0 = none)")
+      ->check(CLI::NonNegativeNumber);
+  batch_cmd->add_option("--ops", batch.ops,
+                        "Operations for items that list none (text manifests)");
+  add_threads(batch_cmd);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -86,6 +107,11 @@ int run(int argc, char** argv) {
     return rc == 0 ? kExitOk : kExitUsage;
   }
 
+  // batch forks its children before any oneTBB use; they set the thread count.
+  if (*batch_cmd) {
+    batch.threads = threads;
+    return run_batch(batch, registry);
+  }
   if (threads >= 0) hmesh::set_num_threads(threads);
 
   if (*info_cmd) return run_info(info);
