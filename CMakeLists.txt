@@ -51,7 +51,7 @@ add_subdirectory(volume)
 # hmesh::hmesh: every component that exists so far.
 add_library(hmesh_all INTERFACE)
 set_target_properties(hmesh_all PROPERTIES EXPORT_NAME hmesh)
-target_link_libraries(hmesh_all INTERFACE hmesh_kernel)
+target_link_libraries(hmesh_all INTERFACE hmesh_kernel hmesh_parallel)
 add_library(hmesh::hmesh ALIAS hmesh_all)
 
 if(HMESH_BUILD_CLI)
@@ -72,12 +72,12 @@ endif()
 
 # Installation and the CMake package.
 include(CMakePackageConfigHelpers)
-install(TARGETS hmesh_kernel hmesh_all EXPORT hmeshTargets
+install(TARGETS hmesh_kernel hmesh_parallel hmesh_all EXPORT hmeshTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY kernel/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY kernel/include/hmesh parallel/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT hmeshTargets NAMESPACE hmesh:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hmesh)
 configure_package_config_file(cmake/hmeshConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/hmeshConfig.cmake

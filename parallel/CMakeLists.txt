@@ -1,1 +1,13 @@
-# The parallel component arrives with its own issue; nothing to build yet.
+add_library(hmesh_parallel
+  src/smooth.cpp
+  src/subdivide.cpp
+  src/operations.cpp
+)
+add_library(hmesh::parallel ALIAS hmesh_parallel)
+set_target_properties(hmesh_parallel PROPERTIES EXPORT_NAME parallel OUTPUT_NAME hmesh_parallel
+                      POSITION_INDEPENDENT_CODE ON)
+target_include_directories(hmesh_parallel PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(hmesh_parallel PUBLIC hmesh::kernel
+                      PRIVATE TBB::tbb $<BUILD_INTERFACE:hmesh_warnings>)

@@ -4,12 +4,14 @@
 // `hmesh ops` lists them in.
 #include "commands.h"
 #include "hmesh/operations.h"
+#include "hmesh/parallel_operations.h"
 
 namespace hmesh::cli {
 
 OperationRegistry make_registry() {
   OperationRegistry r;
   register_kernel_operations(r);
+  register_parallel_operations(r);
   return r;
 }
 
