@@ -16,4 +16,9 @@ target_compile_definitions(hmesh_cli PRIVATE HMESH_VERSION="${PROJECT_VERSION}")
 # (see src/registry.cpp) link without touching this file.
 target_link_libraries(hmesh_cli PRIVATE hmesh::hmesh hmesh::kernel CLI11::CLI11
                       nlohmann_json::nlohmann_json $<BUILD_INTERFACE:hmesh_warnings>)
+# hmesh batch forks one child per item: bind every symbol once in the parent
+# (-z now) rather than lazily again in each child.
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  target_link_options(hmesh_cli PRIVATE "LINKER:-z,now")
+endif()
 install(TARGETS hmesh_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

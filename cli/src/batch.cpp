@@ -10,6 +10,7 @@
 // The parent never calls the library's parallel code: oneTBB starts its worker
 // threads only in children (forking a process that has threads is unsafe).
 #include <fcntl.h>
+#include <malloc.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -26,6 +27,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <new>
 #include <optional>
@@ -442,6 +444,9 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       ::close(wake[1]);
       ::close(log_fd);
       for (const auto& [p, run] : running) ::close(run.fd);
+      // The child lives for one item: never hand memory back to the kernel
+      // (each brk shrink or munmap is a TLB flush, the main cost of a small item).
+      ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
       if (threads >= 0) set_num_threads(threads);
       std::string out;
       try {
