@@ -2,6 +2,7 @@
 #include "hmesh/smooth.h"
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -9,28 +10,66 @@
 #include <tbb/parallel_for.h>
 
 #include "hmesh/errors.h"
+#include "huge_pages.h"
 
 namespace hmesh {
 namespace {
 
-// One sweep: next[v] = p[v] + w * (mean of one-ring - p[v]). Vertices without
-// neighbours (isolated, dead) are copied unchanged.
-void sweep(const Manifold& m, double w, std::vector<Vec3>& next) {
+// The one-rings as compressed rows (neighbour ids in ccw order from out(v)),
+// built once per call: later sweeps then read two sequential arrays instead of
+// chasing prev/vert pointers, at the cost of about one sweep. Dead and isolated
+// vertices get empty rows.
+struct Rings {
+  std::vector<std::uint32_t> start, nbr;
+};
+
+Rings one_rings(const Manifold& m) {
   const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  const std::vector<Vec3>& p = m.position_array();
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 2048),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-                        const VertexID v{i};
+  Rings r;
+  detail::resize_huge(r.start, std::size_t(n) + 1);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& b) {
+                      for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
+                        std::uint32_t k = 0;
+                        if (m.vertex_in_use(VertexID{i}))
+                          m.for_each_outgoing(VertexID{i}, [&](HalfEdgeID) { ++k; });
+                        r.start[i] = k;
+                      }
+                    });
+  std::uint64_t acc = 0;  // <= #halfedges < 2^32
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t k = r.start[i];
+    r.start[i] = static_cast<std::uint32_t>(acc);
+    acc += k;
+  }
+  r.start[n] = static_cast<std::uint32_t>(acc);
+  detail::resize_huge(r.nbr, acc);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& b) {
+                      for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
+                        std::uint32_t k = r.start[i];
+                        if (k == r.start[i + 1]) continue;
+                        m.for_each_outgoing(VertexID{i},
+                                            [&](HalfEdgeID h) { r.nbr[k++] = m.vert(h).index(); });
+                      }
+                    });
+  return r;
+}
+
+// One sweep: next[v] = p[v] + w * (mean of one-ring - p[v]). Vertices without
+// neighbours (isolated, dead) are copied unchanged. The neighbour sum runs in
+// the same order for any thread count.
+void sweep(const Rings& r, const std::vector<Vec3>& p, double w, std::vector<Vec3>& next) {
+  const auto n = static_cast<std::uint32_t>(p.size());
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& b) {
+                      for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
+                        const std::uint32_t k0 = r.start[i], k1 = r.start[i + 1];
                         Vec3 q = p[i];
-                        if (m.vertex_in_use(v)) {
+                        if (k1 > k0) {
                           Vec3 sum = Vec3::Zero();
-                          int k = 0;
-                          m.for_each_outgoing(v, [&](HalfEdgeID h) {
-                            sum += p[m.vert(h).index()];
-                            ++k;
-                          });
-                          if (k > 0) q += w * (sum / k - q);
+                          for (std::uint32_t k = k0; k < k1; ++k) sum += p[r.nbr[k]];
+                          q += w * (sum / static_cast<double>(k1 - k0) - q);
                         }
                         next[i] = q;
                       }
@@ -49,9 +88,11 @@ void laplacian_smooth(Manifold& m, double w, int iter) {
     throw InvalidArgument("laplacian_smooth: w must be finite, got " + std::to_string(w));
   check_iter(iter, "laplacian_smooth");
   if (iter == 0 || m.no_vertices() == 0) return;
-  std::vector<Vec3> next(m.no_allocated_vertices());
+  const Rings r = one_rings(m);
+  std::vector<Vec3> next;
+  detail::resize_huge(next, m.no_allocated_vertices());
   for (int i = 0; i < iter; ++i) {
-    sweep(m, w, next);
+    sweep(r, m.position_array(), w, next);
     m.swap_positions(next);
   }
 }
@@ -59,9 +100,11 @@ void laplacian_smooth(Manifold& m, double w, int iter) {
 void taubin_smooth(Manifold& m, int iter) {
   check_iter(iter, "taubin_smooth");
   if (iter == 0 || m.no_vertices() == 0) return;
-  std::vector<Vec3> next(m.no_allocated_vertices());
+  const Rings r = one_rings(m);
+  std::vector<Vec3> next;
+  detail::resize_huge(next, m.no_allocated_vertices());
   for (int i = 0; i < 2 * iter; ++i) {
-    sweep(m, (i % 2 == 0) ? 0.5 : -0.52, next);
+    sweep(r, m.position_array(), (i % 2 == 0) ? 0.5 : -0.52, next);
     m.swap_positions(next);
   }
 }

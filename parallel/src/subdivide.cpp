@@ -25,12 +25,15 @@
 #include <tbb/parallel_for.h>
 
 #include "hmesh/errors.h"
+#include "huge_pages.h"
 
 namespace hmesh {
 namespace {
 
 constexpr std::uint32_t kNone = Manifold::kNone;
 enum class Scheme { Loop, CC };
+
+using detail::resize_huge;
 
 inline std::uint32_t first_half(std::uint32_t h) { return (h & 1u) ? 2 * h + 1 : 2 * h; }
 inline std::uint32_t second_half(std::uint32_t h) { return (h & 1u) ? 2 * h - 1 : 2 * h + 2; }
@@ -136,7 +139,7 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
   std::vector<std::uint32_t> off;
   std::uint64_t corners = 3ull * nf;
   if (s == Scheme::CC) {
-    off.resize(std::size_t(nf) + 1);
+    resize_huge(off, std::size_t(nf) + 1);
     par(nf, [&](std::uint32_t f) {
       off[f] = static_cast<std::uint32_t>(m.no_edges(FaceID{f}));
     });
@@ -159,13 +162,13 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
   const std::uint32_t fp0 = nv + ne;  // first face point (CC)
 
   MeshArrays a;
-  a.he_next.resize(nh_new);
-  a.he_prev.resize(nh_new);
-  a.he_vert.resize(nh_new);
-  a.he_face.resize(nh_new);
-  a.v_out.resize(nv_new);
-  a.f_last.resize(nf_new);
-  a.pos.resize(nv_new);
+  resize_huge(a.he_next, nh_new);
+  resize_huge(a.he_prev, nh_new);
+  resize_huge(a.he_vert, nh_new);
+  resize_huge(a.he_face, nh_new);
+  resize_huge(a.v_out, nv_new);
+  resize_huge(a.f_last, nf_new);
+  resize_huge(a.pos, nv_new);
   std::uint32_t* nx = a.he_next.data();
   std::uint32_t* pv = a.he_prev.data();
   std::uint32_t* vt = a.he_vert.data();
@@ -329,7 +332,8 @@ void loop_split(Manifold& m) {
 
 void loop_smooth(Manifold& m) {
   if (m.no_vertices() == 0) return;
-  std::vector<Vec3> next(m.no_allocated_vertices());
+  std::vector<Vec3> next;
+  resize_huge(next, m.no_allocated_vertices());
   smooth_sweep(m, Scheme::Loop, next);
   m.swap_positions(next);
 }
@@ -349,7 +353,8 @@ void cc_smooth(Manifold& m, int iter) {
   if (iter < 0)
     throw InvalidArgument("cc_smooth: iter must be >= 0, got " + std::to_string(iter));
   if (iter == 0 || m.no_vertices() == 0) return;
-  std::vector<Vec3> next(m.no_allocated_vertices());
+  std::vector<Vec3> next;
+  resize_huge(next, m.no_allocated_vertices());
   for (int i = 0; i < iter; ++i) {
     smooth_sweep(m, Scheme::CC, next);
     m.swap_positions(next);
@@ -359,7 +364,8 @@ void cc_smooth(Manifold& m, int iter) {
 void cc_subdivide(Manifold& m) {
   compact(m);
   m = refine(m, Scheme::CC, false);
-  std::vector<Vec3> next(m.no_allocated_vertices());
+  std::vector<Vec3> next;
+  resize_huge(next, m.no_allocated_vertices());
   smooth_sweep(m, Scheme::CC, next);
   m.swap_positions(next);
 }

@@ -11,7 +11,8 @@ namespace hmesh {
 /// there) and meshes with fewer than 8 vertices work (GEL divides by zero).
 /// @param w  step, finite, usually in [0, 1]   @param iter  sweeps, >= 0
 /// @throws hmesh::InvalidArgument on a non-finite w or negative iter
-/// Cost O(iter * #halfedges); extra memory one position array.
+/// Cost O(iter * #halfedges); extra memory one position array and the one-rings
+/// as index arrays (4 bytes per vertex and per halfedge), built once per call.
 void laplacian_smooth(Manifold& m, double w = 0.5, int iter = 1);
 
 /// Taubin smoothing (pygel3d taubin_smooth): 2 * iter uniform Laplacian sweeps
