@@ -146,3 +146,29 @@ TEST(GelParity, TaubinSmooth10) {
   }
   EXPECT_GT(checked, 5);
 }
+
+// Big meshes are swept in a Morton working order (kReorderFrom = 2^18
+// vertices); the result must be exactly that of the plain sweep in id order.
+TEST(Smooth, BigMeshMatchesPlainSweepsExactly) {
+  const Manifold ref = shapes::torus(640, 420);  // 268 800 vertices
+  ASSERT_GE(ref.no_vertices(), 1u << 18);
+  Manifold plain = ref;
+  std::vector<Vec3> next(plain.no_allocated_vertices());
+  for (int i = 0; i < 4; ++i) {
+    const double w = (i % 2 == 0) ? 0.5 : -0.52;
+    for (VertexID v : plain.vertices()) {
+      Vec3 sum = Vec3::Zero();
+      int k = 0;
+      plain.for_each_outgoing(v, [&](HalfEdgeID h) { sum += plain.pos(plain.vert(h)); ++k; });
+      Vec3 q = plain.pos(v);
+      if (k > 0) q += w * (sum / static_cast<double>(k) - q);
+      next[v.index()] = q;
+    }
+    plain.swap_positions(next);
+  }
+  Manifold a = ref, b = ref;
+  with_threads(1, [&] { taubin_smooth(a, 2); });
+  with_threads(2, [&] { taubin_smooth(b, 2); });
+  EXPECT_TRUE(test::same_arrays(a, b));
+  EXPECT_TRUE(test::same_bytes(a.position_array(), plain.position_array()));
+}

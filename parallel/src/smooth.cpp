@@ -3,11 +3,15 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <utility>
 #include <string>
 #include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include "hmesh/errors.h"
 #include "huge_pages.h"
@@ -15,50 +19,138 @@
 namespace hmesh {
 namespace {
 
-// The one-rings as compressed rows (neighbour ids in ccw order from out(v)),
-// built once per call: later sweeps then read two sequential arrays instead of
-// chasing prev/vert pointers, at the cost of about one sweep. Dead and isolated
-// vertices get empty rows.
+// Spread the low 21 bits of x to every third bit (Morton order).
+std::uint64_t spread3(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffull;
+  x = (x | x << 16) & 0x1f0000ff0000ffull;
+  x = (x | x << 8) & 0x100f00f00f00f00full;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+  x = (x | x << 2) & 0x1249249249249249ull;
+  return x;
+}
+
+/// The one-rings as compressed rows over a working order of the vertices:
+/// row j is vertex perm[j] and holds its neighbours' working indices in ccw
+/// order from out(v). Big meshes are worked on in Morton order of their
+/// positions (ties by id), so the random reads of a sweep hit nearby memory;
+/// since every row keeps the ring order, the sums, and so the results, are
+/// the same as in id order. Dead and isolated vertices get empty rows.
 struct Rings {
+  std::vector<std::uint32_t> perm;  // working index -> vertex id
   std::vector<std::uint32_t> start, nbr;
 };
 
+constexpr std::uint32_t kReorderFrom = 1u << 18;  // vertices
+
 Rings one_rings(const Manifold& m) {
   const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const std::vector<Vec3>& p = m.position_array();
   Rings r;
+  detail::resize_huge(r.perm, n);
+  std::vector<std::uint32_t> inv;  // vertex id -> working index
+  if (n >= kReorderFrom) {
+    using Box = std::pair<Vec3, Vec3>;
+    const Box empty{Vec3::Constant(std::numeric_limits<double>::max()),
+                    Vec3::Constant(-std::numeric_limits<double>::max())};
+    // Min and max are exact, so the box does not depend on the split.
+    const Box box = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, n, 8192), empty,
+        [&](const tbb::blocked_range<std::uint32_t>& b, Box acc) {
+          for (std::uint32_t i = b.begin(); i != b.end(); ++i)
+            if (m.vertex_in_use(VertexID{i}) && p[i].allFinite()) {
+              acc.first = acc.first.cwiseMin(p[i]);
+              acc.second = acc.second.cwiseMax(p[i]);
+            }
+          return acc;
+        },
+        [](const Box& x, const Box& y) {
+          return Box{x.first.cwiseMin(y.first), x.second.cwiseMax(y.second)};
+        });
+    const Vec3 lo = box.first, hi = box.second;
+    const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+    // Key: 30-bit Morton code (10 bits per axis) above the 32-bit id, so keys
+    // are unique and the sorted order does not depend on the thread count.
+    std::vector<std::uint64_t> key;
+    detail::resize_huge(key, n);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& b) {
+                        for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
+                          std::uint64_t code = 0;
+                          if (m.vertex_in_use(VertexID{i}) && p[i].allFinite()) {
+                            const Vec3 t = ((p[i] - lo).cwiseQuotient(ext) * 1023.0)
+                                               .cwiseMax(0.0).cwiseMin(1023.0);
+                            code = spread3(static_cast<std::uint64_t>(t.x())) |
+                                   spread3(static_cast<std::uint64_t>(t.y())) << 1 |
+                                   spread3(static_cast<std::uint64_t>(t.z())) << 2;
+                          }
+                          key[i] = code << 32 | i;
+                        }
+                      });
+    tbb::parallel_sort(key.begin(), key.end());
+    detail::resize_huge(inv, n);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& b) {
+                        for (std::uint32_t j = b.begin(); j != b.end(); ++j) {
+                          const auto v = static_cast<std::uint32_t>(key[j]);
+                          r.perm[j] = v;
+                          inv[v] = j;
+                        }
+                      });
+  } else {
+    for (std::uint32_t i = 0; i < n; ++i) r.perm[i] = i;
+  }
+  const auto work = [&](std::uint32_t v) { return inv.empty() ? v : inv[v]; };
+
+  // One circulation per vertex: the first kSlots neighbours go to a scratch
+  // row, counted; after the scan they are copied into place, and only the rare
+  // vertices of higher valence are circulated again.
+  constexpr std::uint32_t kSlots = 8;
+  std::vector<std::uint32_t> tmp;
+  detail::resize_huge(tmp, std::size_t(n) * kSlots);
   detail::resize_huge(r.start, std::size_t(n) + 1);
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& b) {
-                      for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
+                      for (std::uint32_t j = b.begin(); j != b.end(); ++j) {
+                        const VertexID v{r.perm[j]};
                         std::uint32_t k = 0;
-                        if (m.vertex_in_use(VertexID{i}))
-                          m.for_each_outgoing(VertexID{i}, [&](HalfEdgeID) { ++k; });
-                        r.start[i] = k;
+                        std::uint32_t* row = tmp.data() + std::size_t(j) * kSlots;
+                        if (m.vertex_in_use(v))
+                          m.for_each_outgoing(v, [&](HalfEdgeID h) {
+                            if (k < kSlots) row[k] = work(m.vert(h).index());
+                            ++k;
+                          });
+                        r.start[j] = k;
                       }
                     });
   std::uint64_t acc = 0;  // <= #halfedges < 2^32
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t k = r.start[i];
-    r.start[i] = static_cast<std::uint32_t>(acc);
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const std::uint32_t k = r.start[j];
+    r.start[j] = static_cast<std::uint32_t>(acc);
     acc += k;
   }
   r.start[n] = static_cast<std::uint32_t>(acc);
   detail::resize_huge(r.nbr, acc);
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& b) {
-                      for (std::uint32_t i = b.begin(); i != b.end(); ++i) {
-                        std::uint32_t k = r.start[i];
-                        if (k == r.start[i + 1]) continue;
-                        m.for_each_outgoing(VertexID{i},
-                                            [&](HalfEdgeID h) { r.nbr[k++] = m.vert(h).index(); });
+                      for (std::uint32_t j = b.begin(); j != b.end(); ++j) {
+                        std::uint32_t k = r.start[j];
+                        const std::uint32_t d = r.start[j + 1] - k;
+                        if (d <= kSlots) {
+                          const std::uint32_t* row = tmp.data() + std::size_t(j) * kSlots;
+                          for (std::uint32_t i = 0; i < d; ++i) r.nbr[k + i] = row[i];
+                          continue;
+                        }
+                        m.for_each_outgoing(VertexID{r.perm[j]}, [&](HalfEdgeID h) {
+                          r.nbr[k++] = work(m.vert(h).index());
+                        });
                       }
                     });
   return r;
 }
 
-// One sweep: next[v] = p[v] + w * (mean of one-ring - p[v]). Vertices without
-// neighbours (isolated, dead) are copied unchanged. The neighbour sum runs in
-// the same order for any thread count.
+// One sweep in working order: next[j] = p[j] + w * (mean of one-ring - p[j]).
+// Rows without neighbours (isolated, dead) are copied unchanged.
 void sweep(const Rings& r, const std::vector<Vec3>& p, double w, std::vector<Vec3>& next) {
   const auto n = static_cast<std::uint32_t>(p.size());
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
@@ -76,6 +168,31 @@ void sweep(const Rings& r, const std::vector<Vec3>& p, double w, std::vector<Vec
                     });
 }
 
+/// Run the sweeps with steps w(0), w(1), ... w(count - 1) in working order and
+/// write the result back into m.
+template <class Step>
+void smooth(Manifold& m, int count, Step&& step) {
+  const Rings r = one_rings(m);
+  const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const std::vector<Vec3>& p0 = m.position_array();
+  std::vector<Vec3> cur, next;
+  detail::resize_huge(cur, n);
+  detail::resize_huge(next, n);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& b) {
+                      for (std::uint32_t j = b.begin(); j != b.end(); ++j) cur[j] = p0[r.perm[j]];
+                    });
+  for (int i = 0; i < count; ++i) {
+    sweep(r, cur, step(i), next);
+    cur.swap(next);
+  }
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& b) {
+                      for (std::uint32_t j = b.begin(); j != b.end(); ++j) next[r.perm[j]] = cur[j];
+                    });
+  m.swap_positions(next);
+}
+
 void check_iter(int iter, const char* fn) {
   if (iter < 0)
     throw InvalidArgument(std::string(fn) + ": iter must be >= 0, got " + std::to_string(iter));
@@ -88,25 +205,13 @@ void laplacian_smooth(Manifold& m, double w, int iter) {
     throw InvalidArgument("laplacian_smooth: w must be finite, got " + std::to_string(w));
   check_iter(iter, "laplacian_smooth");
   if (iter == 0 || m.no_vertices() == 0) return;
-  const Rings r = one_rings(m);
-  std::vector<Vec3> next;
-  detail::resize_huge(next, m.no_allocated_vertices());
-  for (int i = 0; i < iter; ++i) {
-    sweep(r, m.position_array(), w, next);
-    m.swap_positions(next);
-  }
+  smooth(m, iter, [w](int) { return w; });
 }
 
 void taubin_smooth(Manifold& m, int iter) {
   check_iter(iter, "taubin_smooth");
   if (iter == 0 || m.no_vertices() == 0) return;
-  const Rings r = one_rings(m);
-  std::vector<Vec3> next;
-  detail::resize_huge(next, m.no_allocated_vertices());
-  for (int i = 0; i < 2 * iter; ++i) {
-    sweep(r, m.position_array(), (i % 2 == 0) ? 0.5 : -0.52, next);
-    m.swap_positions(next);
-  }
+  smooth(m, 2 * iter, [](int i) { return (i % 2 == 0) ? 0.5 : -0.52; });
 }
 
 }  // namespace hmesh
