@@ -114,8 +114,9 @@ TEST_P(OnEveryMesh, CatmullClarkCountsAndValidity) {
   cc_split(s);
   ASSERT_TRUE(valid(s));
   EXPECT_TRUE(test::same_bytes(s.next_array(), m.next_array()));
-  cc_smooth(s);
-  EXPECT_TRUE(test::same_bytes(s.position_array(), m.position_array()));
+  cc_smooth(s);  // cc_subdivide computes the same step in one pass
+  ASSERT_EQ(s.no_allocated_vertices(), m.no_allocated_vertices());
+  for (VertexID x : m.vertices()) EXPECT_LT((s.pos(x) - m.pos(x)).norm(), 1e-12);
   cc_smooth(s, 2);
   EXPECT_TRUE(all_finite(s));
   EXPECT_TRUE(valid(s));

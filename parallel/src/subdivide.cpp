@@ -128,7 +128,9 @@ void carry_attributes(const Manifold& m, Manifold& r, Scheme s) {
 }
 
 /// Build the split mesh of m (compact) under scheme s. With smooth, positions
-/// follow the subdivision rules; otherwise old vertices stay, edge points are
+/// follow the subdivision rules (for CC: GEL's cc_smooth mask applied to the
+/// split mesh, written out in terms of the old mesh; face points stay at the
+/// centroids, since the mask maps a face point to its face's centroid); otherwise old vertices stay, edge points are
 /// midpoints and face points centroids.
 Manifold refine(const Manifold& m, Scheme s, bool smooth) {
   const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
@@ -243,9 +245,21 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
     const Vec3& pb = p[m.vert(h1).index()];
     if (!smooth || boundary) {
       P[nv + e] = 0.5 * (pa + pb);
-    } else {  // Loop (Catmull-Clark smooths the split mesh, see cc_subdivide)
+    } else if (s == Scheme::Loop) {
       P[nv + e] = 0.375 * (pa + pb) +
                   0.125 * (p[m.vert(m.next(h0)).index()] + p[m.vert(m.next(h1)).index()]);
+    } else {
+      // GEL's mask at the edge point of the split mesh (valence 4): 1/4 of
+      // itself, 1/8 of each of its four neighbours (the ends and the two face
+      // points), 1/16 of the four diagonal edge points.
+      const Vec3 mt1 = 0.5 * (pa + p[m.vert(m.next(h0)).index()]);
+      const Vec3 ms1 = 0.5 * (pb + p[m.source(m.prev(h0)).index()]);
+      const Vec3 ms2 = 0.5 * (pb + p[m.vert(m.next(h1)).index()]);
+      const Vec3 mt2 = 0.5 * (pa + p[m.source(m.prev(h1)).index()]);
+      const Vec3& c1 = P[fp0 + m.face(h0).index()];
+      const Vec3& c2 = P[fp0 + m.face(h1).index()];
+      P[nv + e] = 0.125 * (pa + pb) + 0.125 * (pa + pb + c1 + c2) +
+                  0.0625 * (mt1 + ms1 + ms2 + mt2);
     }
   });
 
@@ -261,12 +275,23 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
       std::uint32_t na, nb;
       boundary_neighbours(m, v, na, nb);
       P[i] = 0.75 * q + 0.125 * (p[na] + p[nb]);
-    } else {  // Loop
+    } else if (s == Scheme::Loop) {
       Vec3 sum = Vec3::Zero();
       int n = 0;
       m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
       const double b = loop_beta(n);
       P[i] = (1.0 - n * b) * q + b * sum;
+    } else {
+      // (Q + 2R + (n - 3) P) / n with R the mean of the edge midpoints.
+      Vec3 usum = Vec3::Zero(), csum = Vec3::Zero();
+      int n = 0;
+      m.for_each_outgoing(v, [&](HalfEdgeID h) {
+        usum += p[m.vert(h).index()];
+        csum += P[fp0 + m.face(h).index()];
+        ++n;
+      });
+      const double dn = n;
+      P[i] = (1.0 - 3.0 / dn) * q + (dn * q + usum + csum) / (dn * dn);
     }
   });
 
@@ -363,11 +388,7 @@ void cc_smooth(Manifold& m, int iter) {
 
 void cc_subdivide(Manifold& m) {
   compact(m);
-  m = refine(m, Scheme::CC, false);
-  std::vector<Vec3> next;
-  resize_huge(next, m.no_allocated_vertices());
-  smooth_sweep(m, Scheme::CC, next);
-  m.swap_positions(next);
+  m = refine(m, Scheme::CC, true);
 }
 
 }  // namespace hmesh

@@ -59,13 +59,14 @@ void cc_split(Manifold& m);
 /// @throws hmesh::InvalidArgument on a negative iter
 void cc_smooth(Manifold& m, int iter = 1);
 
-/// One step of Catmull-Clark subdivision (pygel3d cc_subdivide = cc_split +
-/// cc_smooth, as in GEL, whose results it reproduces on closed meshes). On
-/// regular quad regions this is exactly Catmull-Clark (bicubic B-splines); at
-/// extraordinary vertices old vertices follow (Q + 2R + (n - 3) P) / n, while
-/// edge and face points use GEL's vertex mask on the split mesh rather than the
-/// textbook (a + b + f1 + f2) / 4 and centroid rules, so the limit surface near
-/// extraordinary vertices and on triangle meshes is GEL's, not textbook CC.
+/// One step of Catmull-Clark subdivision (pygel3d cc_subdivide): the result of
+/// cc_split + cc_smooth, as in GEL (whose areas it reproduces on closed
+/// meshes), computed in one pass from the old mesh. On regular quad regions
+/// this is exactly Catmull-Clark (bicubic B-splines) and old vertices always
+/// follow (Q + 2R + (n - 3) P) / n; face points stay at the centroids and edge
+/// points take GEL's mask (1/4 itself, 1/8 ends and face points, 1/16 the four
+/// neighbouring edge midpoints) rather than the textbook (a + b + f1 + f2) / 4,
+/// which differs next to non-quads, so the limit on triangle meshes is GEL's.
 void cc_subdivide(Manifold& m);
 
 }  // namespace hmesh
