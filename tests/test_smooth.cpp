@@ -12,6 +12,7 @@
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
 #include "hmesh/smooth.h"
+#include "hmesh/subdivide.h"
 #include "hmesh/threads.h"
 #include "support/shapes.h"
 #include "support/test_util.h"
@@ -147,11 +148,10 @@ TEST(GelParity, TaubinSmooth10) {
   EXPECT_GT(checked, 5);
 }
 
-// Big meshes are swept in a Morton working order (kReorderFrom = 2^18
-// vertices); the result must be exactly that of the plain sweep in id order.
-TEST(Smooth, BigMeshMatchesPlainSweepsExactly) {
-  const Manifold ref = shapes::torus(640, 420);  // 268 800 vertices
-  ASSERT_GE(ref.no_vertices(), 1u << 18);
+// Big meshes whose neighbours lie far apart in id order (here: after Loop
+// subdivision) are swept in a Morton working order; the result must be exactly
+// that of the plain sweep in id order, on those and on well-ordered ones.
+static void expect_plain_result(const Manifold& ref) {
   Manifold plain = ref;
   std::vector<Vec3> next(plain.no_allocated_vertices());
   for (int i = 0; i < 4; ++i) {
@@ -171,4 +171,15 @@ TEST(Smooth, BigMeshMatchesPlainSweepsExactly) {
   with_threads(2, [&] { taubin_smooth(b, 2); });
   EXPECT_TRUE(test::same_arrays(a, b));
   EXPECT_TRUE(test::same_bytes(a.position_array(), plain.position_array()));
+}
+
+TEST(Smooth, BigMeshesMatchPlainSweepsExactly) {
+  Manifold scattered = shapes::icosphere(6);  // 40 962 vertices
+  loop_subdivide(scattered);
+  loop_subdivide(scattered);  // 655 362 vertices, Loop's id order
+  ASSERT_GE(scattered.no_vertices(), 1u << 18);
+  expect_plain_result(scattered);
+  const Manifold ordered = shapes::torus(640, 420);  // 268 800 vertices
+  ASSERT_GE(ordered.no_vertices(), 1u << 18);
+  expect_plain_result(ordered);
 }

@@ -2,6 +2,7 @@
 #include "hmesh/smooth.h"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <utility>
@@ -43,13 +44,33 @@ struct Rings {
 
 constexpr std::uint32_t kReorderFrom = 1u << 18;  // vertices
 
+/// True if neighbours are far apart in id order (mean id distance over the
+/// rings of a fixed sample of vertices above 8192, about 200 KB of positions):
+/// then a sweep in id order misses the caches and the Morton order pays off
+/// (e.g. after Loop subdivision, whose edge points follow the old vertices).
+/// The result never depends on this choice, only the speed.
+bool scattered(const Manifold& m) {
+  const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const std::uint32_t step = std::max<std::uint32_t>(1, n / 4096);
+  double dist = 0, count = 0;
+  for (std::uint32_t i = 0; i < n; i += step) {
+    if (!m.vertex_in_use(VertexID{i})) continue;
+    m.for_each_outgoing(VertexID{i}, [&](HalfEdgeID h) {
+      const std::uint32_t u = m.vert(h).index();
+      dist += u > i ? u - i : i - u;
+      count += 1;
+    });
+  }
+  return count > 0 && dist > 8192.0 * count;
+}
+
 Rings one_rings(const Manifold& m) {
   const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const std::vector<Vec3>& p = m.position_array();
   Rings r;
   detail::resize_huge(r.perm, n);
   std::vector<std::uint32_t> inv;  // vertex id -> working index
-  if (n >= kReorderFrom) {
+  if (n >= kReorderFrom && scattered(m)) {
     using Box = std::pair<Vec3, Vec3>;
     const Box empty{Vec3::Constant(std::numeric_limits<double>::max()),
                     Vec3::Constant(-std::numeric_limits<double>::max())};
@@ -186,11 +207,13 @@ void smooth(Manifold& m, int count, Step&& step) {
     sweep(r, cur, step(i), next);
     cur.swap(next);
   }
+  // The old positions are no longer needed: write the result straight back.
+  PositionsView out = m.positions();
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& b) {
-                      for (std::uint32_t j = b.begin(); j != b.end(); ++j) next[r.perm[j]] = cur[j];
+                      for (std::uint32_t j = b.begin(); j != b.end(); ++j)
+                        out.row(r.perm[j]) = cur[j].transpose();
                     });
-  m.swap_positions(next);
 }
 
 void check_iter(int iter, const char* fn) {
