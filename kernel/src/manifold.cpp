@@ -128,6 +128,11 @@ Manifold Manifold::from_arrays(MeshArrays&& a) {
   m.v_out_ = std::move(a.v_out);
   m.pos_ = std::move(a.pos);
   m.f_last_ = std::move(a.f_last);
+  // Alive flags: huge-page hint before the first touch (page faults dominate
+  // on virtual machines).
+  detail::io::reserve_huge(m.e_alive_, nh / 2);
+  detail::io::reserve_huge(m.v_alive_, m.pos_.size());
+  detail::io::reserve_huge(m.f_alive_, m.f_last_.size());
   m.e_alive_.assign(nh / 2, 1);
   m.v_alive_.assign(m.pos_.size(), 1);
   m.f_alive_.assign(m.f_last_.size(), 1);
