@@ -16,6 +16,7 @@
 #include "support/test_util.h"
 
 using namespace hmesh;
+using test::rel_err;
 namespace fs = std::filesystem;
 
 namespace {
@@ -26,7 +27,6 @@ fs::path reference_dir() {
   return fs::is_directory(r) ? r : fs::path{};
 }
 
-double rel_err(double a, double b) { return std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-300}); }
 }  // namespace
 
 TEST(GelParity, LoadMatchesGelOnEveryReferenceMesh) {

@@ -18,17 +18,11 @@
 #include "support/test_util.h"
 
 using namespace hmesh;
+using test::all_finite;
+using test::rel_err;
 namespace fs = std::filesystem;
 
 namespace {
-bool all_finite(const Manifold& m) {
-  for (const Vec3& p : m.position_array())
-    if (!p.allFinite()) return false;
-  return true;
-}
-double rel_err(double a, double b) {
-  return std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-300});
-}
 }  // namespace
 
 TEST(Smooth, RejectsBadArguments) {

@@ -18,18 +18,12 @@
 #include "support/test_util.h"
 
 using namespace hmesh;
+using test::all_finite;
+using test::rel_err;
 using shapes::ShapeCase;
 namespace fs = std::filesystem;
 
 namespace {
-bool all_finite(const Manifold& m) {
-  for (const Vec3& p : m.position_array())
-    if (!p.allFinite()) return false;
-  return true;
-}
-double rel_err(double a, double b) {
-  return std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-300});
-}
 std::size_t corners(const Manifold& m) {
   std::size_t c = 0;
   for (FaceID f : m.faces()) c += static_cast<std::size_t>(m.no_edges(f));

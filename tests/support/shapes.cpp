@@ -97,11 +97,19 @@ Manifold torus(int nu, int nv, double R, double r) {
   return polys(v, f);
 }
 
-Manifold grid(int nx, int ny) {
+namespace {
+/// (nx+1) x (ny+1) points of the integer lattice in the z = 0 plane, row by row.
+std::vector<double> lattice(int nx, int ny) {
   std::vector<double> v;
-  std::vector<std::vector<int>> f;
   for (int j = 0; j <= ny; ++j)
     for (int i = 0; i <= nx; ++i) v.insert(v.end(), {double(i), double(j), 0.0});
+  return v;
+}
+}  // namespace
+
+Manifold grid(int nx, int ny) {
+  std::vector<double> v = lattice(nx, ny);
+  std::vector<std::vector<int>> f;
   auto id = [&](int i, int j) { return j * (nx + 1) + i; };
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) f.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)});
@@ -109,10 +117,8 @@ Manifold grid(int nx, int ny) {
 }
 
 Manifold triangle_grid(int nx, int ny) {
-  std::vector<double> v;
+  std::vector<double> v = lattice(nx, ny);
   std::vector<std::vector<int>> f;
-  for (int j = 0; j <= ny; ++j)
-    for (int i = 0; i <= nx; ++i) v.insert(v.end(), {double(i), double(j), 0.0});
   auto id = [&](int i, int j) { return j * (nx + 1) + i; };
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {

@@ -1,6 +1,8 @@
 #include "support/test_util.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <system_error>
 #include <unistd.h>
@@ -43,6 +45,16 @@ std::filesystem::path temp_dir() {
   auto p = root.root / std::to_string(counter++);
   std::filesystem::create_directories(p);
   return p;
+}
+
+double rel_err(double a, double b) {
+  return std::abs(a - b) / std::max({std::abs(a), std::abs(b), 1e-300});
+}
+
+bool all_finite(const Manifold& m) {
+  for (const Vec3& p : m.position_array())
+    if (!p.allFinite()) return false;
+  return true;
 }
 
 bool same_arrays(const Manifold& a, const Manifold& b) {

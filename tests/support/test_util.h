@@ -20,6 +20,11 @@ template <class T>
 bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
+/// |a - b| relative to the larger magnitude.
+double rel_err(double a, double b);
+/// Every live or dead position of m is finite.
+bool all_finite(const Manifold& m);
+
 /// Every raw array of a and b identical byte for byte.
 bool same_arrays(const Manifold& a, const Manifold& b);
 
