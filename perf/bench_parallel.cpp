@@ -1,11 +1,13 @@
-// Benchmarks of the parallel component: Loop and Catmull-Clark subdivision,
-// Laplacian and Taubin smoothing (10 iterations each).
+// Benchmarks of the parallel component: subdivision (Loop, Catmull-Clark,
+// root-3, root-CC, butterfly) and smoothing (Laplacian and Taubin 10
+// iterations, anisotropic 1, volume-preserving CC 1, quad regularisation 1).
 //
 // Arguments are (threads, mesh): threads 1 and 2 (hmesh::set_num_threads);
 // mesh 0 = the generated 2.8 M-triangle torus, 1 = the largest real mesh of
 // HMESH_DATA_DIR, 2 = the target mesh: the shared armadillo
 // Loop-subdivided three times by hmesh (1.38 M vertices, 2.77 M triangles),
-// built once and cached. The copy of the input is not timed (manual wall time
+// built once and cached; 3 = the armadillo Loop-subdivided twice then
+// Catmull-Clark-subdivided once (2.77 M quads), for the quad-only operations. The copy of the input is not timed (manual wall time
 // around the operation alone, as BM_cleanup); items = input vertices.
 #include <chrono>
 #include <deque>
@@ -30,29 +32,36 @@ using hmesh::Manifold;
 namespace perf = hmesh::perf;
 
 constexpr int kArmadillo3 = 2;
+constexpr int kArmadilloQuads = 3;
 
 std::string armadillo_path() {
   return std::string(HMESH_DATA_DIR) + "/meshes/closed/gel-armadillo.obj";
 }
 
 bool available(int id) {
-  if (id != kArmadillo3) return perf::available(id);
+  if (id != kArmadillo3 && id != kArmadilloQuads) return perf::available(id);
   std::error_code ec;
   return std::filesystem::is_regular_file(armadillo_path(), ec);
 }
 
 const Manifold& mesh(int id) {
-  if (id != kArmadillo3) return perf::mesh(id);
-  static std::unique_ptr<Manifold> m;
-  if (!m) {
+  if (id != kArmadillo3 && id != kArmadilloQuads) return perf::mesh(id);
+  static std::unique_ptr<Manifold> m[2];
+  const int k = id == kArmadillo3 ? 0 : 1;
+  if (!m[k]) {
     Manifold a = hmesh::load(armadillo_path());
-    for (int i = 0; i < 3; ++i) hmesh::loop_subdivide(a);
-    m = std::make_unique<Manifold>(std::move(a));
+    for (int i = 0; i < (k == 0 ? 3 : 2); ++i) hmesh::loop_subdivide(a);
+    if (k == 1) hmesh::cc_subdivide(a);
+    m[k] = std::make_unique<Manifold>(std::move(a));
   }
-  return *m;
+  return *m[k];
 }
 
-std::string name(int id) { return id == kArmadillo3 ? "armadillo-loop3-1.38M" : perf::name(id); }
+std::string name(int id) {
+  if (id == kArmadillo3) return "armadillo-loop3-1.38M";
+  if (id == kArmadilloQuads) return "armadillo-loop2-cc1-2.77Mquads";
+  return perf::name(id);
+}
 
 /// Thread count from range(0), mesh from range(1); skip with a message where
 /// the mesh is missing or its setup throws.
@@ -109,6 +118,20 @@ void BM_laplacian_smooth(benchmark::State& st) {
   run(st, [](Manifold& m) { hmesh::laplacian_smooth(m, 0.5, 10); });
 }
 void BM_taubin_smooth(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::taubin_smooth(m, 10); }); }
+void BM_root3_subdivide(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::root3_subdivide(m); }); }
+void BM_rootCC_subdivide(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::rootCC_subdivide(m); }); }
+void BM_butterfly_subdivide(benchmark::State& st) {
+  run(st, [](Manifold& m) { hmesh::butterfly_subdivide(m); });
+}
+void BM_anisotropic_smooth(benchmark::State& st) {
+  run(st, [](Manifold& m) { hmesh::anisotropic_smooth(m, 0.5, 1); });
+}
+void BM_volume_preserving_cc_smooth(benchmark::State& st) {
+  run(st, [](Manifold& m) { hmesh::volume_preserving_cc_smooth(m, 1); });
+}
+void BM_regularize_quads(benchmark::State& st) {
+  run(st, [](Manifold& m) { hmesh::regularize_quads(m, 0.5, 0.0, 1); });
+}
 
 }  // namespace
 
@@ -123,3 +146,21 @@ BENCHMARK(BM_loop_subdivide)->HMESH_PARALLEL_ARGS;
 BENCHMARK(BM_cc_subdivide)->HMESH_PARALLEL_ARGS;
 BENCHMARK(BM_laplacian_smooth)->HMESH_PARALLEL_ARGS;
 BENCHMARK(BM_taubin_smooth)->HMESH_PARALLEL_ARGS;
+BENCHMARK(BM_root3_subdivide)->HMESH_PARALLEL_ARGS;
+BENCHMARK(BM_butterfly_subdivide)->HMESH_PARALLEL_ARGS;
+BENCHMARK(BM_anisotropic_smooth)->HMESH_PARALLEL_ARGS;
+BENCHMARK(BM_rootCC_subdivide)
+    ->ArgsProduct({{1, 2}, {hmesh::perf::kReal, kArmadilloQuads}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime();
+BENCHMARK(BM_volume_preserving_cc_smooth)
+    ->ArgsProduct({{1, 2}, {hmesh::perf::kReal, kArmadilloQuads}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime();
+BENCHMARK(BM_regularize_quads)
+    ->ArgsProduct({{1, 2}, {hmesh::perf::kReal, kArmadilloQuads}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime();

@@ -32,6 +32,33 @@ void register_parallel_operations(OperationRegistry& registry) {
   registry.add({"cc_smooth", "The averaging half of a Catmull-Clark step (after cc_split)",
                 {{"iter", T::Int, "1", "number of sweeps (>= 0)"}},
                 [](Manifold& m, const OpArgs& a) { cc_smooth(m, a.get_int("iter")); }});
+  registry.add({"root3_subdivide",
+                "Kobbelt's root-3 subdivision: a point per face, old edges flipped (any polygons)",
+                {}, [](Manifold& m, const OpArgs&) { root3_subdivide(m); }});
+  registry.add({"rootCC_subdivide",
+                "A point per face, the triangles on each old edge merged into a quad", {},
+                [](Manifold& m, const OpArgs&) { rootCC_subdivide(m); }});
+  registry.add({"butterfly_subdivide",
+                "Interpolating modified-butterfly subdivision (triangle meshes)", {},
+                [](Manifold& m, const OpArgs&) { butterfly_subdivide(m); }});
+  registry.add({"volume_preserving_cc_smooth",
+                "Catmull-Clark smoothing with a negative second step that keeps the volume",
+                {{"iter", T::Int, "1", "number of iterations (>= 0)"}},
+                [](Manifold& m, const OpArgs& a) { volume_preserving_cc_smooth(m, a.get_int("iter")); }});
+  registry.add({"anisotropic_smooth",
+                "Bilateral face-normal filtering, then faces rotated onto the new normals",
+                {{"sharpness", T::Double, "0.5", "how strongly creases are kept (>= 0)"},
+                 {"iter", T::Int, "1", "number of iterations (>= 0)"}},
+                [](Manifold& m, const OpArgs& a) {
+                  anisotropic_smooth(m, a.get_double("sharpness"), a.get_int("iter"));
+                }});
+  registry.add({"regularize_quads", "Make quads more rectangular",
+                {{"w", T::Double, "0.5", "step weight"},
+                 {"shrink", T::Double, "0.0", "shrink factor for the diagonals"},
+                 {"iter", T::Int, "1", "number of iterations (>= 0)"}},
+                [](Manifold& m, const OpArgs& a) {
+                  regularize_quads(m, a.get_double("w"), a.get_double("shrink"), a.get_int("iter"));
+                }});
 }
 
 }  // namespace hmesh

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <utility>
 #include <string>
 #include <vector>
@@ -221,6 +222,25 @@ void check_iter(int iter, const char* fn) {
     throw InvalidArgument(std::string(fn) + ": iter must be >= 0, got " + std::to_string(iter));
 }
 
+template <class F>
+void par(std::size_t n, F&& f, std::size_t grain = 4096) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
+                    });
+}
+
+/// Rotate x by the smallest rotation taking unit vector n to unit vector t
+/// (Rodrigues with u = n x t, c = n . t): c x + u x x + u (u . x) / (1 + c).
+/// Identity when the two are (nearly) opposite, where that rotation is not
+/// unique.
+inline Vec3 rotate_between(const Vec3& n, const Vec3& t, const Vec3& x) {
+  const double c = n.dot(t);
+  if (c <= -1.0 + 1e-12) return x;
+  const Vec3 u = n.cross(t);
+  return c * x + u.cross(x) + u * (u.dot(x) / (1.0 + c));
+}
+
 }  // namespace
 
 void laplacian_smooth(Manifold& m, double w, int iter) {
@@ -235,6 +255,134 @@ void taubin_smooth(Manifold& m, int iter) {
   check_iter(iter, "taubin_smooth");
   if (iter == 0 || m.no_vertices() == 0) return;
   smooth(m, 2 * iter, [](int i) { return (i % 2 == 0) ? 0.5 : -0.52; });
+}
+
+void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
+  if (!std::isfinite(sharpness) || sharpness < 0)
+    throw InvalidArgument("anisotropic_smooth: sharpness must be finite and >= 0, got " +
+                          std::to_string(sharpness));
+  check_iter(iter, "anisotropic_smooth");
+  if (iter == 0 || m.no_faces() == 0) return;
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  // Per face: area-weighted normal (|an| = area; zero for degenerate faces),
+  // unit normal, centroid, filtered normal.
+  std::vector<Vec3> an, un, centre, filtered;
+  detail::resize_huge(an, nf);
+  detail::resize_huge(un, nf);
+  detail::resize_huge(centre, nf);
+  detail::resize_huge(filtered, nf);
+  std::vector<Vec3> next;
+  detail::resize_huge(next, nv);
+  const double k = sharpness / (std::numbers::pi / 8.0);
+  const double k2 = k * k;
+  for (int it = 0; it < iter; ++it) {
+    const std::vector<Vec3>& p = m.position_array();
+    par(nf, [&](std::uint32_t i) {
+      const FaceID f{i};
+      if (!m.face_in_use(f)) return;
+      Vec3 sum = Vec3::Zero(), c = Vec3::Zero();
+      int d = 0;
+      const HalfEdgeID h0 = m.last(f);
+      const Vec3& o = p[m.vert(h0).index()];
+      HalfEdgeID h = h0;
+      do {
+        const Vec3& a = p[m.vert(h).index()];
+        const Vec3& b = p[m.vert(m.next(h)).index()];
+        sum += (a - o).cross(b - o);
+        c += a;
+        ++d;
+        h = m.next(h);
+      } while (h != h0);
+      an[i] = 0.5 * sum;
+      const double len = sum.norm();
+      un[i] = len > 0 ? Vec3(sum / len) : Vec3::Zero();
+      centre[i] = c / d;
+    });
+    // Filtered normal: f itself and every face sharing a vertex with it, once
+    // each (a face across edge h is taken at h's source, not at its target),
+    // weighted by area * exp(-(k |n_f - n_g|)^2).
+    par(nf, [&](std::uint32_t i) {
+      const FaceID f{i};
+      if (!m.face_in_use(f)) return;
+      const Vec3 n0 = un[i];
+      Vec3 sum = an[i];
+      const HalfEdgeID h0 = m.last(f);
+      HalfEdgeID h = h0;
+      do {
+        const VertexID v = m.vert(h);
+        const FaceID skip = m.face(m.opp(h));
+        m.for_each_outgoing(v, [&](HalfEdgeID g) {
+          const FaceID fg = m.face(g);
+          if (!fg.valid() || fg == f || fg == skip) return;
+          const Vec3& ng = un[fg.index()];
+          const double w = k2 == 0 ? 1.0 : std::exp(-k2 * (n0 - ng).squaredNorm());
+          sum += w * an[fg.index()];
+        });
+        h = m.next(h);
+      } while (h != h0);
+      const double len = sum.norm();
+      filtered[i] = len > 0 ? Vec3(sum / len) : n0;
+    }, 1024);
+    // Each face rotated about its centroid onto its filtered normal; a vertex
+    // goes to the mean of its rotated corners.
+    par(nv, [&](std::uint32_t i) {
+      const VertexID v{i};
+      const Vec3& q = p[i];
+      next[i] = q;
+      if (!m.vertex_in_use(v) || !m.out(v).valid()) return;
+      Vec3 sum = Vec3::Zero();
+      int n = 0;
+      m.for_each_outgoing(v, [&](HalfEdgeID g) {
+        const FaceID fg = m.face(g);
+        if (!fg.valid()) return;
+        const std::uint32_t j = fg.index();
+        const Vec3& c = centre[j];
+        sum += un[j].isZero() ? q : Vec3(c + rotate_between(un[j], filtered[j], q - c));
+        ++n;
+      });
+      if (n > 0) next[i] = sum / n;
+    }, 2048);
+    m.swap_positions(next);
+  }
+}
+
+void regularize_quads(Manifold& m, double w, double shrink, int iter) {
+  if (!std::isfinite(w) || !std::isfinite(shrink))
+    throw InvalidArgument("regularize_quads: w and shrink must be finite");
+  check_iter(iter, "regularize_quads");
+  if (iter == 0 || m.no_vertices() == 0) return;
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  std::vector<Vec3> next;
+  detail::resize_huge(next, nv);
+  for (int it = 0; it < iter; ++it) {
+    const std::vector<Vec3>& p = m.position_array();
+    par(nv, [&](std::uint32_t i) {
+      const VertexID v{i};
+      const Vec3& q = p[i];
+      next[i] = q;
+      if (!m.vertex_in_use(v) || !m.out(v).valid()) return;
+      Vec3 sum = Vec3::Zero();
+      int n = 0;
+      m.for_each_outgoing(v, [&](HalfEdgeID g) {
+        if (!m.face(g).valid()) return;
+        // g leaves v inside a face; the quad is v, b, c, d in order.
+        const HalfEdgeID g2 = m.next(g), g3 = m.next(g2), g4 = m.next(g3);
+        if (m.next(g4) != g) return;
+        const Vec3& b = p[m.vert(g).index()];
+        const Vec3& c = p[m.vert(g2).index()];
+        const Vec3& d = p[m.vert(g3).index()];
+        const Vec3 centre = 0.25 * (q + b + c + d);
+        const Vec3 diag = q - c;
+        const double la = diag.norm(), lb = (d - b).norm();
+        const double l = (1.0 - shrink) * 0.25 * (la + lb);
+        sum += la > 0 ? Vec3(centre + (l / la) * diag) : centre;
+        ++n;
+      });
+      if (n > 0) next[i] = w * (sum / n) + (1.0 - w) * q;
+    }, 2048);
+    m.swap_positions(next);
+  }
 }
 
 }  // namespace hmesh

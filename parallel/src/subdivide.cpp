@@ -17,6 +17,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -86,10 +87,17 @@ inline double loop_beta(int n) {
   return (0.625 - c * c) / n;
 }
 
+/// Where a refinement puts its new vertices: edge points at V + e (if any),
+/// face points at face_base + f (kNone: none).
+struct NewPoints {
+  bool edge_points;
+  std::uint32_t face_base;
+};
+
 /// Interpolate (float types) or copy (integer types) vertex attribute `name` of
 /// type T from m into r; returns false if the attribute is not of type T.
 template <class T, bool kInterpolate>
-bool carry_attribute(const Manifold& m, Manifold& r, const std::string& name, Scheme s) {
+bool carry_attribute(const Manifold& m, Manifold& r, const std::string& name, NewPoints np) {
   detail::AttributeArrayBase* base = m.vertex_attributes().find(name);
   if (base->type() != typeid(T)) return false;
   const auto& src = static_cast<const detail::AttributeArray<T>&>(*base);
@@ -100,30 +108,31 @@ bool carry_attribute(const Manifold& m, Manifold& r, const std::string& name, Sc
   const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   par(nv, [&](std::uint32_t v) { d[v] = a[v]; });
   if constexpr (kInterpolate) {
-    par(ne, [&](std::uint32_t e) {
-      d[nv + e] = 0.5 * (a[m.vert(HalfEdgeID{2 * e}).index()] + a[m.vert(HalfEdgeID{2 * e + 1}).index()]);
-    });
-    if (s == Scheme::CC)
+    if (np.edge_points)
+      par(ne, [&](std::uint32_t e) {
+        d[nv + e] = 0.5 * (a[m.vert(HalfEdgeID{2 * e}).index()] + a[m.vert(HalfEdgeID{2 * e + 1}).index()]);
+      });
+    if (np.face_base != kNone)
       par(m.no_allocated_faces(), [&](std::uint32_t f) {
         T sum = a[m.vert(m.last(FaceID{f})).index()];
         int k = 1;
         for (HalfEdgeID h = m.next(m.last(FaceID{f})); h != m.last(FaceID{f}); h = m.next(h), ++k)
           sum = sum + a[m.vert(h).index()];
-        d[nv + ne + f] = (1.0 / k) * sum;
+        d[np.face_base + f] = (1.0 / k) * sum;
       });
   }
   return true;
 }
 
-void carry_attributes(const Manifold& m, Manifold& r, Scheme s) {
+void carry_attributes(const Manifold& m, Manifold& r, NewPoints np) {
   for (const std::string& name : m.vertex_attributes().names()) {
-    (void)(carry_attribute<double, true>(m, r, name, s) || carry_attribute<float, true>(m, r, name, s) ||
-        carry_attribute<Vec3, true>(m, r, name, s) ||
-        carry_attribute<int, false>(m, r, name, s) ||
-        carry_attribute<std::uint32_t, false>(m, r, name, s) ||
-        carry_attribute<std::int64_t, false>(m, r, name, s) ||
-        carry_attribute<std::uint64_t, false>(m, r, name, s) ||
-        carry_attribute<std::uint8_t, false>(m, r, name, s));
+    (void)(carry_attribute<double, true>(m, r, name, np) || carry_attribute<float, true>(m, r, name, np) ||
+        carry_attribute<Vec3, true>(m, r, name, np) ||
+        carry_attribute<int, false>(m, r, name, np) ||
+        carry_attribute<std::uint32_t, false>(m, r, name, np) ||
+        carry_attribute<std::int64_t, false>(m, r, name, np) ||
+        carry_attribute<std::uint64_t, false>(m, r, name, np) ||
+        carry_attribute<std::uint8_t, false>(m, r, name, np));
   }
 }
 
@@ -296,7 +305,8 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
   });
 
   Manifold r = Manifold::from_arrays(std::move(a));
-  if (!m.vertex_attributes().empty()) carry_attributes(m, r, s);
+  if (!m.vertex_attributes().empty())
+    carry_attributes(m, r, {true, s == Scheme::CC ? nv + ne : kNone});
   return r;
 }
 
@@ -347,6 +357,291 @@ void smooth_sweep(const Manifold& m, Scheme s, std::vector<Vec3>& next) {
   }, 2048);
 }
 
+
+// ---------------------------------------------------------------------------
+// Root-3 and root-CC: a point in every face, then the old edges are flipped
+// (root-3) or their two triangles merged into a quad (root-CC).
+//
+// Numbering (V, E, F, C as above; c(h) = o_f + i, the corner index of face
+// halfedge h, i its place in its face):
+//  vertices   old v -> v; face point of f -> V + f
+//  edges      root-3: old edge e keeps id e (flipped or not); root-CC: the old
+//             edges that stay (boundary, same face on both sides) get ids 0..K-1
+//             by a prefix sum; then one spoke per corner, K + c(h) (K = E for
+//             root-3), whose halfedges run src(h) -> face point (S_out) and back
+//             (S_in)
+//  faces      root-3: triangle c(h) per face halfedge h; root-CC: by a prefix
+//             sum over the edges, one quad per merged edge, else one triangle
+//             per face halfedge of the edge
+// A flipped halfedge h runs from the face point of face(opp h) to that of
+// face(h). Every halfedge is written only by the face that holds it.
+// ---------------------------------------------------------------------------
+
+enum class FacePointScheme { Root3, RootCC };
+
+/// GEL's root-3 vertex rule (Kobbelt): (1 - n b) p + b * sum(neighbours) with
+/// b = (4 - 2 cos(2 pi / n)) / (9 n).
+inline double root3_beta(int n) {
+  return (4.0 - 2.0 * std::cos(2.0 * std::numbers::pi / n)) / (9.0 * n);
+}
+
+Manifold face_point_refine(const Manifold& m, FacePointScheme scheme) {
+  const bool root3 = scheme == FacePointScheme::Root3;
+  const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const std::uint32_t nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  const std::uint32_t nh = 2 * ne;
+  const char* name = root3 ? "root3_subdivide" : "rootCC_subdivide";
+
+  // Corner offsets and the corner index of every face halfedge.
+  std::vector<std::uint32_t> off, corner;
+  resize_huge(off, std::size_t(nf) + 1);
+  resize_huge(corner, nh);
+  par(nf, [&](std::uint32_t f) { off[f] = static_cast<std::uint32_t>(m.no_edges(FaceID{f})); });
+  std::uint64_t acc = 0;
+  for (std::uint32_t f = 0; f < nf; ++f) {
+    const std::uint64_t d = off[f];
+    off[f] = static_cast<std::uint32_t>(acc);
+    acc += d;
+  }
+  const std::uint64_t C = acc;
+  if (2 * (std::uint64_t(ne) + C) >= kNone || std::uint64_t(nv) + nf >= kNone)
+    throw InvalidArgument(std::string(name) + ": the result exceeds 32-bit ids");
+  off[nf] = static_cast<std::uint32_t>(C);
+  par(nf, [&](std::uint32_t f) {
+    std::uint32_t c = off[f];
+    const HalfEdgeID h0 = m.last(FaceID{f});
+    HalfEdgeID h = h0;
+    do {
+      corner[h.index()] = c++;
+      h = m.next(h);
+    } while (h != h0);
+  });
+
+  // Which old edges change (flip / merge): a face on both sides, two different
+  // faces, and (root-3) no lower edge between the same two faces, since that
+  // edge's flip already joins their face points (GEL, flipping in id order,
+  // refuses the later ones for the same reason).
+  std::vector<std::uint8_t> change;
+  resize_huge(change, ne);
+  par(ne, [&](std::uint32_t e) {
+    const HalfEdgeID h0{2 * e}, h1{2 * e + 1};
+    const FaceID f = m.face(h0), g = m.face(h1);
+    bool c = f.valid() && g.valid() && f != g;
+    if (c && root3)
+      for (HalfEdgeID x = m.next(h0); x != h0 && c; x = m.next(x))
+        if ((x.index() >> 1) < e && m.face(m.opp(x)) == g) c = false;
+    change[e] = c;
+  });
+
+  // Root-CC: ids of the kept edges and the first face of every edge.
+  std::vector<std::uint32_t> kept, fo;
+  std::uint32_t K = ne, nf_new = static_cast<std::uint32_t>(C);
+  if (!root3) {
+    resize_huge(kept, std::size_t(ne) + 1);
+    resize_huge(fo, std::size_t(ne) + 1);
+    par(ne, [&](std::uint32_t e) {
+      kept[e] = change[e] ? 0 : 1;
+      fo[e] = change[e] ? 1
+                        : std::uint32_t(m.face(HalfEdgeID{2 * e}).valid()) +
+                              std::uint32_t(m.face(HalfEdgeID{2 * e + 1}).valid());
+    });
+    std::uint32_t ka = 0, fa = 0;
+    for (std::uint32_t e = 0; e < ne; ++e) {
+      const std::uint32_t k = kept[e], f = fo[e];
+      kept[e] = ka;
+      fo[e] = fa;
+      ka += k;
+      fa += f;
+    }
+    kept[ne] = K = ka;
+    fo[ne] = nf_new = fa;
+  }
+  const std::uint64_t nh_new = 2 * (std::uint64_t(K) + C);
+  const std::uint32_t nv_new = nv + nf;
+  const std::uint32_t S = 2 * K;  // first spoke halfedge
+  auto s_out = [&](HalfEdgeID h) { return S + 2 * corner[h.index()]; };
+  auto s_in = [&](HalfEdgeID h) { return S + 2 * corner[h.index()] + 1; };
+  // New id of old halfedge h (of an unchanged edge for root-CC).
+  auto same = [&](HalfEdgeID h) {
+    return root3 ? h.index() : 2 * kept[h.index() >> 1] + (h.index() & 1u);
+  };
+
+  MeshArrays a;
+  resize_huge(a.he_next, nh_new);
+  resize_huge(a.he_prev, nh_new);
+  resize_huge(a.he_vert, nh_new);
+  resize_huge(a.he_face, nh_new);
+  resize_huge(a.v_out, nv_new);
+  resize_huge(a.f_last, nf_new);
+  resize_huge(a.pos, nv_new);
+  std::uint32_t* nx = a.he_next.data();
+  std::uint32_t* pv = a.he_prev.data();
+  std::uint32_t* vt = a.he_vert.data();
+  std::uint32_t* fc = a.he_face.data();
+  Vec3* P = a.pos.data();
+  const std::vector<Vec3>& p = m.position_array();
+  // A face from its halfedges (in order) and their targets.
+  auto face = [&](std::uint32_t id, std::initializer_list<std::uint32_t> hs,
+                  std::initializer_list<std::uint32_t> vs) {
+    const std::uint32_t* h = hs.begin();
+    const std::uint32_t* v = vs.begin();
+    const std::size_t n = hs.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t x = h[i], y = h[i + 1 == n ? 0 : i + 1];
+      nx[x] = y;
+      pv[y] = x;
+      fc[x] = id;
+      vt[x] = v[i];
+    }
+    a.f_last[id] = h[n - 1];
+  };
+
+  // Faces: every new face made from the corners of an old face; face points.
+  par(nf, [&](std::uint32_t f) {
+    const std::uint32_t cf = nv + f;
+    const HalfEdgeID h0 = m.last(FaceID{f});
+    Vec3 centre = Vec3::Zero();
+    std::uint32_t d = 0;
+    HalfEdgeID h = h0;
+    do {
+      const std::uint32_t e = h.index() >> 1;
+      const std::uint32_t va = m.source(h).index(), vb = m.vert(h).index();
+      const HalfEdgeID o = m.opp(h);
+      if (root3) {
+        if (change[e]) {  // (a, cg, cf): a -> cg, cg -> cf, cf -> a
+          const std::uint32_t cg = nv + m.face(o).index();
+          face(corner[h.index()], {s_out(m.next(o)), h.index(), s_in(h)}, {cg, cf, va});
+        } else {          // (a, b, cf)
+          face(corner[h.index()], {h.index(), s_out(m.next(h)), s_in(h)}, {vb, cf, va});
+        }
+      } else if (!change[e]) {
+        const std::uint32_t id = fo[e] + ((h.index() & 1u) && m.face(m.opp(h)).valid() ? 1 : 0);
+        face(id, {same(h), s_out(m.next(h)), s_in(h)}, {vb, cf, va});
+      } else if ((h.index() & 1u) == 0) {  // the quad (a, cg, b, cf), once per edge
+        const std::uint32_t cg = nv + m.face(o).index();
+        face(fo[e], {s_out(m.next(o)), s_in(o), s_out(m.next(h)), s_in(h)}, {cg, vb, cf, va});
+      }
+      centre += p[vb];
+      ++d;
+      h = m.next(h);
+    } while (h != h0);
+    P[cf] = centre / d;
+    a.v_out[cf] = s_in(h0);
+  });
+
+  // Boundary halfedges keep their ends and their boundary successors.
+  par(nh, [&](std::uint32_t i) {
+    const HalfEdgeID h{i};
+    if (m.face(h).valid()) return;
+    const std::uint32_t x = same(h), y = same(m.next(h));
+    nx[x] = y;
+    pv[y] = x;
+    fc[x] = kNone;
+    vt[x] = m.vert(h).index();
+  });
+
+  // Old vertices: the root-3 rule inside; boundary and isolated vertices stay.
+  par(nv, [&](std::uint32_t i) {
+    const VertexID v{i};
+    const HalfEdgeID ho = m.out(v);
+    if (!ho.valid()) {
+      a.v_out[i] = kNone;
+      P[i] = p[i];
+      return;
+    }
+    if (!m.face(ho).valid()) {
+      a.v_out[i] = same(ho);
+      P[i] = p[i];
+      return;
+    }
+    a.v_out[i] = s_out(ho);
+    Vec3 sum = Vec3::Zero();
+    int n = 0;
+    m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
+    const double b = root3_beta(n);
+    P[i] = (1.0 - n * b) * p[i] + b * sum;
+  });
+
+  Manifold r = Manifold::from_arrays(std::move(a));
+  if (!m.vertex_attributes().empty()) carry_attributes(m, r, {false, nv});
+  return r;
+}
+
+// ---------------------------------------------------------------------------
+// Butterfly: Loop's connectivity, edge points from the modified butterfly
+// stencils (Zorin, Schroeder and Sweldens 1996), old vertices stay.
+// ---------------------------------------------------------------------------
+
+/// Weight of the k-th neighbour (ccw from the other end of the edge) in the
+/// stencil of an interior vertex of valence n >= 3 that is not regular or
+/// whose partner is not; the vertex itself has weight 3/4.
+inline double butterfly_weight(int n, int k) {
+  if (n == 3) return k == 0 ? 5.0 / 12.0 : -1.0 / 12.0;
+  if (n == 4) return k == 0 ? 3.0 / 8.0 : (k == 2 ? -1.0 / 8.0 : 0.0);
+  const double t = 2.0 * std::numbers::pi * k / n;
+  return (0.25 + std::cos(t) + 0.5 * std::cos(2.0 * t)) / n;
+}
+
+/// The butterfly stencil of halfedge h seen from its source v0 (valence n):
+/// weight w0 on v0 and w(k) on the k-th neighbour counted ccw from vert(h).
+template <class W>
+Vec3 butterfly_half(const Manifold& m, HalfEdgeID h, double w0, W&& w) {
+  const std::vector<Vec3>& p = m.position_array();
+  Vec3 sum = w0 * p[m.source(h).index()];
+  int k = 0;
+  HalfEdgeID g = h;
+  do {
+    sum += w(k) * p[m.vert(g).index()];
+    ++k;
+    g = m.opp(m.prev(g));  // next outgoing halfedge ccw
+  } while (g != h);
+  return sum;
+}
+
+/// Valence of v if it is an interior vertex with a full stencil (>= 3), else 0.
+inline int interior_valence(const Manifold& m, VertexID v) {
+  if (on_boundary(m, v)) return 0;
+  int n = 0;
+  m.for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
+  return n >= 3 ? n : 0;
+}
+
+Vec3 butterfly_point(const Manifold& m, std::uint32_t e, const std::vector<int>& val) {
+  const std::vector<Vec3>& p = m.position_array();
+  const HalfEdgeID h0{2 * e}, h1{2 * e + 1};
+  const std::uint32_t a = m.vert(h1).index(), b = m.vert(h0).index();  // h0: a -> b
+  if (!m.face(h0).valid() || !m.face(h1).valid()) {
+    // Boundary edge: the four-point rule along the boundary curve.
+    const HalfEdgeID hb = m.face(h0).valid() ? h1 : h0;  // boundary halfedge
+    const std::uint32_t s = m.source(hb).index(), t = m.vert(hb).index();
+    const std::uint32_t before = m.source(m.prev(hb)).index(), after = m.vert(m.next(hb)).index();
+    if (before == t || after == s || before == after) return 0.5 * (p[s] + p[t]);
+    return 0.5625 * (p[s] + p[t]) - 0.0625 * (p[before] + p[after]);
+  }
+  const int na = val[a], nb = val[b];
+  auto extraordinary = [&](HalfEdgeID h, int n) {
+    return butterfly_half(m, h, 0.75, [n](int k) { return butterfly_weight(n, k); });
+  };
+  if (na == 6 && nb == 6) {
+    // The regular ten-point butterfly as the mean of its two halves.
+    auto regular = [](int k) {
+      static constexpr double w[6] = {0.0, 0.125, -0.125, 0.0, -0.125, 0.125};
+      return w[k];
+    };
+    return 0.5 * (butterfly_half(m, h0, 1.0, regular) + butterfly_half(m, h1, 1.0, regular));
+  }
+  const bool ua = na >= 3 && na != 6, ub = nb >= 3 && nb != 6;
+  if (ua && ub) return 0.5 * (extraordinary(h0, na) + extraordinary(h1, nb));
+  if (ua) return extraordinary(h0, na);
+  if (ub) return extraordinary(h1, nb);
+  // One end regular, the other without a full stencil (boundary, valence < 3):
+  // the regular end's stencil, written with the general formula.
+  if (na == 6) return extraordinary(h0, 6);
+  if (nb == 6) return extraordinary(h1, 6);
+  return 0.5 * (p[a] + p[b]);
+}
+
 }  // namespace
 
 void loop_split(Manifold& m) {
@@ -389,6 +684,48 @@ void cc_smooth(Manifold& m, int iter) {
 void cc_subdivide(Manifold& m) {
   compact(m);
   m = refine(m, Scheme::CC, true);
+}
+
+void root3_subdivide(Manifold& m) {
+  compact(m);
+  m = face_point_refine(m, FacePointScheme::Root3);
+}
+
+void rootCC_subdivide(Manifold& m) {
+  compact(m);
+  m = face_point_refine(m, FacePointScheme::RootCC);
+}
+
+void butterfly_subdivide(Manifold& m) {
+  compact(m);
+  require_triangles(m, "butterfly_subdivide");
+  const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  std::vector<int> val(nv);
+  par(nv, [&](std::uint32_t v) { val[v] = m.out(VertexID{v}).valid() ? interior_valence(m, VertexID{v}) : 0; });
+  std::vector<Vec3> ep;
+  resize_huge(ep, ne);
+  par(ne, [&](std::uint32_t e) { ep[e] = butterfly_point(m, e, val); }, 2048);
+  Manifold r = refine(m, Scheme::Loop, false);
+  par(ne, [&](std::uint32_t e) { r.pos(VertexID{nv + e}) = ep[e]; });
+  m = std::move(r);
+}
+
+void volume_preserving_cc_smooth(Manifold& m, int iter) {
+  if (iter < 0)
+    throw InvalidArgument("volume_preserving_cc_smooth: iter must be >= 0, got " +
+                          std::to_string(iter));
+  if (iter == 0 || m.no_vertices() == 0) return;
+  std::vector<Vec3> next;
+  resize_huge(next, m.no_allocated_vertices());
+  for (int i = 0; i < iter; ++i) {
+    smooth_sweep(m, Scheme::CC, next);  // next = S(p)
+    m.swap_positions(next);             // m: S(p) =: q
+    smooth_sweep(m, Scheme::CC, next);  // next = S(q)
+    const std::vector<Vec3>& q = m.position_array();
+    par(next.size(), [&](std::uint32_t v) { next[v] = q[v] - 0.98 * (next[v] - q[v]); });
+    m.swap_positions(next);
+  }
 }
 
 }  // namespace hmesh

@@ -1,6 +1,7 @@
 #pragma once
-/// Loop and Catmull-Clark subdivision (pygel3d loop_split, loop_smooth,
-/// loop_subdivide, cc_split, cc_smooth, cc_subdivide), in parallel.
+/// Subdivision (pygel3d loop_split, loop_smooth, loop_subdivide, cc_split,
+/// cc_smooth, cc_subdivide, root3_subdivide, rootCC_subdivide,
+/// butterfly_subdivide, volume_preserving_cc_smooth), in parallel.
 ///
 /// The split functions build the refined mesh directly into new arrays: old
 /// vertices keep their ids, then one vertex per old edge (edge e -> V + e), then
@@ -68,5 +69,51 @@ void cc_smooth(Manifold& m, int iter = 1);
 /// neighbouring edge midpoints) rather than the textbook (a + b + f1 + f2) / 4,
 /// which differs next to non-quads, so the limit on triangle meshes is GEL's.
 void cc_subdivide(Manifold& m);
+
+/// One step of Kobbelt's root-3 subdivision (pygel3d root3_subdivide): a
+/// vertex at the centroid of every face, joined to the face's corners, then
+/// every old edge between two different faces flipped, so that it joins their
+/// face points. Old interior vertices of valence n move to (1 - n b) p +
+/// b * sum(neighbours), b = (4 - 2 cos(2 pi / n)) / (9 n), as in GEL. Any
+/// polygon mesh; the result is all triangles: V + F vertices, one triangle per
+/// old face corner. Where two faces share several edges only the lowest is
+/// flipped (as GEL's in-order flips end up). Boundary edges are not flipped
+/// and, unlike GEL, boundary vertices stay put (GEL applies the interior rule
+/// to their partial rings, which pulls the boundary inwards); isolated
+/// vertices stay put. Built straight into new arrays; deterministic.
+void root3_subdivide(Manifold& m);
+
+/// Root-CC subdivision (pygel3d rootCC_subdivide): a vertex at the centroid of
+/// every face, joined to its corners, then the two triangles on either side of
+/// every old edge between two different faces merged into a quad (face point,
+/// end, face point, end). Two steps on a quad mesh resemble one Catmull-Clark
+/// step. Old interior vertices move by the root-3 rule above, as in GEL;
+/// boundary and isolated vertices stay put (GEL moves boundary vertices).
+/// Result: V + F vertices; one quad per interior edge, one triangle per face
+/// side of the other edges.
+void rootCC_subdivide(Manifold& m);
+
+/// Butterfly subdivision (pygel3d butterfly_subdivide), interpolating: Loop's
+/// connectivity (as loop_split), old vertices keep their positions, edge
+/// points from the modified butterfly stencils (Zorin et al. 1996, GEL's
+/// weights): between two regular (valence 6) vertices the ten-point butterfly
+/// (1/2 ends, 1/8 opposite corners, -1/16 wings); at an extraordinary end of
+/// valence n: 3/4 of it plus the weights (1/4 + cos(2 pi k / n) + cos(4 pi k /
+/// n) / 2) / n of its ring (5/12, -1/12 for n = 3; 3/8, 0, -1/8, 0 for n = 4),
+/// averaged when both ends are extraordinary. Boundary edges use the
+/// four-point rule (9/16 ends, -1/16 the next boundary vertices); an interior
+/// edge with one end on the boundary uses the other end's stencil, and with no
+/// usable end the midpoint (GEL reads out of its tables there).
+/// @throws hmesh::InvalidArgument if a face is not a triangle
+void butterfly_subdivide(Manifold& m);
+
+/// Volume-preserving Catmull-Clark smoothing (pygel3d
+/// volume_preserving_cc_smooth): per iteration, q = S(p) and then
+/// q - 0.98 (S(q) - q), with S the cc_smooth sweep -- a Taubin-like pair of a
+/// positive and a negative step, as GEL. S is normalised on non-quad faces
+/// and uses the crease rule on boundaries (see cc_smooth), so that on
+/// triangle meshes the mesh does not drift towards the origin as in GEL.
+/// @throws hmesh::InvalidArgument on a negative iter
+void volume_preserving_cc_smooth(Manifold& m, int iter);
 
 }  // namespace hmesh
