@@ -13,7 +13,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
-#include <tbb/parallel_sort.h>
 
 #include "hmesh/errors.h"
 #include "huge_pages.h"
@@ -65,6 +64,40 @@ bool scattered(const Manifold& m) {
   return count > 0 && dist > 8192.0 * count;
 }
 
+/// Stable LSD radix sort of keys by their bits [32, 62), in three passes of
+/// ten bits over fixed chunks. With unique low bits the result is simply the
+/// sorted order, whatever the thread count.
+void radix_sort_high30(std::vector<std::uint64_t>& key) {
+  const std::size_t n = key.size();
+  constexpr std::size_t kChunk = 1 << 16, kBuckets = 1024;
+  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  std::vector<std::uint64_t> tmp;
+  detail::resize_huge(tmp, n);
+  std::vector<std::uint32_t> hist(chunks * kBuckets);
+  for (int pass = 0; pass < 3; ++pass) {
+    const int shift = 32 + 10 * pass;
+    std::fill(hist.begin(), hist.end(), 0u);
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+      std::uint32_t* h = hist.data() + c * kBuckets;
+      const std::size_t e = std::min(n, (c + 1) * kChunk);
+      for (std::size_t i = c * kChunk; i < e; ++i) ++h[(key[i] >> shift) & (kBuckets - 1)];
+    });
+    std::uint32_t acc = 0;  // bucket-major, chunk-minor: stable
+    for (std::size_t b = 0; b < kBuckets; ++b)
+      for (std::size_t c = 0; c < chunks; ++c) {
+        const std::uint32_t k = hist[c * kBuckets + b];
+        hist[c * kBuckets + b] = acc;
+        acc += k;
+      }
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+      std::uint32_t* h = hist.data() + c * kBuckets;
+      const std::size_t e = std::min(n, (c + 1) * kChunk);
+      for (std::size_t i = c * kChunk; i < e; ++i) tmp[h[(key[i] >> shift) & (kBuckets - 1)]++] = key[i];
+    });
+    key.swap(tmp);
+  }
+}
+
 Rings one_rings(const Manifold& m) {
   const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const std::vector<Vec3>& p = m.position_array();
@@ -109,7 +142,7 @@ Rings one_rings(const Manifold& m) {
                           key[i] = code << 32 | i;
                         }
                       });
-    tbb::parallel_sort(key.begin(), key.end());
+    radix_sort_high30(key);
     detail::resize_huge(inv, n);
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 4096),
                       [&](const tbb::blocked_range<std::uint32_t>& b) {
