@@ -40,3 +40,6 @@ hmesh_test(test_subdivide hmesh::parallel nlohmann_json::nlohmann_json)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
   include(cli.cmake)  # the hmesh command's tests and the install/consumer test
 endif()
+
+# perf/compare and perf/dashboard (the perf tools, not the benchmarks).
+include(perf_tools.cmake)
