@@ -9,3 +9,19 @@ target_link_libraries(hmesh_bench PRIVATE hmesh::kernel hmesh::parallel benchmar
                       $<BUILD_INTERFACE:hmesh_warnings>)
 # The real meshes; benchmarks on them skip with a message where it is absent.
 target_compile_definitions(hmesh_bench PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")
+
+# In-process reference for the cost of `hmesh batch` (perf/batch_speed): the
+# same load / operations / save (and info summaries) as the command, through
+# the command's own sources, in one process.
+if(TARGET hmesh_cli)
+  find_package(nlohmann_json 3 CONFIG REQUIRED)
+  add_executable(hmesh_batch_reference
+    batch_reference.cpp
+    ${PROJECT_SOURCE_DIR}/cli/src/common.cpp
+    ${PROJECT_SOURCE_DIR}/cli/src/info.cpp
+    ${PROJECT_SOURCE_DIR}/cli/src/registry.cpp
+  )
+  target_include_directories(hmesh_batch_reference PRIVATE ${PROJECT_SOURCE_DIR}/cli/src)
+  target_link_libraries(hmesh_batch_reference PRIVATE hmesh::hmesh hmesh::kernel
+                        nlohmann_json::nlohmann_json $<BUILD_INTERFACE:hmesh_warnings>)
+endif()

@@ -1,14 +1,18 @@
 // hmesh batch MANIFEST --log RESULTS.jsonl: run operations on many mesh files,
 // one JSON line per item in the log.
 //
-// Every item runs in a forked child process, so a crash, an out-of-memory or a
-// hang in one file costs one log line, never the night. The child writes its
-// result as one JSON object to a pipe and _exit()s; the parent (one thread,
-// poll + wait4) reads the pipes, enforces --timeout with SIGKILL, takes peak
-// memory from the child's rusage and appends one line per finished item to the
-// log with a single write(), so an interrupted run leaves only complete lines.
-// The parent never calls the library's parallel code: oneTBB starts its worker
-// threads only in children (forking a process that has threads is unsafe).
+// Items run in a pool of forked worker processes (at most --jobs), each reused
+// for item after item, so a crash, an out-of-memory or a hang in one file
+// costs one log line, never the night: a worker that dies or is killed for its
+// --timeout takes only its current item with it and the next item gets a fresh
+// worker. Reuse saves the fork/exit/reap and the page faults of a fresh
+// process per item (several ms each on a small mesh). The parent (one thread,
+// poll + wait4) sends a worker the position of its next item over a pipe; the
+// worker answers with one framed JSON record, the parent appends one line per
+// finished item to the log with a single write(), so an interrupted run leaves
+// only complete lines. The parent never calls the library's parallel code:
+// oneTBB starts its worker threads only in the workers (forking a process that
+// has threads is unsafe).
 #include <fcntl.h>
 #include <malloc.h>
 #include <poll.h>
@@ -25,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -268,13 +273,101 @@ extern "C" void on_signal(int sig) {
   errno = saved;
 }
 
-struct Running {
-  const Item* item = nullptr;
-  int fd = -1;
+// One worker process of the pool. The parent writes the position of an item
+// (uint32) to `to`; the worker runs it and answers on `from` with one frame:
+// a FrameHeader, then the record as JSON text. `item` is what it is running
+// (null: idle).
+struct Worker {
+  int to = -1, from = -1;
   std::string buffer;
+  const Item* item = nullptr;
   Clock::time_point start;
   bool timed_out = false;
+  bool retiring = false;  // said it exits after its last answer; gets no more items
 };
+
+struct FrameHeader {
+  std::uint64_t size = 0;  // bytes of JSON that follow
+  std::uint32_t last = 0;  // 1: the worker exits after this answer (see worker_main)
+  std::uint32_t pad = 0;
+};
+
+bool read_exact(int fd, void* data, std::size_t n) {
+  auto* p = static_cast<char*>(data);
+  std::size_t done = 0;
+  while (done < n) {
+    const ssize_t got = ::read(fd, p + done, n - done);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return false;
+    done += static_cast<std::size_t>(got);
+  }
+  return true;
+}
+
+// A "VmHWM:" or "VmRSS:" line of /proc/self/status in bytes; -1 if unknown.
+long long proc_status_bytes(const char* key) {
+  std::FILE* f = std::fopen("/proc/self/status", "re");
+  if (!f) return -1;
+  char line[256];
+  long long kib = -1;
+  const std::size_t n = std::strlen(key);
+  while (std::fgets(line, sizeof line, f))
+    if (std::strncmp(line, key, n) == 0) {
+      kib = std::atoll(line + n);
+      break;
+    }
+  std::fclose(f);
+  return kib < 0 ? -1 : kib * 1024;
+}
+
+// Reset the peak-RSS mark (VmHWM) to the current RSS, so that it measures one
+// item. false where the kernel does not offer it (then VmHWM is the worker's
+// peak so far).
+bool reset_peak_rss() {
+  const int fd = ::open("/proc/self/clear_refs", O_WRONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool ok = ::write(fd, "5", 1) == 1;
+  ::close(fd);
+  return ok;
+}
+
+// A worker retires (exits after its answer) once it holds this much memory, so
+// that one huge item does not pin its heap for the rest of the batch.
+constexpr long long kRetireRssBytes = 1LL << 30;
+
+// The worker's life: run items until the parent closes the pipe. Never returns.
+[[noreturn]] void worker_main(int in, int out, const std::vector<const Item*>& todo,
+                              const OperationRegistry& registry, int threads) {
+  // The worker lives for many items: keep freed memory in the heap rather than
+  // hand it back to the kernel and fault it in again (each brk shrink or munmap
+  // is a TLB flush, and a first touch costs a page fault).
+  ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  if (threads >= 0) set_num_threads(threads);
+  for (;;) {
+    std::uint32_t pos = 0;
+    if (!read_exact(in, &pos, sizeof pos)) ::_exit(0);  // parent closed: no more items
+    if (pos >= todo.size()) ::_exit(5);
+    std::string text;
+    bool retire = false;
+    try {
+      reset_peak_rss();
+      Json r = run_item(*todo[pos], registry);
+      const long long peak = proc_status_bytes("VmHWM:");
+      if (peak >= 0) r["peak_rss_bytes"] = peak;
+      retire = r["error"] == "out of memory" || proc_status_bytes("VmRSS:") > kRetireRssBytes;
+      text = r.dump(-1, ' ', false, Json::error_handler_t::replace);
+    } catch (...) {
+      ::_exit(3);
+    }
+    FrameHeader h;
+    h.size = text.size();
+    h.last = retire ? 1 : 0;
+    std::string frame(reinterpret_cast<const char*>(&h), sizeof h);
+    frame += text;
+    if (!write_all(out, frame)) ::_exit(4);
+    if (retire) ::_exit(0);  // _exit: no atexit, no TBB teardown
+  }
+}
 
 std::string signal_name(int sig) {
   const char* abbrev = sigabbrev_np(sig);
@@ -389,13 +482,20 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
   struct sigaction old_int {}, old_term {};
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
+  // A worker that died while idle must not kill the parent when it is handed
+  // an item: the write fails with EPIPE instead.
+  struct sigaction ignore {}, old_pipe {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  sigaction(SIGPIPE, &ignore, &old_pipe);
 
   Progress progress(todo.size(), ::isatty(STDERR_FILENO) != 0);
   if (skipped)
     std::fprintf(stderr, "hmesh batch: %zu items already in %s, %zu to run\n", skipped,
                  o.log.c_str(), todo.size());
-  std::map<pid_t, Running> running;
+  std::map<pid_t, Worker> workers;  // the pool: at most `jobs`, forked on demand
   std::size_t next = 0, finished = 0, failed = 0, n_ok = 0, n_error = 0, n_timeout = 0;
+  std::deque<std::size_t> requeued;  // items whose hand-over to a worker failed
   bool log_failed = false;
   int seen_signals = 0;
 
@@ -410,138 +510,212 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     progress.update(finished, failed);
   };
 
-  auto start = [&](const Item* it) {
-    if (!it->error.empty()) {  // malformed manifest line: nothing to run
-      Json r = base_record(*it);
-      r["error"] = it->error;
-      record(std::move(r));
-      return;
-    }
-    int fds[2];
-    if (::pipe2(fds, O_CLOEXEC) != 0) {
-      Json r = base_record(*it);
-      r["error"] = std::string("pipe: ") + std::strerror(errno);
-      record(std::move(r));
-      return;
+  auto error_record = [&](const Item& it, const std::string& error) {
+    Json r = base_record(it);
+    r["error"] = error;
+    record(std::move(r));
+  };
+
+  // Fork a worker; its pid, or -1 (errno set).
+  auto spawn = [&]() -> pid_t {
+    int to[2], from[2];
+    if (::pipe2(to, O_CLOEXEC) != 0) return -1;
+    if (::pipe2(from, O_CLOEXEC) != 0) {
+      const int e = errno;
+      ::close(to[0]);
+      ::close(to[1]);
+      errno = e;
+      return -1;
     }
     std::fflush(stderr);
     const pid_t pid = ::fork();
     if (pid < 0) {
-      ::close(fds[0]);
-      ::close(fds[1]);
-      Json r = base_record(*it);
-      r["error"] = std::string("fork: ") + std::strerror(errno);
-      record(std::move(r));
-      return;
+      const int e = errno;
+      for (int fd : {to[0], to[1], from[0], from[1]}) ::close(fd);
+      errno = e;
+      return -1;
     }
     if (pid == 0) {
-      // Child: terminal signals are the parent's business (it lets running
-      // items finish on the first one).
+      // Worker: terminal signals are the parent's business (it lets running
+      // items finish on the first one). Close every descriptor of the parent's
+      // side, above all the other workers' pipes: a worker holding another's
+      // write end would keep it from seeing the end of its input.
       ::signal(SIGINT, SIG_IGN);
       ::signal(SIGTERM, SIG_IGN);
-      ::close(fds[0]);
+      ::signal(SIGPIPE, SIG_DFL);
+      ::close(to[1]);
+      ::close(from[0]);
       ::close(wake[0]);
       ::close(wake[1]);
       ::close(log_fd);
-      for (const auto& [p, run] : running) ::close(run.fd);
-      // The child lives for one item: never hand memory back to the kernel
-      // (each brk shrink or munmap is a TLB flush, the main cost of a small item).
-      ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
-      if (threads >= 0) set_num_threads(threads);
-      std::string out;
-      try {
-        out = run_item(*it, registry).dump(-1, ' ', false, Json::error_handler_t::replace);
-      } catch (...) {
-        ::_exit(3);
+      for (const auto& [p, w] : workers) {
+        if (w.to >= 0) ::close(w.to);
+        if (w.from >= 0) ::close(w.from);
       }
-      ::_exit(write_all(fds[1], out) ? 0 : 4);  // _exit: no atexit, no TBB teardown
+      worker_main(to[0], from[1], todo, registry, threads);
     }
-    ::close(fds[1]);
-    Running r;
-    r.item = it;
-    r.fd = fds[0];
-    r.start = Clock::now();
-    running.emplace(pid, std::move(r));
+    ::close(to[0]);
+    ::close(from[1]);
+    Worker w;
+    w.to = to[1];
+    w.from = from[0];
+    workers.emplace(pid, std::move(w));
+    return pid;
+  };
+
+  // Complete frames in a worker's buffer: one record each; the worker is idle again.
+  auto take_frames = [&](Worker& w) {
+    while (w.buffer.size() >= sizeof(FrameHeader)) {
+      FrameHeader h;
+      std::memcpy(&h, w.buffer.data(), sizeof h);
+      if (w.buffer.size() - sizeof h < h.size) break;
+      Json r = Json::parse(w.buffer.begin() + sizeof h, w.buffer.begin() + sizeof h + h.size,
+                           nullptr, false);
+      w.buffer.erase(0, sizeof h + h.size);
+      if (h.last) w.retiring = true;
+      if (!w.item) continue;  // nothing asked: ignore
+      const Item* it = w.item;
+      w.item = nullptr;
+      if (!r.is_object() || !r.contains("status")) {
+        error_record(*it, "worker sent a malformed result");
+        continue;
+      }
+      record(std::move(r));
+    }
   };
 
   auto reap = [&](pid_t pid, int wstatus, const rusage& ru) {
-    auto found = running.find(pid);
-    if (found == running.end()) return;
-    Running run = std::move(found->second);
-    running.erase(found);
+    auto found = workers.find(pid);
+    if (found == workers.end()) return;
+    Worker w = std::move(found->second);
+    workers.erase(found);
+    if (w.to >= 0) ::close(w.to);
     // The writer is gone: drain what is left in the pipe.
-    if (run.fd >= 0) {
+    if (w.from >= 0) {
       char buf[65536];
       for (;;) {
-        const ssize_t n = ::read(run.fd, buf, sizeof buf);
+        const ssize_t n = ::read(w.from, buf, sizeof buf);
         if (n < 0 && errno == EINTR) continue;
         if (n <= 0) break;
-        run.buffer.append(buf, static_cast<std::size_t>(n));
+        w.buffer.append(buf, static_cast<std::size_t>(n));
       }
-      ::close(run.fd);
+      ::close(w.from);
     }
+    if (!w.timed_out) take_frames(w);
+    if (!w.item) return;  // an idle worker that ended (retired): nothing lost
     const bool by_signal = WIFSIGNALED(wstatus);
     const int sig = by_signal ? WTERMSIG(wstatus) : 0;
-    // Stopping and the child was killed from outside (e.g. the whole process
-    // group got the signal): record nothing, --resume will run it.
-    if (seen_signals > 0 && !run.timed_out &&
+    // Stopping and the worker was killed from outside (e.g. the whole process
+    // group got the signal): record nothing, --resume will run the item.
+    if (seen_signals > 0 && !w.timed_out &&
         (sig == SIGINT || sig == SIGTERM || sig == SIGKILL))
       return;
-    Json r;
-    if (run.timed_out) {
-      r = base_record(*run.item);
+    Json r = base_record(*w.item);
+    if (w.timed_out) {
       r["status"] = "timeout";
       char msg[96];
       std::snprintf(msg, sizeof msg, "timed out after %g s (killed)", o.timeout);
       r["error"] = msg;
-      r["seconds"] = Json{{"total", since(run.start)}};
     } else if (by_signal) {
-      r = base_record(*run.item);
       r["error"] = "killed by " + signal_name(sig) + (WCOREDUMP(wstatus) ? " (core dumped)" : "");
-      r["seconds"] = Json{{"total", since(run.start)}};
     } else {
-      r = Json::parse(run.buffer, nullptr, false);
-      if (!r.is_object() || !r.contains("status")) {
-        r = base_record(*run.item);
-        r["error"] = "child exited with code " + std::to_string(WEXITSTATUS(wstatus)) +
-                     " without a result";
-        r["seconds"] = Json{{"total", since(run.start)}};
-      }
+      r["error"] = "child exited with code " + std::to_string(WEXITSTATUS(wstatus)) +
+                   " without a result";
     }
+    r["seconds"] = Json{{"total", since(w.start)}};
     r["peak_rss_bytes"] = static_cast<std::int64_t>(ru.ru_maxrss) * 1024;  // Linux: KiB
     record(std::move(r));
+  };
+
+  // Hand out items to idle workers, forking workers up to `jobs`.
+  auto dispatch = [&]() {
+    while (!requeued.empty() || next < todo.size()) {
+      const bool from_queue = !requeued.empty();
+      const std::size_t pos = from_queue ? requeued.front() : next;
+      const Item* it = todo[pos];
+      if (!it->error.empty()) {  // malformed manifest line: nothing to run
+        from_queue ? requeued.pop_front() : void(++next);
+        Json r = base_record(*it);
+        r["error"] = it->error;
+        record(std::move(r));
+        continue;
+      }
+      pid_t pid = -1;
+      for (const auto& [p, w] : workers)
+        if (!w.item && !w.retiring && w.to >= 0 && w.from >= 0) {
+          pid = p;
+          break;
+        }
+      std::size_t live = 0;
+      for (const auto& [p, w] : workers) live += !w.retiring;
+      if (pid < 0 && static_cast<int>(live) < jobs) {
+        pid = spawn();
+        if (pid < 0) {
+          from_queue ? requeued.pop_front() : void(++next);
+          error_record(*it, std::string("fork: ") + std::strerror(errno));
+          continue;
+        }
+      }
+      if (pid < 0) return;  // every worker is busy
+      from_queue ? requeued.pop_front() : void(++next);
+      Worker& w = workers[pid];
+      const auto p32 = static_cast<std::uint32_t>(pos);
+      if (!write_all(w.to, std::string(reinterpret_cast<const char*>(&p32), sizeof p32))) {
+        // The worker died while idle (EPIPE): retire it, the item goes to another.
+        ::close(w.to);
+        w.to = -1;
+        w.retiring = true;
+        ::kill(pid, SIGKILL);
+        requeued.push_front(pos);
+        continue;
+      }
+      w.item = it;
+      w.start = Clock::now();
+      w.timed_out = false;
+    }
   };
 
   while (true) {
     if (static_cast<int>(g_signals) != seen_signals) {
       seen_signals = g_signals;
+      std::size_t busy = 0;
+      for (const auto& [pid, w] : workers) busy += w.item != nullptr;
       if (seen_signals == 1) {
         std::fprintf(stderr, "%shmesh batch: %s: no new items; waiting for %zu running (send it "
                      "again to abandon them)\n", ::isatty(STDERR_FILENO) ? "\n" : "",
-                     signal_name(g_last_signal).c_str(), running.size());
+                     signal_name(g_last_signal).c_str(), busy);
       } else {
-        for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
+        for (const auto& [pid, w] : workers) ::kill(pid, SIGKILL);
       }
     }
-    while (seen_signals == 0 && next < todo.size() && static_cast<int>(running.size()) < jobs)
-      start(todo[next++]);
-    if (running.empty()) break;
+    if (seen_signals == 0) dispatch();
+    const bool busy = std::any_of(workers.begin(), workers.end(),
+                                  [](const auto& kv) { return kv.second.item != nullptr; });
+    const bool more = seen_signals == 0 && (next < todo.size() || !requeued.empty());
+    if (!busy && !more) break;
 
-    // Wait for output, a child's end, a signal, a deadline or a progress tick.
+    // Retiring workers get no more input: closing it ends them once idle.
+    for (auto& [pid, w] : workers)
+      if (w.retiring && !w.item && w.to >= 0) {
+        ::close(w.to);
+        w.to = -1;
+      }
+
+    // Wait for output, a worker's end, a signal, a deadline or a progress tick.
     int wait_ms = 1000;
     if (o.timeout > 0) {
-      for (const auto& [pid, run] : running) {
-        if (run.timed_out) continue;
-        const double left = o.timeout - since(run.start);
+      for (const auto& [pid, w] : workers) {
+        if (!w.item || w.timed_out) continue;
+        const double left = o.timeout - since(w.start);
         wait_ms = std::min(wait_ms, std::max(0, static_cast<int>(std::ceil(left * 1000))));
       }
     }
     std::vector<pollfd> pfds;
     std::vector<pid_t> pids;
     pfds.push_back({wake[0], POLLIN, 0});
-    for (const auto& [pid, run] : running)
-      if (run.fd >= 0) {
-        pfds.push_back({run.fd, POLLIN, 0});
+    for (const auto& [pid, w] : workers)
+      if (w.from >= 0) {
+        pfds.push_back({w.from, POLLIN, 0});
         pids.push_back(pid);
       }
     const int n = ::poll(pfds.data(), pfds.size(), wait_ms);
@@ -554,30 +728,31 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       }
       for (std::size_t i = 1; i < pfds.size(); ++i) {
         if (!pfds[i].revents) continue;
-        Running& run = running[pids[i - 1]];
+        Worker& w = workers[pids[i - 1]];
         char buf[65536];
-        const ssize_t got = ::read(run.fd, buf, sizeof buf);
+        const ssize_t got = ::read(w.from, buf, sizeof buf);
         if (got > 0) {
-          run.buffer.append(buf, static_cast<std::size_t>(got));
+          w.buffer.append(buf, static_cast<std::size_t>(got));
+          if (!w.timed_out) take_frames(w);
         } else if (got == 0 || errno != EINTR) {
-          ::close(run.fd);  // EOF: the child is exiting; wait4 below reaps it
-          run.fd = -1;
+          ::close(w.from);  // EOF: the worker is exiting; wait4 below reaps it
+          w.from = -1;
         }
       }
     }
     if (o.timeout > 0)
-      for (auto& [pid, run] : running)
-        if (!run.timed_out && since(run.start) >= o.timeout) {
+      for (auto& [pid, w] : workers)
+        if (w.item && !w.timed_out && since(w.start) >= o.timeout) {
           ::kill(pid, SIGKILL);
-          run.timed_out = true;
+          w.timed_out = true;
         }
-    // Reap every child that has ended. A child whose pipe hit EOF is about to
+    // Reap every worker that has ended. One whose pipe hit EOF is about to
     // end, so wait for it rather than spin.
     for (;;) {
       int wstatus = 0;
       rusage ru{};
-      const bool eof_pending = std::any_of(running.begin(), running.end(),
-                                           [](const auto& kv) { return kv.second.fd < 0; });
+      const bool eof_pending = std::any_of(workers.begin(), workers.end(),
+                                           [](const auto& kv) { return kv.second.from < 0; });
       const pid_t pid = ::wait4(-1, &wstatus, eof_pending ? 0 : WNOHANG, &ru);
       if (pid < 0 && errno == EINTR) break;
       if (pid <= 0) break;
@@ -586,9 +761,26 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     progress.update(finished, failed);
   }
 
+  // Every item is done (or the run was interrupted): close the workers' input,
+  // which ends them, and reap them.
+  for (auto& [pid, w] : workers)
+    if (w.to >= 0) {
+      ::close(w.to);
+      w.to = -1;
+    }
+  while (!workers.empty()) {
+    int wstatus = 0;
+    rusage ru{};
+    const pid_t pid = ::wait4(-1, &wstatus, 0, &ru);
+    if (pid < 0 && errno == EINTR) continue;
+    if (pid < 0) break;
+    reap(pid, wstatus, ru);
+  }
+
   progress.end_line(finished, failed);
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
+  sigaction(SIGPIPE, &old_pipe, nullptr);
   ::close(wake[0]);
   ::close(wake[1]);
   g_wake_fd = -1;
