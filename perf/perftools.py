@@ -227,6 +227,9 @@ def write_json(result, path):
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a results file is not
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             json.dump(doc, f, indent=2)
@@ -296,7 +299,7 @@ def summary(rows, threshold):
     c = {}
     for r in rows:
         c[r.status] = c.get(r.status, 0) + 1
-    compared = sum(c.get(k, 0) for k in ("regression", "slower-floor", "faster", "same"))
+    compared = sum(c.get(k, 0) for k in ("regression", "slower-floor", "busy-slower", "faster", "same"))
     s = f"{compared} compared: {c.get('regression', 0)} regressions (> {threshold:g}x), {c.get('faster', 0)} faster"
     if c.get("slower-floor"):
         s += f", {c['slower-floor']} slower below the floor"

@@ -5,7 +5,8 @@
 find_program(HMESH_CHROMIUM NAMES chromium chromium-browser
              DOC "Chromium for the dashboard's headless-browser test")
 foreach(case compare_same compare_regression compare_threshold compare_aggregates
-             compare_rerun compare_bad compare_usage dashboard_render dashboard_bad)
+             compare_rerun compare_bad compare_usage check_decision dashboard_render
+             dashboard_bad)
   add_test(NAME perf_tools_${case}
            COMMAND ${CMAKE_COMMAND}
                    -DCASE=${case}

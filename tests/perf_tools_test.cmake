@@ -8,6 +8,7 @@
 # Fixtures: base.json (commit a, 2026-01-01), reps.json (commit b, 01-02,
 # repetitions + aggregates), slower.json (commit c, 01-03: BM_a at 1 thread 2x
 # slower than base), rerun.json (commit c again, BM_a back to 11.2 ms),
+# busy.json (commit d: everything 2.5x base, BM_b 10x, as on a busy machine),
 # full.json (another mode), bad_*.json (broken in one way each).
 cmake_minimum_required(VERSION 3.22)
 
@@ -157,6 +158,31 @@ elseif(CASE STREQUAL "compare_usage")
   run(2 compare "${F}/base.json" "${F}/slower.json" --no-such-flag)
   run(0 compare --help)
   expect_contains("${out}" "Exit status" "help")
+
+elseif(CASE STREQUAL "check_decision")
+  # perf/check's pass/fail rule on result files (--results: nothing is run).
+  # busy.json: every benchmark 2.5x the baseline, BM_b 10x.
+  run(1 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 2)
+  expect_contains("${out}" "4 compared: 4 regressions (> 2x)" "quiet machine: all count")
+  # Busy machine: the run's own 2.5x slowdown is divided out; only BM_b stands out.
+  run(1 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 2 --others-share 0.6)
+  expect_contains("${out}" "1 thread(s) 2.50x, 2 thread(s) 2.50x" "slowdown factors")
+  expect_match("${out}" "${row_a1} +10.0 ms +25.0 ms +2.50 +slower, busy machine: 1.00x" "normalised row")
+  expect_match("${out}" "BM_b/threads:1/mesh:0/manual_time +100 us +1.00 ms +10.00 +REGRESSION" "outlier row")
+  expect_contains("${err}" "FAIL: 1 benchmark(s) more than 2x slower than the baseline: BM_b/threads:1/mesh:0/manual_time"
+                  "stderr")
+  # Below the busy limit (25%) nothing is divided out.
+  run(1 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 2 --others-share 0.1)
+  expect_contains("${out}" "4 regressions" "light load")
+  # At 3x: a benchmark missing from the baseline is listed, not failed.
+  run(0 check --baseline "${F}/base.json" --results "${F}/slower.json")
+  expect_contains("${out}" "1 benchmark(s) not in the baseline (not checked)" "new benchmark")
+  expect_contains("${out}" "perf/check: pass" "pass line")
+  run(2 check --baseline "${F}/bad_syntax.json" --results "${F}/slower.json")
+  expect_contains("${err}" "baseline: " "bad baseline")
+  expect_contains("${err}" "not valid JSON" "bad baseline")
+  run(2 check --baseline "${F}/missing.json" --results "${F}/slower.json")
+  expect_contains("${err}" "record one with perf/check --record" "missing baseline")
 
 elseif(CASE STREQUAL "dashboard_render")
   if(NOT CHROMIUM OR NOT EXISTS "${CHROMIUM}")
