@@ -30,6 +30,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <deque>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -40,6 +41,8 @@
 #include <thread>
 #include <utility>
 #include <vector>
+
+#include <tbb/parallel_invoke.h>
 
 #include "commands.h"
 #include "common.h"
@@ -228,14 +231,33 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
       }
       op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(t)}});
     }
-    r["info_after"] = info_json(it.output.empty() ? it.input : it.output, m, report, load_s);
-    if (!it.output.empty()) {
-      t = Clock::now();
+    const std::string after_name = it.output.empty() ? it.input : it.output;
+    if (it.output.empty()) {
+      r["info_after"] = info_json(after_name, m, report, load_s);
+    } else {
       const auto parent = std::filesystem::path(it.output_path).parent_path();
       std::error_code ec;  // a failure here shows up as save's error
       if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-      save_output(it.output_path, m);
-      seconds["save"] = since(t);
+      // The summary and the save only read the mesh: side by side they hide
+      // one another where the worker has two threads (one after the other
+      // where it has one). A save error is raised once both are done.
+      Json after;
+      double save_s = -1;
+      std::exception_ptr save_error;
+      tbb::parallel_invoke(
+          [&] { after = info_json(after_name, m, report, load_s); },
+          [&] {
+            try {
+              const auto ts = Clock::now();
+              save_output(it.output_path, m);
+              save_s = since(ts);
+            } catch (...) {
+              save_error = std::current_exception();
+            }
+          });
+      r["info_after"] = std::move(after);
+      if (save_error) std::rethrow_exception(save_error);
+      seconds["save"] = save_s;
     }
     return finish({});
   } catch (const std::bad_alloc&) {
