@@ -243,9 +243,15 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
       // where it has one). A save error is raised once both are done.
       Json after;
       double save_s = -1;
-      std::exception_ptr save_error;
+      std::exception_ptr save_error, info_error;
       tbb::parallel_invoke(
-          [&] { after = info_json(after_name, m, report, load_s); },
+          [&] {
+            try {
+              after = info_json(after_name, m, report, load_s);
+            } catch (...) {
+              info_error = std::current_exception();
+            }
+          },
           [&] {
             try {
               const auto ts = Clock::now();
@@ -255,6 +261,10 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
               save_error = std::current_exception();
             }
           });
+      if (info_error) {  // e.g. out of memory: the item failed, so no output
+        if (!save_error) std::filesystem::remove(it.output_path, ec);
+        std::rethrow_exception(info_error);
+      }
       r["info_after"] = std::move(after);
       if (save_error) std::rethrow_exception(save_error);
       seconds["save"] = save_s;
