@@ -22,7 +22,7 @@ if(TARGET hmesh_cli)
   set_tests_properties(cli_bad_garbage cli_bad_corpus PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP: ")
 
   # hmesh batch (tests/batch_test.cmake).
-  foreach(case mixed all_ok text shard resume jobs timeout signal crash usage)
+  foreach(case mixed all_ok text shard resume jobs timeout signal crash usage pool)
     add_test(NAME cli_batch_${case}
              COMMAND ${CMAKE_COMMAND}
                      -DHMESH=$<TARGET_FILE:hmesh_cli>
