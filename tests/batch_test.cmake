@@ -460,6 +460,41 @@ elseif(CASE STREQUAL "crash")
   field(msg "${first}" error)
   expect_contains("${msg}" "killed by SIGSEGV" "error")
 
+elseif(CASE STREQUAL "pool")
+  # Items run in reused worker processes: 6 items of 0.3 s each with --jobs 2
+  # are run by 2 workers, never one process per item; all succeed. The children
+  # are watched until the log is complete (a sanitizer's leak check at exit
+  # starts a child of its own).
+  find_program(SH sh)
+  if(NOT SH)
+    message("SKIP: no sh to watch the workers")
+    return()
+  endif()
+  make_inputs(6)
+  execute_process(
+    COMMAND ${SH} -c "HMESH_BATCH_TEST_SLEEP=0.3 \"$0\" batch \"$1\" --log \"$2\" --jobs 2 & p=$!; seen=; while kill -0 $p 2>/dev/null && [ $(cat \"$2\" 2>/dev/null | wc -l) -lt 6 ]; do c=$(cat /proc/$p/task/$p/children 2>/dev/null) || { echo NOCHILDREN; break; }; seen=\"$seen $c\"; sleep 0.05; done; wait $p; rc=$?; echo \"PIDS:$(echo $seen | tr ' ' '\\n' | sort -u | grep -c .)\"; exit $rc"
+            "${HMESH}" "${work}/manifest.jsonl" "${work}/log.jsonl"
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
+  if(out MATCHES "NOCHILDREN")
+    message("SKIP: /proc/PID/task/PID/children not available to watch the workers")
+    return()
+  endif()
+  if(NOT rc STREQUAL "0")
+    fail("pool batch: exit ${rc}\n${out}\n${err}")
+  endif()
+  if(NOT out MATCHES "PIDS:([0-9]+)")
+    fail("no worker count in '${out}'")
+  endif()
+  set(n "${CMAKE_MATCH_1}")
+  if(n LESS 1 OR n GREATER 2)
+    fail("${n} distinct worker processes for 6 items with --jobs 2, expected 1-2 (reused)")
+  endif()
+  read_log(lines "${work}/log.jsonl")
+  results(r "${lines}")
+  if(NOT r STREQUAL "in/m0.off|ok;in/m1.off|ok;in/m2.off|ok;in/m3.off|ok;in/m4.off|ok;in/m5.off|ok")
+    fail("results ${r}")
+  endif()
+
 elseif(CASE STREQUAL "usage")
   make_inputs(1)
   run(3 batch "${work}/no-such-manifest.jsonl" --log "${work}/log.jsonl")
