@@ -2,6 +2,8 @@ add_library(hmesh_parallel
   src/smooth.cpp
   src/subdivide.cpp
   src/operations.cpp
+  # repair, triangulation, face loops, Delaunay (issue 4, first half)
+  src/triangulate.cpp
 )
 add_library(hmesh::parallel ALIAS hmesh_parallel)
 set_target_properties(hmesh_parallel PROPERTIES EXPORT_NAME parallel OUTPUT_NAME hmesh_parallel
