@@ -4,6 +4,7 @@ add_executable(hmesh_bench
   bench_kernel.cpp
   bench_parallel.cpp
   perf_support.cpp
+  bench_repair.cpp  # triangulation, repair, face loops, Delaunay (issue 4, first half)
 )
 target_link_libraries(hmesh_bench PRIVATE hmesh::kernel hmesh::parallel benchmark::benchmark
                       $<BUILD_INTERFACE:hmesh_warnings>)

@@ -55,10 +55,13 @@ bool diagonal_allowed(const Manifold& m, std::uint32_t f, std::uint32_t u, std::
   do {
     if (m.vert(h).index() == v) return false;
     const std::uint32_t g = m.face(h).index();
-    if (g != kNone && g < f)
-      for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
+    const HalfEdgeID hp = m.prev(h);
+    if (g != kNone && g < f) {
+      // The corners of g not adjacent to u: targets of next(h) .. prev(prev(h)).
+      for (HalfEdgeID x = m.next(h); m.next(x) != hp; x = m.next(x))
         if (m.vert(x).index() == v) return false;
-    h = m.opp(m.prev(h));
+    }
+    h = m.opp(hp);
   } while (h != h0);
   return true;
 }
@@ -280,6 +283,54 @@ void shortest_edge(const Manifold& m, std::uint32_t f, Cut& c) {
   }
 }
 
+/// The diagonal a quad gets: s for the one between corners s and s + 2 (s = 0
+/// or 1), kNoDiagonal if neither may be inserted. Same choice as ear_clip /
+/// shortest_edge make on a quad, without their scratch arrays.
+std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
+  const HalfEdgeID h0 = m.last(FaceID{f});
+  const HalfEdgeID h1 = m.next(h0), h2 = m.next(h1), h3 = m.next(h2);
+  const std::uint32_t v[4] = {m.source(h0).index(), m.source(h1).index(), m.source(h2).index(),
+                              m.source(h3).index()};
+  const Vec3 p[4] = {m.pos(VertexID{v[0]}), m.pos(VertexID{v[1]}), m.pos(VertexID{v[2]}),
+                     m.pos(VertexID{v[3]})};
+  int allowed[2] = {-1, -1};  // per diagonal: unknown, no, yes
+  auto may = [&](std::uint32_t s) {
+    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, v[s], v[s + 2]) ? 1 : 0;
+    return allowed[s] == 1;
+  };
+  if (!clip_ear) {
+    const double l0 = (p[0] - p[2]).squaredNorm(), l1 = (p[1] - p[3]).squaredNorm();
+    const std::uint32_t first = l1 < l0 ? 1 : 0;
+    if (may(first)) return static_cast<std::uint8_t>(first);
+    if (may(1 - first)) return static_cast<std::uint8_t>(1 - first);
+    return kNoDiagonal;
+  }
+  const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
+  auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
+  int level[4];
+  double score[4];
+  for (int i = 0; i < 4; ++i) {
+    const int a = (i + 3) & 3, b = (i + 1) & 3, o = (i + 2) & 3;
+    score[i] = quality(p[a], p[i], p[b]);
+    const bool strict = orient(a, i, b) > 0 &&
+                        !(orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0);
+    level[i] = strict ? 2 : 1;
+  }
+  // Ear i cuts the diagonal between corners i - 1 and i + 1, i.e. s = 1 - (i & 1).
+  for (int want = 2; want >= 1; --want) {
+    for (;;) {
+      int cand = -1;
+      for (int i = 0; i < 4; ++i)
+        if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
+      if (cand < 0) break;
+      const std::uint32_t s = 1u - (static_cast<std::uint32_t>(cand) & 1u);
+      if (may(s)) return static_cast<std::uint8_t>(s);
+      level[cand] = 0;
+    }
+  }
+  return kNoDiagonal;
+}
+
 void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
   load_face(m, f, c);
   if (clip_ear)
@@ -315,10 +366,13 @@ void triangulate(Manifold& m, bool clip_ear) {
                           off[f] = 0;
                           continue;
                         }
+                        if (m.next(m.next(m.next(m.next(h)))) == h) {
+                          quad[f] = cut_quad(m, f, clip_ear);
+                          off[f] = quad[f] == kNoDiagonal ? 0 : 1;
+                          continue;
+                        }
                         cut_face(m, f, clip_ear, c);
                         off[f] = static_cast<std::uint32_t>(c.diagonals());
-                        if (c.degree() == 4 && c.diagonals() == 1)
-                          quad[f] = static_cast<std::uint8_t>(std::min(c.dfrom[0], c.dto[0]));
                       }
                     });
   const std::uint64_t total = tbb::parallel_scan(
