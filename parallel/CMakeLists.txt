@@ -5,6 +5,7 @@ add_library(hmesh_parallel
   # repair, triangulation, face loops, Delaunay (issue 4, first half)
   src/triangulate.cpp
   src/repair.cpp
+  src/face_loops.cpp
 )
 add_library(hmesh::parallel ALIAS hmesh_parallel)
 set_target_properties(hmesh_parallel PROPERTIES EXPORT_NAME parallel OUTPUT_NAME hmesh_parallel
