@@ -6,6 +6,7 @@ add_library(hmesh_parallel
   src/triangulate.cpp
   src/repair.cpp
   src/face_loops.cpp
+  src/delaunay.cpp
 )
 add_library(hmesh::parallel ALIAS hmesh_parallel)
 set_target_properties(hmesh_parallel PROPERTIES EXPORT_NAME parallel OUTPUT_NAME hmesh_parallel
