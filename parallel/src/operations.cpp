@@ -3,8 +3,50 @@
 
 #include "hmesh/smooth.h"
 #include "hmesh/subdivide.h"
+// repair, triangulation, face loops, Delaunay (issue 4, first half)
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "hmesh/delaunay.h"
+#include "hmesh/errors.h"
+#include "hmesh/face_loops.h"
+#include "hmesh/repair.h"
+#include "hmesh/triangulate.h"
 
 namespace hmesh {
+
+namespace {
+// Numbers separated by spaces or ';' (commas separate parameters in a spec).
+std::vector<double> number_list(const std::string& op, const std::string& key, const std::string& text) {
+  std::string t = text;
+  for (char& c : t)
+    if (c == ';') c = ' ';
+  std::istringstream in(t);
+  std::vector<double> r;
+  std::string tok;
+  while (in >> tok) {
+    std::size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(tok, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != tok.size() || !std::isfinite(x))
+      throw InvalidArgument(op + ": " + key + " = '" + text + "': '" + tok + "' is not a finite number");
+    r.push_back(x);
+  }
+  return r;
+}
+Vec3 axis(const std::string& op, const std::string& key, const std::string& text) {
+  const std::vector<double> v = number_list(op, key, text);
+  if (v.size() != 3)
+    throw InvalidArgument(op + ": " + key + " needs three numbers, e.g. \"1 0 0\", got '" + text + "'");
+  return Vec3(v[0], v[1], v[2]);
+}
+}  // namespace
 
 void register_parallel_operations(OperationRegistry& registry) {
   using T = OpParam::Type;
@@ -32,6 +74,52 @@ void register_parallel_operations(OperationRegistry& registry) {
   registry.add({"cc_smooth", "The averaging half of a Catmull-Clark step (after cc_split)",
                 {{"iter", T::Int, "1", "number of sweeps (>= 0)"}},
                 [](Manifold& m, const OpArgs& a) { cc_smooth(m, a.get_int("iter")); }});
+  // ---- repair, triangulation, face loops, Delaunay (issue 4, first half)
+  registry.add({"remove_caps",
+                "Flip the long edge of caps (triangles with an angle above thresh radians)",
+                {{"thresh", T::Double, "2.9", "angle in radians, in (0, pi]"}},
+                [](Manifold& m, const OpArgs& a) { remove_caps(m, a.get_double("thresh")); }});
+  registry.add({"remove_needles",
+                "Collapse edges shorter than thresh * average edge length",
+                {{"thresh", T::Double, "0.05", "relative to the average edge length (>= 0)"},
+                 {"average_positions", T::Bool, "false", "move the kept vertex to the midpoint"}},
+                [](Manifold& m, const OpArgs& a) {
+                  remove_needles(m, a.get_double("thresh"), a.get_bool("average_positions"));
+                }});
+  registry.add({"close_holes", "Fill every hole with fewer than max_size edges by one face",
+                {{"max_size", T::Int, "100", "holes with this many edges or more stay open"}},
+                [](Manifold& m, const OpArgs& a) { close_holes(m, a.get_int("max_size")); }});
+  registry.add({"triangulate", "Split every polygon into triangles",
+                {{"clip_ear", T::Bool, "true", "ear clipping (else shortest diagonal first)"}},
+                [](Manifold& m, const OpArgs& a) { triangulate(m, a.get_bool("clip_ear")); }});
+  registry.add({"extrude_faces", "Insert a new face loop around the given faces",
+                {{"fset", T::String, "", "face ids separated by spaces or ';'"}},
+                [](Manifold& m, const OpArgs& a) {
+                  std::vector<FaceID> f;
+                  for (double x : number_list("extrude_faces", "fset", a.get_string("fset"))) {
+                    if (x < 0 || x != std::floor(x) || x >= 4294967295.0)
+                      throw InvalidArgument("extrude_faces: fset: " + std::to_string(x) +
+                                            " is not a face id");
+                    f.push_back(FaceID{static_cast<std::uint32_t>(x)});
+                  }
+                  extrude_faces(m, f);
+                }});
+  registry.add({"kill_face_loop", "Remove the face loop around the patch of smallest area (quads)",
+                {}, [](Manifold& m, const OpArgs&) { kill_face_loop(m); }});
+  registry.add({"kill_degenerate_face_loops", "Remove face loops with very short rungs (quads)",
+                {{"thresh", T::Double, "0.01", "relative to the average edge length (>= 0)"}},
+                [](Manifold& m, const OpArgs& a) { kill_degenerate_face_loops(m, a.get_double("thresh")); }});
+  registry.add({"from_points",
+                "Replace the mesh by the 2.5-D Delaunay triangulation of its vertices",
+                {{"xaxis", T::String, "1 0 0", "first axis of the plane (three numbers)"},
+                 {"yaxis", T::String, "0 1 0", "second axis of the plane (three numbers)"}},
+                [](Manifold& m, const OpArgs& a) {
+                  const Vec3 x = axis("from_points", "xaxis", a.get_string("xaxis"));
+                  const Vec3 y = axis("from_points", "yaxis", a.get_string("yaxis"));
+                  std::vector<Vec3> p;
+                  for (VertexID v : m.vertices()) p.push_back(m.pos(v));
+                  m = from_points(p, x, y);
+                }});
 }
 
 }  // namespace hmesh
