@@ -22,3 +22,23 @@ if(_hmesh_header_tus)
            COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target hmesh_header_check)
   set_tests_properties(headers_compile_alone PROPERTIES LABELS install TIMEOUT 600)
 endif()
+
+# The parallel component's public headers compile on their own too (issue 4
+# block: one generated TU per header, built against hmesh::parallel).
+file(GLOB HMESH_PARALLEL_HEADERS CONFIGURE_DEPENDS
+     "${PROJECT_SOURCE_DIR}/parallel/include/hmesh/*.h")
+set(_hmesh_parallel_tus "")
+foreach(header ${HMESH_PARALLEL_HEADERS})
+  get_filename_component(name "${header}" NAME_WE)
+  set(tu "${CMAKE_CURRENT_BINARY_DIR}/header_check_parallel/${name}.cpp")
+  file(CONFIGURE OUTPUT "${tu}"
+       CONTENT "#include <hmesh/${name}.h>\n#include <hmesh/${name}.h>\n" @ONLY)
+  list(APPEND _hmesh_parallel_tus "${tu}")
+endforeach()
+if(_hmesh_parallel_tus)
+  add_library(hmesh_parallel_header_check OBJECT ${_hmesh_parallel_tus})
+  target_link_libraries(hmesh_parallel_header_check PRIVATE hmesh::parallel hmesh_warnings)
+  add_test(NAME parallel_headers_compile_alone
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target hmesh_parallel_header_check)
+  set_tests_properties(parallel_headers_compile_alone PROPERTIES LABELS install TIMEOUT 600)
+endif()
