@@ -8,7 +8,8 @@
 //   2 = the generated 2.8 M-triangle torus (perf_support), for the repair
 //       functions, and 3 = the largest real mesh of HMESH_DATA_DIR.
 // The copy of the input is not timed (manual wall time around the operation
-// alone); items = input faces (points for from_points).
+// alone); items = input faces (points for from_points, which takes 100 k and
+// 1 M hashed points in the unit square).
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -20,11 +21,11 @@
 
 #include <benchmark/benchmark.h>
 
-// #include <hmesh/delaunay.h>
-// #include <hmesh/face_loops.h>
+#include <hmesh/delaunay.h>
+#include <hmesh/face_loops.h>
 #include <hmesh/io.h>
 #include <hmesh/manifold.h>
-// #include <hmesh/repair.h>
+#include <hmesh/repair.h>
 #include <hmesh/subdivide.h>
 #include <hmesh/threads.h>
 #include <hmesh/triangulate.h>
@@ -115,6 +116,41 @@ void run(benchmark::State& st, Op&& op) {
 }
 
 void BM_triangulate(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::triangulate(m); }); }
+void BM_remove_caps(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::remove_caps(m); }); }
+void BM_remove_needles(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::remove_needles(m); }); }
+void BM_kill_degenerate_face_loops(benchmark::State& st) {
+  run(st, [](Manifold& m) { hmesh::kill_degenerate_face_loops(m); });
+}
+
+/// range(1) points in the unit square (counter-based hash, no RNG state), heights
+/// from the hash too.
+void BM_from_points(benchmark::State& st) {
+  hmesh::set_num_threads(static_cast<int>(st.range(0)));
+  const auto n = static_cast<std::size_t>(st.range(1));
+  std::vector<hmesh::Vec3> p(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto h = [](std::uint64_t x) {
+      x = x * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+      x ^= x >> 31;
+      x *= 0x94D049BB133111EBull;
+      x ^= x >> 29;
+      return static_cast<double>(x >> 11) * 0x1p-53;
+    };
+    p[i] = hmesh::Vec3(h(3 * i), h(3 * i + 1), 0.1 * h(3 * i + 2));
+  }
+  std::size_t faces = 0;
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Manifold m = hmesh::from_points(p);
+    const auto t1 = std::chrono::steady_clock::now();
+    faces = m.no_faces();
+    benchmark::DoNotOptimize(m.position_array().data());
+    st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+  }
+  st.counters["out_faces"] = static_cast<double>(faces);
+  st.counters["threads"] = hmesh::num_threads();
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(n));
+}
 
 }  // namespace
 
@@ -125,3 +161,11 @@ void BM_triangulate(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::tri
       ->UseManualTime()
 
 BENCHMARK(BM_triangulate)->HMESH_REPAIR_ARGS(kArmaCC, kArmaLoop3CC);
+BENCHMARK(BM_remove_caps)->HMESH_REPAIR_ARGS(kTorus, kReal);
+BENCHMARK(BM_remove_needles)->HMESH_REPAIR_ARGS(kTorus, kReal);
+BENCHMARK(BM_kill_degenerate_face_loops)->HMESH_REPAIR_ARGS(kArmaCC);
+BENCHMARK(BM_from_points)
+    ->ArgsProduct({{1, 2}, {100000, 1000000}})
+    ->ArgNames({"threads", "points"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime();
