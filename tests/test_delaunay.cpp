@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <vector>
 
 #include "hmesh/delaunay.h"
+#include "hmesh/io.h"
 #include "hmesh/measures.h"
 #include "hmesh/threads.h"
 #include "support/test_util.h"
@@ -235,4 +237,24 @@ TEST(FromPoints, SameBytesWithOneAndTwoThreads) {
   with_threads(2, [&] { b = from_points(p); });
   EXPECT_TRUE(valid(a));
   EXPECT_TRUE(test::same_arrays(a, b));
+}
+
+TEST(FromPoints, VerticesOfEveryDataMesh) {
+  HMESH_REQUIRE_DATA();
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(test::data_path("meshes")))
+    if (e.is_regular_file()) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_FALSE(files.empty());
+  for (const auto& file : files) {
+    SCOPED_TRACE(file.string());
+    const Manifold src = load(file.string());
+    std::vector<Vec3> p;
+    for (VertexID v : src.vertices()) p.push_back(src.pos(v));
+    const Manifold m = from_points(p);
+    ASSERT_TRUE(valid(m));
+    EXPECT_EQ(m.no_vertices(), p.size());
+    // The full empty-circle check is quadratic: small meshes only.
+    if (p.size() <= 3000) check_delaunay(m, xy(p));
+  }
 }
