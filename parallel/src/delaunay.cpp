@@ -151,8 +151,14 @@ struct QuadEdges {
 
   std::uint32_t make_edge(std::uint32_t a, std::uint32_t b) {
     const std::uint32_t q = static_cast<std::uint32_t>(next.size());
-    next.insert(next.end(), {q, q + 3, q + 2, q + 1});
-    org.insert(org.end(), {a, 0, b, 0});
+    next.push_back(q);
+    next.push_back(q + 3);
+    next.push_back(q + 2);
+    next.push_back(q + 1);
+    org.push_back(a);
+    org.push_back(0);
+    org.push_back(b);
+    org.push_back(0);
     dead.push_back(0);
     return q;
   }
@@ -252,6 +258,8 @@ struct QuadEdges {
   }
 };
 
+inline bool same(const double* a, const double* b) { return a[0] == b[0] && a[1] == b[1]; }
+
 }  // namespace
 
 int orient2d_sign(const double* a, const double* b, const double* c) {
@@ -261,6 +269,8 @@ int orient2d_sign(const double* a, const double* b, const double* c) {
   const double bound = kCcwBound * (std::abs(l) + std::abs(r));
   if (det > bound) return 1;
   if (-det > bound) return -1;
+  // Repeated points (common in the merge step) are exactly degenerate.
+  if (same(a, b) || same(b, c) || same(a, c)) return 0;
   return orient_exact(a, b, c);
 }
 
@@ -277,6 +287,7 @@ int incircle_sign(const double* a, const double* b, const double* c, const doubl
   const double bound = kIccBound * perm;
   if (det > bound) return 1;
   if (-det > bound) return -1;
+  if (same(a, d) || same(b, d) || same(c, d)) return 0;  // d on the circle
   return incircle_exact(a, b, c, d);
 }
 
@@ -298,17 +309,22 @@ Manifold from_points(std::span<const Vec3> pts, const Vec3& xaxis, const Vec3& y
   });
   std::vector<std::array<double, 2>> sorted;
   std::vector<std::uint32_t> original;
+  sorted.reserve(n);
+  original.reserve(n);
   for (std::uint32_t i : order) {
     if (!sorted.empty() && sorted.back() == uv[i]) continue;
     sorted.push_back(uv[i]);
     original.push_back(i);
   }
   std::vector<int> tris;
+  tris.reserve(6 * sorted.size());
   if (sorted.size() >= 3) {
     QuadEdges q;
     q.p = &sorted;
-    q.next.reserve(4 * 3 * sorted.size());
-    q.org.reserve(4 * 3 * sorted.size());
+    // The merges create (and delete) more edges than the final 3n; room for 4n.
+    q.next.reserve(16 * sorted.size());
+    q.org.reserve(16 * sorted.size());
+    q.dead.reserve(4 * sorted.size());
     q.build(0, static_cast<std::uint32_t>(sorted.size()));
     // Each triangle once: from its lowest primal slot, counter-clockwise.
     for (std::uint32_t rec = 0; rec < q.dead.size(); ++rec) {
