@@ -50,18 +50,19 @@ void par(std::size_t n, F&& f, std::size_t grain = 4096) {
 /// (it might insert the same edge; the lower id wins, so no edge is doubled).
 bool diagonal_allowed(const Manifold& m, std::uint32_t f, std::uint32_t u, std::uint32_t v) {
   if (u == v) return false;
+  // Around u by next(opp(h)): next[h] and next[h ^ 1] share a cache line.
   const HalfEdgeID h0 = m.out(VertexID{u});
   HalfEdgeID h = h0;
   do {
     if (m.vert(h).index() == v) return false;
     const std::uint32_t g = m.face(h).index();
-    const HalfEdgeID hp = m.prev(h);
     if (g != kNone && g < f) {
-      // The corners of g not adjacent to u: targets of next(h) .. prev(prev(h)).
-      for (HalfEdgeID x = m.next(h); m.next(x) != hp; x = m.next(x))
+      // Every corner of g after u's neighbour vert(h) (checking the neighbour
+      // on the other side too is harmless: if it were v, u-v would be an edge).
+      for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
         if (m.vert(x).index() == v) return false;
     }
-    h = m.opp(hp);
+    h = m.next(m.opp(h));
   } while (h != h0);
   return true;
 }
