@@ -195,7 +195,9 @@ TEST(CloseHoles, EveryBoundaryDataMesh) {
       const std::vector<int> after = hole_sizes(m);
       EXPECT_EQ(after.size(), before.size() - small);
       for (int n : after) EXPECT_GE(n, max_size);
-      if (max_size == 1 << 30) EXPECT_TRUE(closed(m));
+      if (max_size == 1 << 30) {
+        EXPECT_TRUE(closed(m));
+      }
     }
   }
 }
@@ -218,7 +220,9 @@ TEST(Repair, EveryDataMeshStaysValidAndClosed) {
     EXPECT_EQ(closed(m), was_closed);
     close_holes(m);
     ASSERT_TRUE(valid(m));
-    if (was_closed) EXPECT_TRUE(closed(m));
+    if (was_closed) {
+      EXPECT_TRUE(closed(m));
+    }
   }
 }
 
