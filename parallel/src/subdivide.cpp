@@ -624,12 +624,16 @@ Vec3 butterfly_point(const Manifold& m, std::uint32_t e, const std::vector<int>&
     return butterfly_half(m, h, 0.75, [n](int k) { return butterfly_weight(n, k); });
   };
   if (na == 6 && nb == 6) {
-    // The regular ten-point butterfly as the mean of its two halves.
-    auto regular = [](int k) {
-      static constexpr double w[6] = {0.0, 0.125, -0.125, 0.0, -0.125, 0.125};
-      return w[k];
-    };
-    return 0.5 * (butterfly_half(m, h0, 1.0, regular) + butterfly_half(m, h1, 1.0, regular));
+    // The regular ten-point butterfly (the mean of the two ends' halves): 1/2
+    // the ends, 1/8 the opposite corners c, d of the edge's two triangles,
+    // -1/16 the four wings across the other edges of those triangles. Both
+    // ends are interior, so every face named here exists.
+    auto far = [&](HalfEdgeID h) { return p[m.vert(m.next(m.opp(h))).index()]; };
+    const HalfEdgeID n0 = m.next(h0), n1 = m.next(h1);
+    const Vec3& c = p[m.vert(n0).index()];
+    const Vec3& d = p[m.vert(n1).index()];
+    const Vec3 wings = (far(n0) + far(m.prev(h0))) + (far(n1) + far(m.prev(h1)));
+    return 0.5 * (p[a] + p[b]) + 0.125 * (c + d) - 0.0625 * wings;
   }
   const bool ua = na >= 3 && na != 6, ub = nb >= 3 && nb != 6;
   if (ua && ub) return 0.5 * (extraordinary(h0, na) + extraordinary(h1, nb));
