@@ -53,6 +53,8 @@ add_library(hmesh_all INTERFACE)
 set_target_properties(hmesh_all PROPERTIES EXPORT_NAME hmesh)
 target_link_libraries(hmesh_all INTERFACE hmesh_kernel hmesh_parallel)
 add_library(hmesh::hmesh ALIAS hmesh_all)
+# accel (issue 5): MeshDistance on Embree.
+target_link_libraries(hmesh_all INTERFACE hmesh_accel)
 
 if(HMESH_BUILD_CLI)
   add_subdirectory(cli)
@@ -78,6 +80,13 @@ install(TARGETS hmesh_kernel hmesh_parallel hmesh_all EXPORT hmeshTargets
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY kernel/include/hmesh parallel/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# accel (issue 5)
+install(TARGETS hmesh_accel EXPORT hmeshTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY accel/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT hmeshTargets NAMESPACE hmesh:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hmesh)
 configure_package_config_file(cmake/hmeshConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/hmeshConfig.cmake

@@ -40,3 +40,7 @@ hmesh_test(test_subdivide hmesh::parallel nlohmann_json::nlohmann_json)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
   include(cli.cmake)  # the hmesh command's tests and the install/consumer test
 endif()
+# accel (issue 5)
+if(TARGET hmesh_accel)
+  hmesh_test(test_distance hmesh::accel)
+endif()

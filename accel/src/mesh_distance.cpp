@@ -1,0 +1,817 @@
+// MeshDistance on Embree 3.
+//
+// Layout built once by the constructor (t = triangle, k = local edge/corner):
+//   tri_[3t + k]   compact vertex index of corner k; edge k runs corner k -> k+1
+//   pos_[v]        the vertex in double (exact distances and signs)
+//   tn_[t]         unit normal of t (zero for a degenerate triangle)
+//   nbr_[3t + k]   triangle across edge k (kNone on a boundary)
+//   vn_[v]         angle-weighted vertex pseudonormal (not normalised)
+// An edge's pseudonormal is tn_[t] + tn_[nbr]: both faces meet it at angle pi.
+//
+// Closest point: Embree's rtcPointQuery with a callback that computes the
+// exact distance in double to each candidate triangle and shrinks the query
+// radius. Embree culls with float boxes around float vertices, so the radius
+// handed to it is padded by a few float ulps of the coordinates: every
+// triangle whose double distance is within the current best is still
+// visited. The answer is the minimum of (squared distance, triangle index),
+// a total order, so it depends neither on traversal order nor on the initial
+// radius as long as that radius is an upper bound; batches exploit this by
+// seeding each search with the distance to the previous point's triangle
+// along a Morton curve, which cuts the traversal to a few nodes.
+#include "hmesh/mesh_distance.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <numbers>
+#include <string>
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "hmesh/errors.h"
+
+namespace hmesh {
+namespace {
+
+constexpr std::uint32_t kNone = 0xffffffffu;
+constexpr int kMaxRays = 64;
+// A ray hit this close to a triangle's edge (in barycentric terms) or this
+// close to parallel to it might be counted twice or missed: the ray is
+// replaced by the next direction instead.
+constexpr float kBaryEps = 1e-5f;
+constexpr float kCosEps = 1e-5f;
+
+// ------------------------------------------------------------ Embree device
+void embree_error(void*, RTCError code, const char* str) {
+  // Errors are also polled with rtcGetDeviceError after each call that can
+  // fail; nothing to do here but keep Embree from printing.
+  (void)code;
+  (void)str;
+}
+
+RTCDevice device() {
+  static RTCDevice dev = [] {
+    RTCDevice d = rtcNewDevice(nullptr);
+    if (!d) throw std::runtime_error("MeshDistance: cannot create an Embree device");
+    rtcSetDeviceErrorFunction(d, embree_error, nullptr);
+    return d;
+  }();
+  return dev;
+}
+
+void check_embree(const char* what) {
+  const RTCError e = rtcGetDeviceError(device());
+  if (e != RTC_ERROR_NONE)
+    throw std::runtime_error(std::string("MeshDistance: Embree failed in ") + what + " (error " +
+                             std::to_string(static_cast<int>(e)) + ")");
+}
+
+// ------------------------------------------------------------ geometry
+// Features of a triangle holding the closest point.
+enum Feature : std::uint8_t { kFace = 0, kVert0 = 1, kVert1 = 2, kVert2 = 3, kEdge0 = 4, kEdge1 = 5, kEdge2 = 6 };
+
+struct Closest {
+  Vec3 c;
+  double d2;
+  Feature f;
+};
+
+// Closest point on segment a-b; feature codes for "a", "b", "inside".
+inline Closest closest_on_segment(const Vec3& p, const Vec3& a, const Vec3& b, Feature fa, Feature fb,
+                                  Feature fe) {
+  const Vec3 ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double s = l2 > 0 ? (p - a).dot(ab) / l2 : 0.0;
+  Closest r;
+  if (s <= 0) {
+    r.c = a;
+    r.f = fa;
+  } else if (s >= 1) {
+    r.c = b;
+    r.f = fb;
+  } else {
+    r.c = a + s * ab;
+    r.f = fe;
+  }
+  r.d2 = (p - r.c).squaredNorm();
+  return r;
+}
+
+// Closest point on triangle abc by the Voronoi regions of its features
+// (Ericson, Real-Time Collision Detection, 5.1.5), in double. A degenerate
+// triangle (no interior) falls back to its three edges.
+inline Closest closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {a, ap.squaredNorm(), kVert0};
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {b, bp.squaredNorm(), kVert1};
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {c, cp.squaredNorm(), kVert2};
+  const double vc = d1 * d4 - d3 * d2;
+  const double vb = d5 * d2 - d1 * d6;
+  const double va = d3 * d6 - d5 * d4;
+  const double sum = va + vb + vc;
+  if (!(sum > 0) || !std::isfinite(sum)) {
+    // Degenerate (collinear) triangle: the nearest of its edges.
+    Closest r = closest_on_segment(p, a, b, kVert0, kVert1, kEdge0);
+    Closest s = closest_on_segment(p, b, c, kVert1, kVert2, kEdge1);
+    if (s.d2 < r.d2) r = s;
+    s = closest_on_segment(p, c, a, kVert2, kVert0, kEdge2);
+    if (s.d2 < r.d2) r = s;
+    return r;
+  }
+  Closest r;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    r.c = a + v * ab;
+    r.f = kEdge0;
+  } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    r.c = a + w * ac;
+    r.f = kEdge2;
+  } else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    r.c = b + w * (c - b);
+    r.f = kEdge1;
+  } else {
+    const double v = vb / sum, w = vc / sum;
+    r.c = a + v * ab + w * ac;
+    r.f = kFace;
+  }
+  r.d2 = (p - r.c).squaredNorm();
+  return r;
+}
+
+// Interior angle at corner a of triangle abc (0 if an edge is degenerate).
+inline double corner_angle(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 u = b - a, v = c - a;
+  const double s = u.cross(v).norm(), d = u.dot(v);
+  if (s == 0 && d == 0) return 0.0;
+  return std::atan2(s, d);
+}
+
+// Fixed ray directions for the inside test: the R2 low-discrepancy sequence
+// (Roberts 2018) mapped to the sphere by equal-area (z, phi), so that every
+// prefix of the list is spread over the sphere; never axis-aligned.
+const std::array<Vec3, kMaxRays>& ray_directions() {
+  static const std::array<Vec3, kMaxRays> dirs = [] {
+    std::array<Vec3, kMaxRays> d;
+    const double g = 1.32471795724474602596;  // plastic number
+    const double a1 = 1.0 / g, a2 = 1.0 / (g * g);
+    for (int i = 0; i < kMaxRays; ++i) {
+      const double u = std::fmod(0.5 + a1 * (i + 1), 1.0), v = std::fmod(0.5 + a2 * (i + 1), 1.0);
+      const double z = 2 * u - 1, r = std::sqrt(std::max(0.0, 1 - z * z));
+      const double phi = 2 * std::numbers::pi * v;
+      d[static_cast<std::size_t>(i)] = Vec3(r * std::cos(phi), r * std::sin(phi), z).normalized();
+    }
+    return d;
+  }();
+  return dirs;
+}
+
+// Morton order of the points (10 bits per axis over their bounding box),
+// by a two-pass LSD radix sort: O(n), deterministic.
+std::vector<std::uint32_t> morton_order(std::span<const Vec3> pts) {
+  const std::size_t n = pts.size();
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  if (n < 64) return order;
+  Vec3 lo = pts[0], hi = pts[0];
+  for (const Vec3& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  auto spread = [](std::uint32_t x) {  // 10 bits -> every third bit
+    x &= 0x3ffu;
+    x = (x | (x << 16)) & 0x030000ffu;
+    x = (x | (x << 8)) & 0x0300f00fu;
+    x = (x | (x << 4)) & 0x030c30c3u;
+    x = (x | (x << 2)) & 0x09249249u;
+    return x;
+  };
+  std::vector<std::uint32_t> code(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const Vec3 s = ((pts[i] - lo).cwiseQuotient(ext) * 1023.0).cwiseMax(0.0).cwiseMin(1023.0);
+      code[i] = spread(static_cast<std::uint32_t>(s.x())) | (spread(static_cast<std::uint32_t>(s.y())) << 1) |
+                (spread(static_cast<std::uint32_t>(s.z())) << 2);
+    }
+  });
+  std::vector<std::uint32_t> tmp(n);
+  std::vector<std::uint32_t> count(1u << 15);
+  for (int pass = 0; pass < 2; ++pass) {
+    const int shift = 15 * pass;
+    std::fill(count.begin(), count.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++count[(code[order[i]] >> shift) & 0x7fffu];
+    std::uint32_t sum = 0;
+    for (auto& c : count) {
+      const std::uint32_t t = c;
+      c = sum;
+      sum += t;
+    }
+    for (std::size_t i = 0; i < n; ++i) tmp[count[(code[order[i]] >> shift) & 0x7fffu]++] = order[i];
+    order.swap(tmp);
+  }
+  return order;
+}
+
+bool finite(const Vec3& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
+
+void check_points(const char* fn, std::span<const Vec3> pts) {
+  const std::size_t n = pts.size();
+  const std::size_t bad = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 65536), n,
+      [&](const auto& r, std::size_t b) {
+        for (std::size_t i = r.begin(); i != r.end() && i < b; ++i)
+          if (!finite(pts[i])) return i;
+        return b;
+      },
+      [](std::size_t a, std::size_t b) { return std::min(a, b); });
+  if (bad < n)
+    throw InvalidArgument(std::string("MeshDistance::") + fn + ": point " + std::to_string(bad) +
+                          " has a non-finite coordinate");
+}
+
+std::span<const Vec3> as_points(const char* fn, std::span<const double> xyz) {
+  if (xyz.size() % 3 != 0)
+    throw InvalidArgument(std::string("MeshDistance::") + fn + ": the flat point array has " +
+                          std::to_string(xyz.size()) + " values, not a multiple of 3");
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  return {reinterpret_cast<const Vec3*>(xyz.data()), xyz.size() / 3};
+}
+
+void check_upper(double upper) {
+  if (!(upper > 0))
+    throw InvalidArgument("MeshDistance::signed_distance: upper must be > 0, got " + std::to_string(upper));
+}
+
+void check_rays(int no_rays) {
+  if (no_rays < 1 || no_rays > kMaxRays)
+    throw InvalidArgument("MeshDistance::ray_inside_test: no_rays must be in [1, " + std::to_string(kMaxRays) +
+                          "], got " + std::to_string(no_rays));
+}
+
+// Per-ray crossing counter filled by the context filter.
+struct RayCount {
+  std::uint32_t hits = 0;
+  std::uint32_t ambiguous = 0;
+};
+
+struct CountContext {
+  RTCIntersectContext ctx;  // first member: Embree hands back this pointer
+  RayCount* counts;
+};
+
+// Context filter for the inside test: record every hit, reject it so that
+// traversal goes on, and flag hits too near an edge or too oblique to trust.
+void count_filter(const RTCFilterFunctionNArguments* a) {
+  const auto* cc = reinterpret_cast<const CountContext*>(a->context);
+  for (unsigned i = 0; i < a->N; ++i) {
+    if (a->valid[i] == 0) continue;
+    RayCount& rc = cc->counts[RTCRayN_id(a->ray, a->N, i)];
+    const float u = RTCHitN_u(a->hit, a->N, i), v = RTCHitN_v(a->hit, a->N, i), w = 1.0f - u - v;
+    const float nx = RTCHitN_Ng_x(a->hit, a->N, i), ny = RTCHitN_Ng_y(a->hit, a->N, i),
+                nz = RTCHitN_Ng_z(a->hit, a->N, i);
+    const float dx = RTCRayN_dir_x(a->ray, a->N, i), dy = RTCRayN_dir_y(a->ray, a->N, i),
+                dz = RTCRayN_dir_z(a->ray, a->N, i);
+    const float nn = std::sqrt(nx * nx + ny * ny + nz * nz);
+    const float cosine = std::fabs(nx * dx + ny * dy + nz * dz);  // |dir| == 1
+    if (std::min(u, std::min(v, w)) < kBaryEps || !(cosine >= kCosEps * nn)) rc.ambiguous = 1;
+    ++rc.hits;
+    a->valid[i] = 0;
+  }
+}
+
+void init_ray16(RTCRayHit16& rh, int lane, const Vec3& o, const Vec3& d, unsigned id) {
+  rh.ray.org_x[lane] = static_cast<float>(o.x());
+  rh.ray.org_y[lane] = static_cast<float>(o.y());
+  rh.ray.org_z[lane] = static_cast<float>(o.z());
+  rh.ray.dir_x[lane] = static_cast<float>(d.x());
+  rh.ray.dir_y[lane] = static_cast<float>(d.y());
+  rh.ray.dir_z[lane] = static_cast<float>(d.z());
+  rh.ray.tnear[lane] = 0.0f;
+  rh.ray.tfar[lane] = std::numeric_limits<float>::infinity();
+  rh.ray.time[lane] = 0.0f;
+  rh.ray.mask[lane] = 0xffffffffu;
+  rh.ray.id[lane] = id;
+  rh.ray.flags[lane] = 0;
+  rh.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID[lane] = RTC_INVALID_GEOMETRY_ID;
+}
+
+void init_ray1(RTCRayHit& rh, const Vec3& o, const Vec3& d, unsigned id) {
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.time = 0.0f;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = id;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------ Impl
+struct MeshDistance::Impl {
+  std::vector<std::uint32_t> tri_;  // 3 per triangle, plus padding for Embree's SSE loads
+  std::vector<Vec3> pos_, tn_, vn_;
+  std::vector<std::uint32_t> nbr_;
+  std::size_t nt_ = 0;
+  double max_abs_ = 0, diag_ = 0;
+  RTCScene scene_ = nullptr;
+
+  ~Impl() {
+    if (scene_) rtcReleaseScene(scene_);
+  }
+
+  // Search state of one point query, handed to the Embree callback.
+  struct Query {
+    const Impl* impl;
+    Vec3 p;
+    double best_d2;
+    std::uint32_t best;
+    Feature feature;
+    Vec3 c;
+    float slack;
+  };
+
+  // Radius for Embree: r rounded up and padded by the float error of the
+  // coordinates involved.
+  static float pad(double r, float slack) {
+    if (!(r < 1e37)) return std::numeric_limits<float>::infinity();
+    return static_cast<float>(r * (1.0 + 1e-6)) + slack;
+  }
+
+  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
+    Query& q = *static_cast<Query*>(args->userPtr);
+    const Impl& m = *q.impl;
+    const std::uint32_t t = args->primID;
+    const std::uint32_t* v = &m.tri_[3 * std::size_t{t}];
+    const Closest c = closest_on_triangle(q.p, m.pos_[v[0]], m.pos_[v[1]], m.pos_[v[2]]);
+    if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+      q.best_d2 = c.d2;
+      q.best = t;
+      q.feature = c.f;
+      q.c = c.c;
+      args->query->radius = pad(std::sqrt(c.d2), q.slack);
+      return true;
+    }
+    return false;
+  }
+
+  Closest closest_to(const Vec3& p, std::uint32_t t) const {
+    const std::uint32_t* v = &tri_[3 * std::size_t{t}];
+    return closest_on_triangle(p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
+  }
+
+  Vec3 pseudonormal(std::uint32_t t, Feature f) const {
+    switch (f) {
+      case kFace: return tn_[t];
+      case kVert0: case kVert1: case kVert2: return vn_[tri_[3 * std::size_t{t} + (f - kVert0)]];
+      default: {
+        const std::uint32_t o = nbr_[3 * std::size_t{t} + (f - kEdge0)];
+        return o == kNone ? tn_[t] : Vec3(tn_[t] + tn_[o]);
+      }
+    }
+  }
+
+  // One unsigned search; seed = a triangle whose distance bounds the answer
+  // (kNone: start from upper). Returns the triangle or kNone beyond upper.
+  std::uint32_t search(Query& q, double upper, std::uint32_t seed) const {
+    q.impl = this;
+    q.best = kNone;
+    q.best_d2 = upper * upper;
+    q.feature = kFace;
+    q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
+    double r = upper;
+    if (seed != kNone) {
+      const Closest c = closest_to(q.p, seed);
+      if (c.d2 <= q.best_d2) {
+        q.best_d2 = c.d2;
+        q.best = seed;
+        q.feature = c.f;
+        q.c = c.c;
+        r = std::sqrt(c.d2);
+      }
+    }
+    alignas(16) RTCPointQuery pq;
+    pq.x = static_cast<float>(q.p.x());
+    pq.y = static_cast<float>(q.p.y());
+    pq.z = static_cast<float>(q.p.z());
+    pq.time = 0.0f;
+    pq.radius = pad(r, q.slack);
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    rtcPointQuery(scene_, &pq, &ctx, point_query_cb, &q);
+    return q.best;
+  }
+
+  double signed_from(const Query& q, double upper) const {
+    if (q.best == kNone) return inside_one(q.p, 3) ? -upper : upper;
+    const double d = std::sqrt(q.best_d2);
+    if (d == 0) return 0.0;
+    const double s = (q.p - q.c).dot(pseudonormal(q.best, q.feature));
+    if (s > 0) return d;
+    if (s < 0) return -d;
+    return inside_one(q.p, 3) ? -d : d;
+  }
+
+  // Crossings of one ray (scalar path).
+  RayCount cast_count(const Vec3& o, const Vec3& d) const {
+    RayCount rc;
+    CountContext cc;
+    rtcInitIntersectContext(&cc.ctx);
+    cc.ctx.filter = count_filter;
+    cc.counts = &rc;
+    RTCRayHit rh;
+    init_ray1(rh, o, d, 0);
+    rtcIntersect1(scene_, &cc.ctx, &rh);
+    return rc;
+  }
+
+  // Finish the vote of one point: `done` directions already cast with
+  // results res[0..done). Casts further directions with single rays.
+  static int vote(std::array<RayCount, kMaxRays>& res, int done, int no_rays, const Impl& m, const Vec3& p) {
+    const auto& dirs = ray_directions();
+    int unamb = 0;
+    for (int i = 0; i < done; ++i) unamb += res[static_cast<std::size_t>(i)].ambiguous == 0;
+    for (int i = done; i < kMaxRays && unamb < no_rays; ++i) {
+      res[static_cast<std::size_t>(i)] = m.cast_count(p, dirs[static_cast<std::size_t>(i)]);
+      unamb += res[static_cast<std::size_t>(i)].ambiguous == 0;
+      done = i + 1;
+    }
+    // The first no_rays unambiguous results vote; if too few, the ambiguous
+    // ones fill up in direction order.
+    int votes = 0, inside = 0;
+    for (int pass = 0; pass < 2 && votes < no_rays; ++pass)
+      for (int i = 0; i < done && votes < no_rays; ++i) {
+        const RayCount& r = res[static_cast<std::size_t>(i)];
+        if ((r.ambiguous == 0) == (pass == 0)) {
+          ++votes;
+          inside += r.hits & 1u;
+        }
+      }
+    return 2 * inside > no_rays ? 1 : 0;
+  }
+
+  int inside_one(const Vec3& p, int no_rays) const {
+    std::array<RayCount, kMaxRays> res{};
+    return vote(res, 0, no_rays, *this, p);
+  }
+};
+
+// ------------------------------------------------------------ construction
+MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  const std::size_t nva = m.no_allocated_vertices(), nfa = m.no_allocated_faces(),
+                    nha = m.no_allocated_halfedges();
+  if (m.no_faces() == 0) throw InvalidArgument("MeshDistance: the mesh has no faces");
+  if (nva >= kNone || nha >= kNone) throw InvalidArgument("MeshDistance: mesh too large");
+
+  // Compact vertex numbering of the live vertices.
+  std::vector<std::uint32_t> vmap(nva, kNone);
+  std::uint32_t nv = 0;
+  for (std::size_t i = 0; i < nva; ++i)
+    if (m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)})) vmap[i] = nv++;
+  I.pos_.resize(nv);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      if (vmap[i] != kNone) I.pos_[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
+  });
+
+  // Triangles per face (n - 2 for an n-gon), offsets by a scan.
+  std::vector<std::uint32_t> foff(nfa + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 8192), [&](const auto& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const FaceID fid{static_cast<std::uint32_t>(f)};
+      if (!m.face_in_use(fid)) continue;
+      const int n = m.no_edges(fid);
+      foff[f] = n >= 3 ? static_cast<std::uint32_t>(n - 2) : 0u;
+    }
+  });
+  std::uint64_t total = 0;
+  for (std::size_t f = 0; f < nfa; ++f) {
+    const std::uint32_t c = foff[f];
+    foff[f] = static_cast<std::uint32_t>(total);
+    total += c;
+  }
+  if (total >= kNone / 3) throw InvalidArgument("MeshDistance: too many triangles");
+  foff[nfa] = static_cast<std::uint32_t>(total);
+  const std::size_t nt = total;
+  if (nt == 0) throw InvalidArgument("MeshDistance: the mesh has no face with 3 or more sides");
+  I.nt_ = nt;
+  I.tri_.assign(3 * nt + 1, 0u);  // + 1: Embree may read 16 bytes at the last triangle
+  I.nbr_.assign(3 * nt, kNone);
+  I.tn_.resize(nt);
+  // Code 3t + k of the triangle edge that each halfedge became.
+  std::vector<std::uint32_t> he_code(nha, kNone);
+  std::atomic<bool> bad_pos{false};
+
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 4096), [&](const auto& r) {
+    std::vector<std::uint32_t> vs, hs;
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const std::uint32_t t0 = foff[f], cnt = foff[f + 1] - t0;
+      if (cnt == 0) continue;
+      vs.clear();
+      hs.clear();
+      // Halfedge h_i runs from vertex v_i to v_{i+1}.
+      m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(f)}, [&](HalfEdgeID h) {
+        vs.push_back(vmap[m.source(h).index()]);
+        hs.push_back(h.index());
+      });
+      const std::size_t n = vs.size();
+      for (std::uint32_t k = 1; k + 1 < n; ++k) {
+        const std::uint32_t t = t0 + k - 1;
+        std::uint32_t* tv = &I.tri_[3 * std::size_t{t}];
+        tv[0] = vs[0];
+        tv[1] = vs[k];
+        tv[2] = vs[k + 1];
+        // edge 0: v0 -> vk is h_0 for the first triangle, else a diagonal
+        if (k == 1) he_code[hs[0]] = 3 * t + 0;
+        else I.nbr_[3 * std::size_t{t} + 0] = t - 1;
+        he_code[hs[k]] = 3 * t + 1;
+        if (k + 2 == n) he_code[hs[n - 1]] = 3 * t + 2;
+        else I.nbr_[3 * std::size_t{t} + 2] = t + 1;
+        const Vec3 &a = I.pos_[tv[0]], &b = I.pos_[tv[1]], &c = I.pos_[tv[2]];
+        if (!finite(a) || !finite(b) || !finite(c)) bad_pos = true;
+        const Vec3 nrm = (b - a).cross(c - a);
+        const double len = nrm.norm();
+        I.tn_[t] = len > 0 && std::isfinite(len) ? Vec3(nrm / len) : Vec3::Zero();
+      }
+    }
+  });
+  if (bad_pos) throw InvalidArgument("MeshDistance: a vertex of a face has a non-finite coordinate");
+
+  // Neighbours across mesh edges.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nha, 16384), [&](const auto& r) {
+    for (std::size_t h = r.begin(); h != r.end(); ++h) {
+      const std::uint32_t c = he_code[h];
+      if (c == kNone) continue;
+      const std::uint32_t o = he_code[h ^ 1u];
+      if (o != kNone) I.nbr_[c] = o / 3;
+    }
+  });
+
+  // Angle-weighted vertex pseudonormals: per vertex, over its faces in
+  // circulation order (fixed, so the sums do not depend on threads).
+  I.vn_.assign(nv, Vec3::Zero());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 4096), [&](const auto& r) {
+    for (std::size_t vi = r.begin(); vi != r.end(); ++vi) {
+      const std::uint32_t cv = vmap[vi];
+      if (cv == kNone) continue;
+      Vec3 sum = Vec3::Zero();
+      m.for_each_outgoing(VertexID{static_cast<std::uint32_t>(vi)}, [&](HalfEdgeID h) {
+        const FaceID f = m.face(h);
+        if (!f.valid()) return;
+        for (std::uint32_t t = foff[f.index()]; t < foff[f.index() + 1]; ++t)
+          for (int j = 0; j < 3; ++j) {
+            const std::uint32_t* tv = &I.tri_[3 * std::size_t{t}];
+            if (tv[j] != cv) continue;
+            const double ang = corner_angle(I.pos_[tv[j]], I.pos_[tv[(j + 1) % 3]], I.pos_[tv[(j + 2) % 3]]);
+            sum += ang * I.tn_[t];
+          }
+      });
+      I.vn_[cv] = sum;
+    }
+  });
+
+  // Bounding box (min/max are exact: order does not matter).
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (std::size_t t = 0; t < 3 * nt; ++t) {
+    lo = lo.cwiseMin(I.pos_[I.tri_[t]]);
+    hi = hi.cwiseMax(I.pos_[I.tri_[t]]);
+  }
+  I.diag_ = (hi - lo).norm();
+  I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+
+  // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
+  // index array shared. ROBUST avoids traversal shortcuts that lose hits.
+  RTCDevice dev = device();
+  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+  if (!g) check_embree("rtcNewGeometry");
+  auto* vb = static_cast<float*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+  if (!vb) {
+    rtcReleaseGeometry(g);
+    check_embree("rtcSetNewGeometryBuffer");
+    throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(I.pos_[i][k]);
+  });
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, I.tri_.data(), 0,
+                             3 * sizeof(std::uint32_t), nt);
+  rtcCommitGeometry(g);
+  I.scene_ = rtcNewScene(dev);
+  rtcSetSceneFlags(I.scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+  rtcSetSceneBuildQuality(I.scene_, RTC_BUILD_QUALITY_MEDIUM);
+  rtcAttachGeometry(I.scene_, g);
+  rtcReleaseGeometry(g);
+  rtcCommitScene(I.scene_);
+  check_embree("rtcCommitScene");
+}
+
+MeshDistance::~MeshDistance() = default;
+MeshDistance::MeshDistance(MeshDistance&&) noexcept = default;
+MeshDistance& MeshDistance::operator=(MeshDistance&&) noexcept = default;
+
+std::size_t MeshDistance::no_triangles() const { return impl_->nt_; }
+double MeshDistance::bbox_diagonal() const { return impl_->diag_; }
+
+// ------------------------------------------------------------ signed distance
+double MeshDistance::signed_distance(const Vec3& p, double upper) const {
+  check_upper(upper);
+  check_points("signed_distance", {&p, 1});
+  Impl::Query q;
+  q.p = p;
+  impl_->search(q, upper, kNone);
+  return impl_->signed_from(q, upper);
+}
+
+std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, double upper) const {
+  check_upper(upper);
+  check_points("signed_distance", pts);
+  const std::size_t n = pts.size();
+  std::vector<double> out(n);
+  if (n == 0) return out;
+  const std::vector<std::uint32_t> order = morton_order(pts);
+  // Fixed chunks of the curve, each a chain of seeded searches.
+  constexpr std::size_t kChunk = 512;
+  const Impl& I = *impl_;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          std::uint32_t seed = kNone;
+          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
+            const std::uint32_t idx = order[i];
+            Impl::Query q;
+            q.p = pts[idx];
+            const std::uint32_t t = I.search(q, upper, seed);
+            if (t != kNone) seed = t;
+            out[idx] = I.signed_from(q, upper);
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::vector<double> MeshDistance::signed_distance(std::span<const double> xyz, double upper) const {
+  return signed_distance(as_points("signed_distance", xyz), upper);
+}
+
+// ------------------------------------------------------------ inside test
+int MeshDistance::ray_inside_test(const Vec3& p, int no_rays) const {
+  check_rays(no_rays);
+  check_points("ray_inside_test", {&p, 1});
+  return impl_->inside_one(p, no_rays);
+}
+
+std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no_rays) const {
+  check_rays(no_rays);
+  check_points("ray_inside_test", pts);
+  const std::size_t n = pts.size();
+  std::vector<int> out(n);
+  if (n == 0) return out;
+  const std::vector<std::uint32_t> order = morton_order(pts);
+  const auto& dirs = ray_directions();
+  const Impl& I = *impl_;
+  constexpr std::size_t kChunk = 256;  // points per task; a multiple of 16
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        std::vector<std::array<RayCount, kMaxRays>> res(kChunk);
+        std::vector<RayCount> counts(kChunk);
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          const std::size_t b = c * kChunk, e = std::min(n, b + kChunk), m = e - b;
+          // The first no_rays directions in packets of 16 neighbouring points.
+          for (int d = 0; d < no_rays; ++d) {
+            std::fill(counts.begin(), counts.begin() + static_cast<std::ptrdiff_t>(m), RayCount{});
+            CountContext cc;
+            rtcInitIntersectContext(&cc.ctx);
+            cc.ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            cc.ctx.filter = count_filter;
+            cc.counts = counts.data();
+            for (std::size_t p0 = 0; p0 < m; p0 += 16) {
+              for (int l = 0; l < 16; ++l) {
+                const std::size_t j = p0 + static_cast<std::size_t>(l);
+                if (j < m) {
+                  init_ray16(rh, l, pts[order[b + j]], dirs[static_cast<std::size_t>(d)],
+                             static_cast<unsigned>(j));
+                  valid[l] = -1;
+                } else {
+                  init_ray16(rh, l, Vec3::Zero(), dirs[0], 0);
+                  valid[l] = 0;
+                }
+              }
+              rtcIntersect16(valid, I.scene_, &cc.ctx, &rh);
+            }
+            for (std::size_t j = 0; j < m; ++j) res[j][static_cast<std::size_t>(d)] = counts[j];
+          }
+          for (std::size_t j = 0; j < m; ++j)
+            out[order[b + j]] = Impl::vote(res[j], no_rays, no_rays, I, pts[order[b + j]]);
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::vector<int> MeshDistance::ray_inside_test(std::span<const double> xyz, int no_rays) const {
+  return ray_inside_test(as_points("ray_inside_test", xyz), no_rays);
+}
+
+// ------------------------------------------------------------ intersect
+namespace {
+void check_ray(std::size_t i, const Vec3& p0, const Vec3& dir, bool batch) {
+  const std::string where = batch ? " of ray " + std::to_string(i) : "";
+  if (!finite(p0)) throw InvalidArgument("MeshDistance::intersect: non-finite origin" + where);
+  if (!finite(dir)) throw InvalidArgument("MeshDistance::intersect: non-finite direction" + where);
+  const double l = dir.norm();
+  if (!(l > 0) || !std::isfinite(l)) throw InvalidArgument("MeshDistance::intersect: zero direction" + where);
+}
+}  // namespace
+
+std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3> p0,
+                                                           std::span<const Vec3> dir) const {
+  if (p0.size() != dir.size())
+    throw InvalidArgument("MeshDistance::intersect: " + std::to_string(p0.size()) + " origins but " +
+                          std::to_string(dir.size()) + " directions");
+  const std::size_t n = p0.size();
+  for (std::size_t i = 0; i < n; ++i) check_ray(i, p0[i], dir[i], true);
+  std::vector<std::optional<double>> out(n);
+  const Impl& I = *impl_;
+  constexpr std::size_t kChunk = 1024;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        std::array<Vec3, 16> unit;
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          const std::size_t b = c * kChunk, e = std::min(n, b + kChunk);
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          for (std::size_t s = b; s < e; s += 16) {
+            for (int l = 0; l < 16; ++l) {
+              const std::size_t i = s + static_cast<std::size_t>(l);
+              if (i < e) {
+                unit[static_cast<std::size_t>(l)] = dir[i].normalized();
+                init_ray16(rh, l, p0[i], unit[static_cast<std::size_t>(l)], static_cast<unsigned>(i));
+                valid[l] = -1;
+              } else {
+                init_ray16(rh, l, Vec3::Zero(), Vec3::UnitX(), 0);
+                valid[l] = 0;
+              }
+            }
+            rtcIntersect16(valid, I.scene_, &ctx, &rh);
+            for (int l = 0; l < 16 && s + static_cast<std::size_t>(l) < e; ++l) {
+              const std::size_t i = s + static_cast<std::size_t>(l);
+              if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+              // The hit distance again in double, on the hit triangle's plane.
+              const std::uint32_t t = rh.hit.primID[l];
+              const Vec3& a = I.pos_[I.tri_[3 * std::size_t{t}]];
+              const Vec3& u = unit[static_cast<std::size_t>(l)];
+              const Vec3& nrm = I.tn_[t];
+              const double den = u.dot(nrm);
+              double dist = rh.ray.tfar[l];
+              if (std::fabs(den) > 1e-6) {
+                const double td = (a - p0[i]).dot(nrm) / den;
+                if (td >= 0 && std::isfinite(td)) dist = td;
+              }
+              out[i] = dist;
+            }
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::optional<double> MeshDistance::intersect(const Vec3& p0, const Vec3& dir) const {
+  check_ray(0, p0, dir, false);
+  return intersect(std::span<const Vec3>(&p0, 1), std::span<const Vec3>(&dir, 1))[0];
+}
+
+}  // namespace hmesh
