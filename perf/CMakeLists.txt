@@ -9,3 +9,10 @@ target_link_libraries(hmesh_bench PRIVATE hmesh::kernel hmesh::parallel benchmar
                       $<BUILD_INTERFACE:hmesh_warnings>)
 # The real meshes; benchmarks on them skip with a message where it is absent.
 target_compile_definitions(hmesh_bench PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")
+# accel (issue 5): MeshDistance benchmarks; Embree directly for the bare
+# rtcPointQuery loop they are compared with.
+if(TARGET hmesh_accel)
+  find_package(embree 3 CONFIG REQUIRED)  # imported targets are per directory
+  target_sources(hmesh_bench PRIVATE bench_accel.cpp)
+  target_link_libraries(hmesh_bench PRIVATE hmesh::accel embree TBB::tbb)
+endif()

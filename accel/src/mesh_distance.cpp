@@ -47,6 +47,8 @@ constexpr int kMaxRays = 64;
 // replaced by the next direction instead.
 constexpr float kBaryEps = 1e-5f;
 constexpr float kCosEps = 1e-5f;
+// Triangles per cluster of the closest-point BVH (see Impl::Cluster).
+constexpr std::uint32_t kClusterSize = 16;
 
 // ------------------------------------------------------------ Embree device
 void embree_error(void*, RTCError code, const char* str) {
@@ -327,6 +329,13 @@ void init_ray1(RTCRayHit& rh, const Vec3& o, const Vec3& d, unsigned id) {
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
 }
 
+void cluster_bounds(const RTCBoundsFunctionArguments* a) {
+  *a->bounds_o = static_cast<const RTCBounds*>(a->geometryUserPtr)[a->primID];
+}
+// The cluster scene only answers point queries.
+void no_intersect(const RTCIntersectFunctionNArguments*) {}
+void no_occluded(const RTCOccludedFunctionNArguments*) {}
+
 }  // namespace
 
 // ------------------------------------------------------------ Impl
@@ -336,22 +345,73 @@ struct MeshDistance::Impl {
   std::vector<std::uint32_t> nbr_;
   std::size_t nt_ = 0;
   double max_abs_ = 0, diag_ = 0;
-  RTCScene scene_ = nullptr;
+  RTCScene scene_ = nullptr;   // the triangles, for rays
+  RTCScene cscene_ = nullptr;  // the clusters, for closest points
+
+  // A run of kClusterSize consecutive triangles (consecutive along a Morton
+  // curve of their centroids, so spatially compact) with an oriented box:
+  // axes ax (ax[2] along the cluster's mean normal, so the box is thin
+  // across the surface) and extents [lo, hi] of its vertices on each axis.
+  // The distance to that box is a lower bound on the distance to any of its
+  // triangles, far tighter than Embree's axis-aligned box for nearly flat
+  // patches: this is what keeps far queries from testing hundreds of
+  // triangles that are all nearly as close as the nearest one.
+  struct Cluster {
+    Vec3 ax[3];
+    double lo[3], hi[3];
+    std::uint32_t begin, end;
+  };
+  std::vector<Cluster> cl_;
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
+    if (cscene_) rtcReleaseScene(cscene_);
+  }
+
+  static double box_dist2(const Cluster& c, const Vec3& p) {
+    double s = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double x = c.ax[k].dot(p);
+      const double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      s += e * e;
+    }
+    return s;
   }
 
   // Search state of one point query, handed to the Embree callback.
+  static constexpr int kMaxCandidates = 128;
+  struct Candidate {
+    double lb2;  // squared lower bound from the oriented box
+    std::uint32_t cluster;
+  };
   struct Query {
     const Impl* impl;
     Vec3 p;
-    double best_d2;
+    double best_d2;  // exact: the best triangle so far
+    double ub2;      // <= best_d2: also the nearest cluster vertex seen
     std::uint32_t best;
     Feature feature;
     Vec3 c;
     float slack;
+    int n_cand;
+    Candidate cand[kMaxCandidates];
   };
+
+  // Exact test of every triangle of cluster ci.
+  void test_cluster(Query& q, std::uint32_t ci) const {
+    const Cluster& cl = cl_[ci];
+    for (std::uint32_t t = cl.begin; t < cl.end; ++t) {
+      const std::uint32_t* v = &tri_[3 * std::size_t{t}];
+      const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
+      if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+        q.best_d2 = c.d2;
+        q.best = t;
+        q.feature = c.f;
+        q.c = c.c;
+      }
+    }
+    q.ub2 = std::min(q.ub2, q.best_d2);
+  }
 
   // Radius for Embree: r rounded up and padded by the float error of the
   // coordinates involved.
@@ -360,21 +420,33 @@ struct MeshDistance::Impl {
     return static_cast<float>(r * (1.0 + 1e-6)) + slack;
   }
 
+  // Embree calls this for each cluster whose axis-aligned box reaches the
+  // query sphere, in its traversal order, which is not nearest first. So the
+  // callback only files the cluster with its oriented-box lower bound and
+  // shrinks the radius to the distance of the cluster's first vertex (a point
+  // of the surface, hence an upper bound); the exact tests run afterwards in
+  // increasing order of the lower bounds and stop at the first bound beyond
+  // the best distance. Only the clusters touching the nearest point's
+  // neighbourhood get their triangles tested.
   static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
     Query& q = *static_cast<Query*>(args->userPtr);
     const Impl& m = *q.impl;
-    const std::uint32_t t = args->primID;
-    const std::uint32_t* v = &m.tri_[3 * std::size_t{t}];
-    const Closest c = closest_on_triangle(q.p, m.pos_[v[0]], m.pos_[v[1]], m.pos_[v[2]]);
-    if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
-      q.best_d2 = c.d2;
-      q.best = t;
-      q.feature = c.f;
-      q.c = c.c;
-      args->query->radius = pad(std::sqrt(c.d2), q.slack);
-      return true;
+    const Cluster& cl = m.cl_[args->primID];
+    // boxes are padded at construction, so this never rejects a triangle
+    // whose exact distance is within the bound
+    const double lb2 = box_dist2(cl, q.p);
+    if (lb2 > q.ub2) return false;
+    const double before = q.ub2;
+    if (q.n_cand == kMaxCandidates) {
+      m.test_cluster(q, args->primID);  // buffer full: test now
+    } else {
+      q.cand[q.n_cand++] = {lb2, args->primID};
     }
-    return false;
+    const double v2 = (m.pos_[m.tri_[3 * std::size_t{cl.begin}]] - q.p).squaredNorm();
+    if (v2 < q.ub2) q.ub2 = v2;
+    if (!(q.ub2 < before)) return false;
+    args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    return true;
   }
 
   Closest closest_to(const Vec3& p, std::uint32_t t) const {
@@ -399,6 +471,7 @@ struct MeshDistance::Impl {
     q.impl = this;
     q.best = kNone;
     q.best_d2 = upper * upper;
+    q.n_cand = 0;
     q.feature = kFace;
     q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
     double r = upper;
@@ -420,7 +493,12 @@ struct MeshDistance::Impl {
     pq.radius = pad(r, q.slack);
     RTCPointQueryContext ctx;
     rtcInitPointQueryContext(&ctx);
-    rtcPointQuery(scene_, &pq, &ctx, point_query_cb, &q);
+    q.ub2 = q.best_d2;
+    rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
+    std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
+      return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
+    });
+    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
     return q.best;
   }
 
@@ -593,6 +671,37 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
   });
 
+  // Triangles in Morton order of their centroids: runs of consecutive
+  // triangles are then spatially compact (the clusters below), and nearby
+  // rays read nearby memory.
+  {
+    std::vector<Vec3> cen(nt);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
+      for (std::size_t t = r.begin(); t != r.end(); ++t)
+        cen[t] = (I.pos_[I.tri_[3 * t]] + I.pos_[I.tri_[3 * t + 1]] + I.pos_[I.tri_[3 * t + 2]]) / 3.0;
+    });
+    const std::vector<std::uint32_t> perm = morton_order(cen);  // new t -> old perm[t]
+    std::vector<std::uint32_t> inv(nt), tri2(3 * nt + 1, 0u), nbr2(3 * nt);
+    std::vector<Vec3> tn2(nt);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
+      for (std::size_t t = r.begin(); t != r.end(); ++t) inv[perm[t]] = static_cast<std::uint32_t>(t);
+    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
+      for (std::size_t t = r.begin(); t != r.end(); ++t) {
+        const std::size_t o = perm[t];
+        for (int k = 0; k < 3; ++k) {
+          tri2[3 * t + k] = I.tri_[3 * o + k];
+          const std::uint32_t x = I.nbr_[3 * o + k];
+          nbr2[3 * t + k] = x == kNone ? kNone : inv[x];
+        }
+        tn2[t] = I.tn_[o];
+      }
+    });
+    I.tri_.swap(tri2);
+    I.nbr_.swap(nbr2);
+    I.tn_.swap(tn2);
+  }
+
   // Bounding box (min/max are exact: order does not matter).
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (std::size_t t = 0; t < 3 * nt; ++t) {
@@ -601,6 +710,58 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   }
   I.diag_ = (hi - lo).norm();
   I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+
+  // Clusters with their oriented boxes (padded by far more than the rounding
+  // of the projections) and float axis-aligned boxes rounded outwards.
+  const std::size_t nc = (nt + kClusterSize - 1) / kClusterSize;
+  I.cl_.resize(nc);
+  std::vector<RTCBounds> cbox(nc);
+  const double obb_pad = 1e-12 * I.max_abs_;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      Impl::Cluster& C = I.cl_[c];
+      C.begin = static_cast<std::uint32_t>(c * kClusterSize);
+      C.end = static_cast<std::uint32_t>(std::min<std::size_t>(nt, (c + 1) * kClusterSize));
+      Vec3 n = Vec3::Zero();
+      for (std::uint32_t t = C.begin; t < C.end; ++t) {
+        const Vec3 &a = I.pos_[I.tri_[3 * std::size_t{t}]], &b = I.pos_[I.tri_[3 * std::size_t{t} + 1]],
+                   &cc = I.pos_[I.tri_[3 * std::size_t{t} + 2]];
+        n += (b - a).cross(cc - a);
+      }
+      const double nl = n.norm();
+      C.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+      C.ax[0] = (std::fabs(C.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(C.ax[2]).normalized();
+      C.ax[1] = C.ax[2].cross(C.ax[0]);
+      Vec3 blo = Vec3::Constant(std::numeric_limits<double>::infinity()), bhi = -blo;
+      for (int k = 0; k < 3; ++k) {
+        C.lo[k] = std::numeric_limits<double>::infinity();
+        C.hi[k] = -C.lo[k];
+      }
+      for (std::size_t j = 3 * std::size_t{C.begin}; j < 3 * std::size_t{C.end}; ++j) {
+        const Vec3& v = I.pos_[I.tri_[j]];
+        blo = blo.cwiseMin(v);
+        bhi = bhi.cwiseMax(v);
+        for (int k = 0; k < 3; ++k) {
+          const double x = C.ax[k].dot(v);
+          C.lo[k] = std::min(C.lo[k], x);
+          C.hi[k] = std::max(C.hi[k], x);
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        C.lo[k] -= obb_pad;
+        C.hi[k] += obb_pad;
+      }
+      const float inf = std::numeric_limits<float>::infinity();
+      RTCBounds& B = cbox[c];
+      B.lower_x = std::nextafter(static_cast<float>(blo.x()), -inf);
+      B.lower_y = std::nextafter(static_cast<float>(blo.y()), -inf);
+      B.lower_z = std::nextafter(static_cast<float>(blo.z()), -inf);
+      B.upper_x = std::nextafter(static_cast<float>(bhi.x()), inf);
+      B.upper_y = std::nextafter(static_cast<float>(bhi.y()), inf);
+      B.upper_z = std::nextafter(static_cast<float>(bhi.z()), inf);
+      B.align0 = B.align1 = 0.0f;
+    }
+  });
 
   // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
   // index array shared. ROBUST avoids traversal shortcuts that lose hits.
@@ -628,6 +789,22 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   rtcReleaseGeometry(g);
   rtcCommitScene(I.scene_);
   check_embree("rtcCommitScene");
+
+  // The cluster scene: user primitives whose boxes Embree takes from cbox.
+  RTCGeometry cg = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+  if (!cg) check_embree("rtcNewGeometry");
+  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(nc));
+  rtcSetGeometryUserData(cg, cbox.data());  // what the bounds callback sees
+  rtcSetGeometryBoundsFunction(cg, cluster_bounds, cbox.data());
+  rtcSetGeometryIntersectFunction(cg, no_intersect);
+  rtcSetGeometryOccludedFunction(cg, no_occluded);
+  rtcCommitGeometry(cg);
+  I.cscene_ = rtcNewScene(dev);
+  rtcSetSceneBuildQuality(I.cscene_, RTC_BUILD_QUALITY_MEDIUM);
+  rtcAttachGeometry(I.cscene_, cg);
+  rtcReleaseGeometry(cg);
+  rtcCommitScene(I.cscene_);
+  check_embree("rtcCommitScene (clusters)");
 }
 
 MeshDistance::~MeshDistance() = default;
