@@ -13,5 +13,8 @@ set_target_properties(hmesh_accel PROPERTIES EXPORT_NAME accel OUTPUT_NAME hmesh
 target_include_directories(hmesh_accel PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Lets GCC vectorise the float distance pass (comparisons become masks); the
+# code never relies on floating-point traps.
+set_source_files_properties(src/mesh_distance.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_link_libraries(hmesh_accel PUBLIC hmesh::kernel
                       PRIVATE embree TBB::tbb $<BUILD_INTERFACE:hmesh_warnings>)

@@ -336,6 +336,52 @@ void cluster_bounds(const RTCBoundsFunctionArguments* a) {
 void no_intersect(const RTCIntersectFunctionNArguments*) {}
 void no_occluded(const RTCOccludedFunctionNArguments*) {}
 
+// Fields of a cluster's float block (see MeshDistance::Impl::Block).
+enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kInvNN, kIl0, kIl1, kIl2, kLanes };
+
+// Squared distances from p' (relative to the cluster origin) to the
+// cluster's triangles, in float, branch-free so that it vectorises (this
+// file is compiled with -fno-trapping-math, which lets GCC turn the
+// comparisons into masks): barycentrics of the projection on the plane if
+// it falls inside, else the nearest edge. Cloned for AVX2 (8 lanes at a
+// time), chosen at load time; the default clone runs on any x86-64.
+__attribute__((target_clones("avx2", "default")))
+void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+    const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
+    const float e0x = f[kE0x][i], e0y = f[kE0y][i], e0z = f[kE0z][i];
+    const float e1x = f[kE1x][i], e1y = f[kE1y][i], e1z = f[kE1z][i];
+    const float nx = f[kNx][i], ny = f[kNy][i], nz = f[kNz][i];
+    // beta = ((w x e1) . n) / |n|^2, gamma = ((e0 x w) . n) / |n|^2
+    const float c1x = wy * e1z - wz * e1y, c1y = wz * e1x - wx * e1z, c1z = wx * e1y - wy * e1x;
+    const float c0x = e0y * wz - e0z * wy, c0y = e0z * wx - e0x * wz, c0z = e0x * wy - e0y * wx;
+    const float inn = f[kInvNN][i];
+    const float beta = (c1x * nx + c1y * ny + c1z * nz) * inn;
+    const float gamma = (c0x * nx + c0y * ny + c0z * nz) * inn;
+    const float h = wx * nx + wy * ny + wz * nz;
+    const float plane = h * h * inn;
+    const float mi = std::min(std::min(inn, beta), std::min(gamma, 1.0f - beta - gamma));
+    // edges a-b, a-c, b-c
+    float t0 = (wx * e0x + wy * e0y + wz * e0z) * f[kIl0][i];
+    t0 = std::min(std::max(t0, 0.0f), 1.0f);
+    const float d0x = wx - t0 * e0x, d0y = wy - t0 * e0y, d0z = wz - t0 * e0z;
+    float t1 = (wx * e1x + wy * e1y + wz * e1z) * f[kIl1][i];
+    t1 = std::min(std::max(t1, 0.0f), 1.0f);
+    const float d1x = wx - t1 * e1x, d1y = wy - t1 * e1y, d1z = wz - t1 * e1z;
+    const float bx = wx - e0x, by = wy - e0y, bz = wz - e0z;
+    const float e2x = e1x - e0x, e2y = e1y - e0y, e2z = e1z - e0z;
+    float t2 = (bx * e2x + by * e2y + bz * e2z) * f[kIl2][i];
+    t2 = std::min(std::max(t2, 0.0f), 1.0f);
+    const float d2x = bx - t2 * e2x, d2y = by - t2 * e2y, d2z = bz - t2 * e2z;
+    const float s0 = d0x * d0x + d0y * d0y + d0z * d0z;
+    const float s1 = d1x * d1x + d1y * d1y + d1z * d1z;
+    const float s2 = d2x * d2x + d2y * d2y + d2z * d2z;
+    const float se = std::min(std::min(s0, s1), s2);
+    out[i] = (mi >= 0.0f && inn > 0.0f) ? plane : se;
+  }
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ Impl
@@ -362,6 +408,15 @@ struct MeshDistance::Impl {
     std::uint32_t begin, end;
   };
   std::vector<Cluster> cl_;
+  // Per cluster, its triangles relative to the cluster origin `org_` in
+  // float, field-major over kClusterSize lanes (see Lane): the cheap,
+  // vectorisable first pass of the exact test.
+  struct alignas(64) Block {
+    float f[kLanes][kClusterSize];
+  };
+  std::vector<Block> blk_;
+  std::vector<Vec3> org_;
+  std::vector<double> rad_;  // cluster radius about org_
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
@@ -397,10 +452,23 @@ struct MeshDistance::Impl {
     Candidate cand[kMaxCandidates];
   };
 
-  // Exact test of every triangle of cluster ci.
+  static void block_dist2(const Block& B, float px, float py, float pz, float* out) {
+    block_dist2_lanes(B.f, px, py, pz, out);
+  }
+
+  // Test the triangles of cluster ci: the float pass above, then the exact
+  // double test on those within the best distance plus the float pass's
+  // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
-    for (std::uint32_t t = cl.begin; t < cl.end; ++t) {
+    const Vec3 pl = q.p - org_[ci];
+    alignas(64) float d2f[kClusterSize];
+    block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
+    const double margin = (pl.norm() + rad_[ci]) * 0x1p-16;
+    double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
+    for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
+      if (static_cast<double>(d2f[i]) > lim2) continue;
+      const std::uint32_t t = cl.begin + i;
       const std::uint32_t* v = &tri_[3 * std::size_t{t}];
       const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
       if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
@@ -408,6 +476,8 @@ struct MeshDistance::Impl {
         q.best = t;
         q.feature = c.f;
         q.c = c.c;
+        lim = std::sqrt(q.best_d2) + margin;
+        lim2 = lim * lim;
       }
     }
     q.ub2 = std::min(q.ub2, q.best_d2);
@@ -431,21 +501,32 @@ struct MeshDistance::Impl {
   static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
     Query& q = *static_cast<Query*>(args->userPtr);
     const Impl& m = *q.impl;
-    const Cluster& cl = m.cl_[args->primID];
+    const std::uint32_t ci = args->primID;
+    const Cluster& cl = m.cl_[ci];
     // boxes are padded at construction, so this never rejects a triangle
     // whose exact distance is within the bound
     const double lb2 = box_dist2(cl, q.p);
     if (lb2 > q.ub2) return false;
-    const double before = q.ub2;
-    if (q.n_cand == kMaxCandidates) {
-      m.test_cluster(q, args->primID);  // buffer full: test now
-    } else {
-      q.cand[q.n_cand++] = {lb2, args->primID};
+    if (q.n_cand == kMaxCandidates) {  // buffer full: test now
+      m.test_cluster(q, ci);
+      args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+      return true;
     }
-    const double v2 = (m.pos_[m.tri_[3 * std::size_t{cl.begin}]] - q.p).squaredNorm();
-    if (v2 < q.ub2) q.ub2 = v2;
-    if (!(q.ub2 < before)) return false;
-    args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    // The float pass bounds the cluster's exact distance from both sides.
+    const Vec3 pl = q.p - m.org_[ci];
+    alignas(64) float d2f[kClusterSize];
+    block_dist2(m.blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()),
+                d2f);
+    float fmin = d2f[0];
+    for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
+    const double margin = (pl.norm() + m.rad_[ci]) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
+    const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
+    if (lo2 > q.ub2) return false;
+    q.cand[q.n_cand++] = {lo2, ci};
+    const double hi = df + margin;
+    if (!(hi * hi < q.ub2)) return false;
+    q.ub2 = hi * hi;
+    args->query->radius = pad(hi, q.slack);
     return true;
   }
 
@@ -715,6 +796,9 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   // of the projections) and float axis-aligned boxes rounded outwards.
   const std::size_t nc = (nt + kClusterSize - 1) / kClusterSize;
   I.cl_.resize(nc);
+  I.blk_.resize(nc);
+  I.org_.resize(nc);
+  I.rad_.resize(nc);
   std::vector<RTCBounds> cbox(nc);
   const double obb_pad = 1e-12 * I.max_abs_;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
@@ -750,6 +834,37 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       for (int k = 0; k < 3; ++k) {
         C.lo[k] -= obb_pad;
         C.hi[k] += obb_pad;
+      }
+      const Vec3 o = 0.5 * (blo + bhi);
+      I.org_[c] = o;
+      I.rad_[c] = 0.5 * (bhi - blo).norm();
+      Impl::Block& Bk = I.blk_[c];
+      for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+        const std::uint32_t t = C.begin + i;
+        if (t >= C.end) {  // padding lane: far away, never inside
+          for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
+          Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+          continue;
+        }
+        const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
+        const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
+        const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
+        const Vec3 nn = e0.cross(e1);
+        const double n2 = nn.squaredNorm();
+        const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+        for (int k = 0; k < 3; ++k) {
+          Bk.f[kAx + k][i] = static_cast<float>(a[k]);
+          Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
+          Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
+          Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+        }
+        // a triangle whose normal is too small for float gets no interior
+        // (the edges still bound it): the exact test decides anyway
+        const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+        Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+        Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
+        Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
+        Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
       }
       const float inf = std::numeric_limits<float>::infinity();
       RTCBounds& B = cbox[c];
