@@ -43,4 +43,15 @@ endif()
 # accel (issue 5)
 if(TARGET hmesh_accel)
   hmesh_test(test_distance hmesh::accel)
+  if(TARGET hmesh_cli)
+    foreach(case text npy bad_points usage replace)
+      add_test(NAME cli_distance_${case}
+               COMMAND ${CMAKE_COMMAND} -DHMESH=$<TARGET_FILE:hmesh_cli> -DCASE=${case}
+                       -DSAMPLE=${PROJECT_SOURCE_DIR}/data/sample/gel-torus.obj
+                       -DPOINTS=${CMAKE_CURRENT_SOURCE_DIR}/distance_data
+                       -DWORK=${CMAKE_CURRENT_BINARY_DIR}/distance_work
+                       -P ${CMAKE_CURRENT_SOURCE_DIR}/distance_cli_test.cmake)
+      set_tests_properties(cli_distance_${case} PROPERTIES LABELS cli TIMEOUT 120)
+    endforeach()
+  endif()
 endif()

@@ -45,4 +45,14 @@ struct BatchOptions {
 /// interrupted by SIGINT/SIGTERM.
 int run_batch(const BatchOptions& o, const OperationRegistry& registry);
 
+// hmesh distance (accel component): distances or inside flags of points.
+struct DistanceOptions {
+  std::string mesh, points, output;
+  bool signed_distance = false;
+  bool inside = false;
+  int rays = 3;
+  double upper = 1e30;
+};
+int run_distance(const DistanceOptions& o);
+
 }  // namespace hmesh::cli

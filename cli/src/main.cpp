@@ -4,6 +4,7 @@
 //   hmesh convert IN OUT
 //   hmesh process IN -o OUT [OP[:key=value,...]]...  [--json]
 //   hmesh ops [--json]
+//   hmesh distance MESH POINTS -o OUT [--signed | --inside [--rays N]] [--upper U]
 //   hmesh batch MANIFEST --log RESULTS.jsonl [--jobs N] [--shard I/N] [--resume]
 //               [--timeout S] [--ops OP...]
 //
@@ -100,6 +101,20 @@ int run(int argc, char** argv) {
                         "Operations for items that list none (text manifests)");
   add_threads(batch_cmd);
 
+  DistanceOptions distance;
+  CLI::App* distance_cmd = app.add_subcommand(
+      "distance", "Distance (or inside flag) of every point of a file to a mesh");
+  distance_cmd->add_option("mesh", distance.mesh, "Mesh file")->required();
+  distance_cmd->add_option("points", distance.points, "Points: text lines \"x y z\" or .npy N x 3 float32/float64")
+      ->required();
+  distance_cmd->add_option("-o,--output", distance.output, "One value per line, or .npy by the extension")
+      ->required();
+  distance_cmd->add_flag("--signed", distance.signed_distance, "Signed distance (negative inside)");
+  distance_cmd->add_flag("--inside", distance.inside, "1 inside, 0 outside, by ray casting");
+  distance_cmd->add_option("--rays", distance.rays, "Rays per point for --inside (default 3)");
+  distance_cmd->add_option("--upper", distance.upper, "Distances beyond this are clamped to it");
+  add_threads(distance_cmd);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -118,6 +133,7 @@ int run(int argc, char** argv) {
   if (*convert_cmd) return run_convert(convert);
   if (*process_cmd) return run_process(process, registry);
   if (*ops_cmd) return run_ops(registry, ops_json);
+  if (*distance_cmd) return run_distance(distance);
   return kExitUsage;  // unreachable: require_subcommand(1)
 }
 
