@@ -131,12 +131,15 @@ double timed(F&& f) {
 void BM_MeshDistance_build(benchmark::State& st) {
   const Manifold* m = prepare(st);
   if (!m) return;
+  // The first MeshDistance of a process also creates the Embree device (a
+  // one-time cost): do that outside the timed loop.
+  const std::size_t triangles = distance(static_cast<int>(st.range(1))).no_triangles();
   for (auto _ : st) {
     std::unique_ptr<MeshDistance> md;
     st.SetIterationTime(timed([&] { md = std::make_unique<MeshDistance>(*m); }));
     benchmark::DoNotOptimize(md.get());
   }
-  st.counters["triangles"] = static_cast<double>(distance(static_cast<int>(st.range(1))).no_triangles());
+  st.counters["triangles"] = static_cast<double>(triangles);
 }
 
 void BM_signed_distance(benchmark::State& st) {

@@ -36,9 +36,13 @@
 #include <tbb/parallel_reduce.h>
 
 #include "hmesh/errors.h"
+#include "huge_alloc.h"
 
 namespace hmesh {
 namespace {
+
+using accel_detail::assign_hinted;
+using accel_detail::resize_hinted;
 
 constexpr std::uint32_t kNone = 0xffffffffu;
 constexpr int kMaxRays = 64;
@@ -185,7 +189,8 @@ const std::array<Vec3, kMaxRays>& ray_directions() {
 // by a two-pass LSD radix sort: O(n), deterministic.
 std::vector<std::uint32_t> morton_order(std::span<const Vec3> pts) {
   const std::size_t n = pts.size();
-  std::vector<std::uint32_t> order(n);
+  std::vector<std::uint32_t> order;
+  resize_hinted(order, n);
   for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
   if (n < 64) return order;
   Vec3 lo = pts[0], hi = pts[0];
@@ -202,7 +207,8 @@ std::vector<std::uint32_t> morton_order(std::span<const Vec3> pts) {
     x = (x | (x << 2)) & 0x09249249u;
     return x;
   };
-  std::vector<std::uint32_t> code(n);
+  std::vector<std::uint32_t> code;
+  resize_hinted(code, n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const Vec3 s = ((pts[i] - lo).cwiseQuotient(ext) * 1023.0).cwiseMax(0.0).cwiseMin(1023.0);
@@ -210,7 +216,8 @@ std::vector<std::uint32_t> morton_order(std::span<const Vec3> pts) {
                 (spread(static_cast<std::uint32_t>(s.z())) << 2);
     }
   });
-  std::vector<std::uint32_t> tmp(n);
+  std::vector<std::uint32_t> tmp;
+  resize_hinted(tmp, n);
   std::vector<std::uint32_t> count(1u << 15);
   for (int pass = 0; pass < 2; ++pass) {
     const int shift = 15 * pass;
@@ -646,18 +653,20 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   if (nva >= kNone || nha >= kNone) throw InvalidArgument("MeshDistance: mesh too large");
 
   // Compact vertex numbering of the live vertices.
-  std::vector<std::uint32_t> vmap(nva, kNone);
+  std::vector<std::uint32_t> vmap;
+  assign_hinted(vmap, nva, kNone);
   std::uint32_t nv = 0;
   for (std::size_t i = 0; i < nva; ++i)
     if (m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)})) vmap[i] = nv++;
-  I.pos_.resize(nv);
+  resize_hinted(I.pos_, nv);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i)
       if (vmap[i] != kNone) I.pos_[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
   });
 
   // Triangles per face (n - 2 for an n-gon), offsets by a scan.
-  std::vector<std::uint32_t> foff(nfa + 1, 0);
+  std::vector<std::uint32_t> foff;
+  assign_hinted(foff, nfa + 1, 0u);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 8192), [&](const auto& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
       const FaceID fid{static_cast<std::uint32_t>(f)};
@@ -677,11 +686,12 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   const std::size_t nt = total;
   if (nt == 0) throw InvalidArgument("MeshDistance: the mesh has no face with 3 or more sides");
   I.nt_ = nt;
-  I.tri_.assign(3 * nt + 1, 0u);  // + 1: Embree may read 16 bytes at the last triangle
-  I.nbr_.assign(3 * nt, kNone);
-  I.tn_.resize(nt);
+  assign_hinted(I.tri_, 3 * nt + 1, 0u);  // + 1: Embree may read 16 bytes at the last triangle
+  assign_hinted(I.nbr_, 3 * nt, kNone);
+  resize_hinted(I.tn_, nt);
   // Code 3t + k of the triangle edge that each halfedge became.
-  std::vector<std::uint32_t> he_code(nha, kNone);
+  std::vector<std::uint32_t> he_code;
+  assign_hinted(he_code, nha, kNone);
   std::atomic<bool> bad_pos{false};
 
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 4096), [&](const auto& r) {
@@ -731,7 +741,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
 
   // Angle-weighted vertex pseudonormals: per vertex, over its faces in
   // circulation order (fixed, so the sums do not depend on threads).
-  I.vn_.assign(nv, Vec3::Zero());
+  assign_hinted(I.vn_, nv, Vec3::Zero());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 4096), [&](const auto& r) {
     for (std::size_t vi = r.begin(); vi != r.end(); ++vi) {
       const std::uint32_t cv = vmap[vi];
@@ -756,14 +766,19 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   // triangles are then spatially compact (the clusters below), and nearby
   // rays read nearby memory.
   {
-    std::vector<Vec3> cen(nt);
+    std::vector<Vec3> cen;
+    resize_hinted(cen, nt);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
       for (std::size_t t = r.begin(); t != r.end(); ++t)
         cen[t] = (I.pos_[I.tri_[3 * t]] + I.pos_[I.tri_[3 * t + 1]] + I.pos_[I.tri_[3 * t + 2]]) / 3.0;
     });
     const std::vector<std::uint32_t> perm = morton_order(cen);  // new t -> old perm[t]
-    std::vector<std::uint32_t> inv(nt), tri2(3 * nt + 1, 0u), nbr2(3 * nt);
-    std::vector<Vec3> tn2(nt);
+    std::vector<std::uint32_t> inv, tri2, nbr2;
+    resize_hinted(inv, nt);
+    assign_hinted(tri2, 3 * nt + 1, 0u);
+    resize_hinted(nbr2, 3 * nt);
+    std::vector<Vec3> tn2;
+    resize_hinted(tn2, nt);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
       for (std::size_t t = r.begin(); t != r.end(); ++t) inv[perm[t]] = static_cast<std::uint32_t>(t);
     });
@@ -795,10 +810,10 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   // Clusters with their oriented boxes (padded by far more than the rounding
   // of the projections) and float axis-aligned boxes rounded outwards.
   const std::size_t nc = (nt + kClusterSize - 1) / kClusterSize;
-  I.cl_.resize(nc);
-  I.blk_.resize(nc);
-  I.org_.resize(nc);
-  I.rad_.resize(nc);
+  resize_hinted(I.cl_, nc);
+  resize_hinted(I.blk_, nc);
+  resize_hinted(I.org_, nc);
+  resize_hinted(I.rad_, nc);
   std::vector<RTCBounds> cbox(nc);
   const double obb_pad = 1e-12 * I.max_abs_;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
@@ -943,7 +958,8 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
   check_upper(upper);
   check_points("signed_distance", pts);
   const std::size_t n = pts.size();
-  std::vector<double> out(n);
+  std::vector<double> out;
+  resize_hinted(out, n);
   if (n == 0) return out;
   const std::vector<std::uint32_t> order = morton_order(pts);
   // Fixed chunks of the curve, each a chain of seeded searches.
@@ -983,7 +999,8 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
   check_rays(no_rays);
   check_points("ray_inside_test", pts);
   const std::size_t n = pts.size();
-  std::vector<int> out(n);
+  std::vector<int> out;
+  resize_hinted(out, n);
   if (n == 0) return out;
   const std::vector<std::uint32_t> order = morton_order(pts);
   const auto& dirs = ray_directions();
@@ -1052,7 +1069,8 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
                           std::to_string(dir.size()) + " directions");
   const std::size_t n = p0.size();
   for (std::size_t i = 0; i < n; ++i) check_ray(i, p0[i], dir[i], true);
-  std::vector<std::optional<double>> out(n);
+  std::vector<std::optional<double>> out;
+  resize_hinted(out, n);
   const Impl& I = *impl_;
   constexpr std::size_t kChunk = 1024;
   tbb::parallel_for(
