@@ -43,6 +43,18 @@ endif()
 # accel (issue 5)
 if(TARGET hmesh_accel)
   hmesh_test(test_distance hmesh::accel)
+  # The accel public headers compile on their own too (as headers.cmake does
+  # for the kernel's).
+  file(GLOB HMESH_ACCEL_HEADERS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/accel/include/hmesh/*.h")
+  set(_accel_header_tus "")
+  foreach(header ${HMESH_ACCEL_HEADERS})
+    get_filename_component(name "${header}" NAME_WE)
+    set(tu "${CMAKE_CURRENT_BINARY_DIR}/header_check_accel/${name}.cpp")
+    file(CONFIGURE OUTPUT "${tu}" CONTENT "#include <hmesh/${name}.h>\n#include <hmesh/${name}.h>\n" @ONLY)
+    list(APPEND _accel_header_tus "${tu}")
+  endforeach()
+  add_library(hmesh_accel_header_check OBJECT ${_accel_header_tus})
+  target_link_libraries(hmesh_accel_header_check PRIVATE hmesh::accel hmesh_warnings)
   if(TARGET hmesh_cli)
     foreach(case text npy bad_points usage replace)
       add_test(NAME cli_distance_${case}
