@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <numbers>
+#include <ostream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -185,6 +186,8 @@ const Case kMeshes[] = {
     {"meshes/genus/gel-solids-torus-quads.obj", true},  // quads: fan-triangulated inside
     {"meshes/boundary/gel-bunny-1hole.obj", false}, {"meshes/boundary/pmp-hemisphere.off", false},
 };
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.path; }
 
 class OnRealMesh : public ::testing::TestWithParam<Case> {};
 

@@ -42,6 +42,7 @@ namespace hmesh {
 namespace {
 
 using accel_detail::assign_hinted;
+using accel_detail::reserve_hinted;
 using accel_detail::resize_hinted;
 
 constexpr std::uint32_t kNone = 0xffffffffu;
@@ -664,25 +665,39 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       if (vmap[i] != kNone) I.pos_[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
   });
 
-  // Triangles per face (n - 2 for an n-gon), offsets by a scan.
-  std::vector<std::uint32_t> foff;
-  assign_hinted(foff, nfa + 1, 0u);
+  // Triangles per face (n - 2 for an n-gon). The faces are laid out along a
+  // Morton curve of one of their vertices, so that runs of consecutive
+  // triangles are spatially compact (the clusters below) and nearby rays
+  // read nearby memory; a face's triangles start at ftri[f].
+  std::vector<std::uint32_t> fcnt, ftri;
+  assign_hinted(fcnt, nfa, 0u);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 8192), [&](const auto& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
       const FaceID fid{static_cast<std::uint32_t>(f)};
       if (!m.face_in_use(fid)) continue;
       const int n = m.no_edges(fid);
-      foff[f] = n >= 3 ? static_cast<std::uint32_t>(n - 2) : 0u;
+      fcnt[f] = n >= 3 ? static_cast<std::uint32_t>(n - 2) : 0u;
     }
   });
+  std::vector<std::uint32_t> fids;
+  reserve_hinted(fids, m.no_faces());
+  for (std::size_t f = 0; f < nfa; ++f)
+    if (fcnt[f]) fids.push_back(static_cast<std::uint32_t>(f));
   std::uint64_t total = 0;
-  for (std::size_t f = 0; f < nfa; ++f) {
-    const std::uint32_t c = foff[f];
-    foff[f] = static_cast<std::uint32_t>(total);
-    total += c;
+  {
+    std::vector<Vec3> fpos;
+    resize_hinted(fpos, fids.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fids.size(), 16384), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) fpos[i] = m.pos(m.vert(m.last(FaceID{fids[i]})));
+    });
+    std::vector<std::uint32_t> ford = morton_order(fpos);
+    assign_hinted(ftri, nfa, kNone);
+    for (const std::uint32_t i : ford) {
+      ftri[fids[i]] = static_cast<std::uint32_t>(std::min<std::uint64_t>(total, kNone));
+      total += fcnt[fids[i]];
+    }
   }
   if (total >= kNone / 3) throw InvalidArgument("MeshDistance: too many triangles");
-  foff[nfa] = static_cast<std::uint32_t>(total);
   const std::size_t nt = total;
   if (nt == 0) throw InvalidArgument("MeshDistance: the mesh has no face with 3 or more sides");
   I.nt_ = nt;
@@ -697,7 +712,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 4096), [&](const auto& r) {
     std::vector<std::uint32_t> vs, hs;
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
-      const std::uint32_t t0 = foff[f], cnt = foff[f + 1] - t0;
+      const std::uint32_t cnt = fcnt[f], t0 = ftri[f];
       if (cnt == 0) continue;
       vs.clear();
       hs.clear();
@@ -750,7 +765,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       m.for_each_outgoing(VertexID{static_cast<std::uint32_t>(vi)}, [&](HalfEdgeID h) {
         const FaceID f = m.face(h);
         if (!f.valid()) return;
-        for (std::uint32_t t = foff[f.index()]; t < foff[f.index() + 1]; ++t)
+        for (std::uint32_t t = ftri[f.index()], te = t + fcnt[f.index()]; t < te; ++t)
           for (int j = 0; j < 3; ++j) {
             const std::uint32_t* tv = &I.tri_[3 * std::size_t{t}];
             if (tv[j] != cv) continue;
@@ -761,42 +776,6 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       I.vn_[cv] = sum;
     }
   });
-
-  // Triangles in Morton order of their centroids: runs of consecutive
-  // triangles are then spatially compact (the clusters below), and nearby
-  // rays read nearby memory.
-  {
-    std::vector<Vec3> cen;
-    resize_hinted(cen, nt);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
-      for (std::size_t t = r.begin(); t != r.end(); ++t)
-        cen[t] = (I.pos_[I.tri_[3 * t]] + I.pos_[I.tri_[3 * t + 1]] + I.pos_[I.tri_[3 * t + 2]]) / 3.0;
-    });
-    const std::vector<std::uint32_t> perm = morton_order(cen);  // new t -> old perm[t]
-    std::vector<std::uint32_t> inv, tri2, nbr2;
-    resize_hinted(inv, nt);
-    assign_hinted(tri2, 3 * nt + 1, 0u);
-    resize_hinted(nbr2, 3 * nt);
-    std::vector<Vec3> tn2;
-    resize_hinted(tn2, nt);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
-      for (std::size_t t = r.begin(); t != r.end(); ++t) inv[perm[t]] = static_cast<std::uint32_t>(t);
-    });
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384), [&](const auto& r) {
-      for (std::size_t t = r.begin(); t != r.end(); ++t) {
-        const std::size_t o = perm[t];
-        for (int k = 0; k < 3; ++k) {
-          tri2[3 * t + k] = I.tri_[3 * o + k];
-          const std::uint32_t x = I.nbr_[3 * o + k];
-          nbr2[3 * t + k] = x == kNone ? kNone : inv[x];
-        }
-        tn2[t] = I.tn_[o];
-      }
-    });
-    I.tri_.swap(tri2);
-    I.nbr_.swap(nbr2);
-    I.tn_.swap(tn2);
-  }
 
   // Bounding box (min/max are exact: order does not matter).
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
