@@ -942,7 +942,9 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
   if (n == 0) return out;
   const std::vector<std::uint32_t> order = morton_order(pts);
   // Fixed chunks of the curve, each a chain of seeded searches.
-  constexpr std::size_t kChunk = 512;
+  // Each chain starts with an unseeded (slow) search: long chains, but
+  // still hundreds of them for the threads to share.
+  constexpr std::size_t kChunk = 2048;
   const Impl& I = *impl_;
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
