@@ -708,6 +708,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   std::vector<std::uint32_t> he_code;
   assign_hinted(he_code, nha, kNone);
   std::atomic<bool> bad_pos{false};
+  std::vector<float> ang;  // corner angles, 3 per triangle (the weights of vn_)
+  resize_hinted(ang, 3 * nt);
 
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 4096), [&](const auto& r) {
     std::vector<std::uint32_t> vs, hs;
@@ -739,6 +741,9 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
         const Vec3 nrm = (b - a).cross(c - a);
         const double len = nrm.norm();
         I.tn_[t] = len > 0 && std::isfinite(len) ? Vec3(nrm / len) : Vec3::Zero();
+        ang[3 * std::size_t{t}] = static_cast<float>(corner_angle(a, b, c));
+        ang[3 * std::size_t{t} + 1] = static_cast<float>(corner_angle(b, c, a));
+        ang[3 * std::size_t{t} + 2] = static_cast<float>(corner_angle(c, a, b));
       }
     }
   });
@@ -754,28 +759,16 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
   });
 
-  // Angle-weighted vertex pseudonormals: per vertex, over its faces in
-  // circulation order (fixed, so the sums do not depend on threads).
+  // Angle-weighted vertex pseudonormals: the corner angles come from the
+  // parallel pass above; the sums run over the triangles in their (fixed,
+  // Morton) order in one thread, so they do not depend on the thread count,
+  // and nearby triangles share vertices, so the scattered adds stay in cache.
   assign_hinted(I.vn_, nv, Vec3::Zero());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 4096), [&](const auto& r) {
-    for (std::size_t vi = r.begin(); vi != r.end(); ++vi) {
-      const std::uint32_t cv = vmap[vi];
-      if (cv == kNone) continue;
-      Vec3 sum = Vec3::Zero();
-      m.for_each_outgoing(VertexID{static_cast<std::uint32_t>(vi)}, [&](HalfEdgeID h) {
-        const FaceID f = m.face(h);
-        if (!f.valid()) return;
-        for (std::uint32_t t = ftri[f.index()], te = t + fcnt[f.index()]; t < te; ++t)
-          for (int j = 0; j < 3; ++j) {
-            const std::uint32_t* tv = &I.tri_[3 * std::size_t{t}];
-            if (tv[j] != cv) continue;
-            const double ang = corner_angle(I.pos_[tv[j]], I.pos_[tv[(j + 1) % 3]], I.pos_[tv[(j + 2) % 3]]);
-            sum += ang * I.tn_[t];
-          }
-      });
-      I.vn_[cv] = sum;
-    }
-  });
+  for (std::size_t t = 0; t < nt; ++t) {
+    const Vec3& n = I.tn_[t];
+    for (int k = 0; k < 3; ++k) I.vn_[I.tri_[3 * t + k]] += static_cast<double>(ang[3 * t + k]) * n;
+  }
+  std::vector<float>().swap(ang);
 
   // Bounding box (min/max are exact: order does not matter).
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
