@@ -322,6 +322,33 @@ TEST(MeshDistance, UpperIsHonoured) {
   EXPECT_DOUBLE_EQ(md.signed_distance(Vec3(0.5, 0.5, 3.0), std::numeric_limits<double>::infinity()), 2.0);
 }
 
+TEST(MeshDistance, FarAwayPoints) {
+  const MeshDistance md(hmesh::shapes::cube());
+  // beyond float range: exact all the same (corner (1,1,1) is closest)
+  const Vec3 far(1e20, 1e20, 1e20);
+  EXPECT_DOUBLE_EQ(md.signed_distance(far), (far - Vec3(1, 1, 1)).norm());
+  const std::vector<Vec3> pts = {far, Vec3(-1e25, 0.5, 0.5), Vec3(0.5, 0.5, 0.5)};
+  const auto d = md.signed_distance(pts);
+  EXPECT_DOUBLE_EQ(d[0], (far - Vec3(1, 1, 1)).norm());
+  EXPECT_DOUBLE_EQ(d[1], 1e25);
+  EXPECT_DOUBLE_EQ(d[2], -0.5);
+  // far points are outside; far ray origins still hit, at the right distance
+  EXPECT_EQ(md.ray_inside_test(far), 0);
+  EXPECT_EQ(md.ray_inside_test(pts), (std::vector<int>{0, 0, 1}));
+  const auto t = md.intersect(Vec3(0.5, 0.5, -1e20), Vec3(0, 0, 1));
+  ASSERT_TRUE(t.has_value());
+  EXPECT_DOUBLE_EQ(*t, 1e20);
+  const auto t2 = md.intersect(Vec3(0.25, 0.75, -1e6), Vec3(0, 0, 3));
+  ASSERT_TRUE(t2.has_value());
+  EXPECT_NEAR(*t2, 1e6, 1e-9);
+  EXPECT_FALSE(md.intersect(Vec3(0.5, 0.5, -1e20), Vec3(0, 1, 0)).has_value());
+  EXPECT_FALSE(md.intersect(Vec3(0.5, 0.5, -1e20), Vec3(0, 0, -1)).has_value());
+  // mesh coordinates beyond Embree's float range are refused
+  Manifold big = hmesh::shapes::tetrahedron();
+  big.pos(hmesh::VertexID{1}).x() = 1e30;
+  EXPECT_THROW(MeshDistance{big}, hmesh::InvalidArgument);
+}
+
 TEST(MeshDistance, IcosphereAgainstAnalyticSphere) {
   // icosphere(4): vertices on the unit sphere, chords below it: the distance
   // from the origin is between the in-radius of the facets and 1.

@@ -54,6 +54,9 @@ constexpr float kBaryEps = 1e-5f;
 constexpr float kCosEps = 1e-5f;
 // Triangles per cluster of the closest-point BVH (see Impl::Cluster).
 constexpr std::uint32_t kClusterSize = 16;
+// Mesh coordinates and ray origins must stay well inside Embree's float
+// range (it asserts |x| < 1.8e18).
+constexpr double kMaxCoord = 1e17;
 
 // ------------------------------------------------------------ Embree device
 void embree_error(void*, RTCError code, const char* str) {
@@ -399,6 +402,13 @@ struct MeshDistance::Impl {
   std::vector<std::uint32_t> nbr_;
   std::size_t nt_ = 0;
   double max_abs_ = 0, diag_ = 0;
+  Vec3 lo_, hi_;  // bounding box of the triangles
+
+  // A point outside the bounding box is outside: no ray needed (this also
+  // keeps far points, which Embree's float rays cannot start from, away).
+  bool outside_box(const Vec3& p) const {
+    return (p.array() < lo_.array()).any() || (p.array() > hi_.array()).any();
+  }
   RTCScene scene_ = nullptr;   // the triangles, for rays
   RTCScene cscene_ = nullptr;  // the clusters, for closest points
 
@@ -574,6 +584,24 @@ struct MeshDistance::Impl {
         r = std::sqrt(c.d2);
       }
     }
+    if (!(q.p.cwiseAbs().maxCoeff() < 1e18)) {
+      // Beyond float's comfortable range Embree's boxes say nothing: scan
+      // every cluster (only absurdly far points come here).
+      // The float pass would overflow here: exact tests only.
+      for (std::uint32_t ci = 0; ci < cl_.size(); ++ci) {
+        if (box_dist2(cl_[ci], q.p) > q.best_d2) continue;
+        for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) {
+          const Closest c = closest_to(q.p, t);
+          if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+            q.best_d2 = c.d2;
+            q.best = t;
+            q.feature = c.f;
+            q.c = c.c;
+          }
+        }
+      }
+      return q.best;
+    }
     alignas(16) RTCPointQuery pq;
     pq.x = static_cast<float>(q.p.x());
     pq.y = static_cast<float>(q.p.y());
@@ -640,6 +668,7 @@ struct MeshDistance::Impl {
   }
 
   int inside_one(const Vec3& p, int no_rays) const {
+    if (outside_box(p)) return 0;
     std::array<RayCount, kMaxRays> res{};
     return vote(res, 0, no_rays, *this, p);
   }
@@ -737,7 +766,10 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
         if (k + 2 == n) he_code[hs[n - 1]] = 3 * t + 2;
         else I.nbr_[3 * std::size_t{t} + 2] = t + 1;
         const Vec3 &a = I.pos_[tv[0]], &b = I.pos_[tv[1]], &c = I.pos_[tv[2]];
-        if (!finite(a) || !finite(b) || !finite(c)) bad_pos = true;
+        // Embree works in float and rejects coordinates beyond ~1.8e18
+        if (!(a.cwiseAbs().maxCoeff() < kMaxCoord) || !(b.cwiseAbs().maxCoeff() < kMaxCoord) ||
+            !(c.cwiseAbs().maxCoeff() < kMaxCoord))
+          bad_pos = true;
         const Vec3 nrm = (b - a).cross(c - a);
         const double len = nrm.norm();
         I.tn_[t] = len > 0 && std::isfinite(len) ? Vec3(nrm / len) : Vec3::Zero();
@@ -747,7 +779,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       }
     }
   });
-  if (bad_pos) throw InvalidArgument("MeshDistance: a vertex of a face has a non-finite coordinate");
+  if (bad_pos)
+    throw InvalidArgument("MeshDistance: a vertex of a face has a non-finite coordinate or one beyond +-1e17");
 
   // Neighbours across mesh edges.
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nha, 16384), [&](const auto& r) {
@@ -778,6 +811,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   }
   I.diag_ = (hi - lo).norm();
   I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  I.lo_ = lo;
+  I.hi_ = hi;
 
   // Clusters with their oriented boxes (padded by far more than the rounding
   // of the projections) and float axis-aligned boxes rounded outwards.
@@ -1000,7 +1035,7 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
             for (std::size_t p0 = 0; p0 < m; p0 += 16) {
               for (int l = 0; l < 16; ++l) {
                 const std::size_t j = p0 + static_cast<std::size_t>(l);
-                if (j < m) {
+                if (j < m && !I.outside_box(pts[order[b + j]])) {
                   init_ray16(rh, l, pts[order[b + j]], dirs[static_cast<std::size_t>(d)],
                              static_cast<unsigned>(j));
                   valid[l] = -1;
@@ -1014,7 +1049,9 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
             for (std::size_t j = 0; j < m; ++j) res[j][static_cast<std::size_t>(d)] = counts[j];
           }
           for (std::size_t j = 0; j < m; ++j)
-            out[order[b + j]] = Impl::vote(res[j], no_rays, no_rays, I, pts[order[b + j]]);
+            out[order[b + j]] = I.outside_box(pts[order[b + j]])
+                                    ? 0
+                                    : Impl::vote(res[j], no_rays, no_rays, I, pts[order[b + j]]);
         }
       },
       tbb::simple_partitioner());
@@ -1053,6 +1090,13 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[16];
         std::array<Vec3, 16> unit;
+        std::array<double, 16> shift;
+        // A far origin is moved along its ray to near the bounding sphere
+        // before it is rounded to float (or the ray is a certain miss):
+        // float origins far away lose the mesh's scale, and Embree rejects
+        // them beyond 1.8e18.
+        const Vec3 centre = 0.5 * (I.lo_ + I.hi_);
+        const double R = 0.5 * I.diag_;
         for (std::size_t c = r.begin(); c != r.end(); ++c) {
           const std::size_t b = c * kChunk, e = std::min(n, b + kChunk);
           RTCIntersectContext ctx;
@@ -1060,9 +1104,21 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
           for (std::size_t s = b; s < e; s += 16) {
             for (int l = 0; l < 16; ++l) {
               const std::size_t i = s + static_cast<std::size_t>(l);
-              if (i < e) {
-                unit[static_cast<std::size_t>(l)] = dir[i].normalized();
-                init_ray16(rh, l, p0[i], unit[static_cast<std::size_t>(l)], static_cast<unsigned>(i));
+              const auto L = static_cast<std::size_t>(l);
+              bool use = i < e;
+              shift[L] = 0;
+              if (use) {
+                unit[L] = dir[i].normalized();
+                const Vec3 w = centre - p0[i];
+                const double w2 = w.squaredNorm();
+                if (w2 > 4 * R * R) {
+                  const double t0 = w.dot(unit[L]);
+                  if (t0 < 0 || w2 - t0 * t0 > R * R * (1 + 1e-9)) use = false;  // misses the sphere
+                  else shift[L] = std::max(0.0, t0 - 2 * R);
+                }
+              }
+              if (use) {
+                init_ray16(rh, l, p0[i] + shift[L] * unit[L], unit[L], static_cast<unsigned>(i));
                 valid[l] = -1;
               } else {
                 init_ray16(rh, l, Vec3::Zero(), Vec3::UnitX(), 0);
@@ -1072,14 +1128,14 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
             rtcIntersect16(valid, I.scene_, &ctx, &rh);
             for (int l = 0; l < 16 && s + static_cast<std::size_t>(l) < e; ++l) {
               const std::size_t i = s + static_cast<std::size_t>(l);
-              if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+              if (valid[l] == 0 || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
               // The hit distance again in double, on the hit triangle's plane.
               const std::uint32_t t = rh.hit.primID[l];
               const Vec3& a = I.pos_[I.tri_[3 * std::size_t{t}]];
               const Vec3& u = unit[static_cast<std::size_t>(l)];
               const Vec3& nrm = I.tn_[t];
               const double den = u.dot(nrm);
-              double dist = rh.ray.tfar[l];
+              double dist = shift[static_cast<std::size_t>(l)] + rh.ray.tfar[l];
               if (std::fabs(den) > 1e-6) {
                 const double td = (a - p0[i]).dot(nrm) / den;
                 if (td >= 0 && std::isfinite(td)) dist = td;

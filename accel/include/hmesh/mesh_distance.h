@@ -27,7 +27,8 @@ class MeshDistance {
   /// fan triangles around the face's first vertex). Positions are copied in
   /// double precision (for the exact distance) and in float (for Embree).
   /// @throws hmesh::InvalidArgument if m has no face, or a vertex of a face has
-  ///         a non-finite coordinate.
+  ///         a non-finite coordinate or one beyond +-1e17 (Embree works in
+  ///         float).
   /// Cost O(#halfedges) work plus Embree's BVH build, in parallel; memory about
   /// 150 bytes per triangle.
   explicit MeshDistance(const Manifold& m);
@@ -79,7 +80,9 @@ class MeshDistance {
   /// @throws hmesh::InvalidArgument on a non-finite coordinate or bad no_rays.
   int ray_inside_test(const Vec3& p, int no_rays = 3) const;
   /// The batch version, with Embree ray packets (16 rays at a time) over the
-  /// points in Morton order. Same answers as the single-point version.
+  /// points in Morton order. Same answers as the single-point version except
+  /// where packet and single-ray traversal round differently right at an
+  /// edge (such rays are flagged ambiguous by both, so in practice never).
   std::vector<int> ray_inside_test(std::span<const Vec3> pts, int no_rays = 3) const;
   /// The same over a flat x y z array (see signed_distance).
   std::vector<int> ray_inside_test(std::span<const double> xyz, int no_rays = 3) const;
@@ -88,6 +91,8 @@ class MeshDistance {
   /// hit (either side of a triangle), or nothing on a miss. The hit triangle
   /// comes from Embree; t is then recomputed in double on that triangle's
   /// plane. Unlike GEL, dir need not have unit length and t is Euclidean.
+  /// Origins far from the mesh are first moved along the ray to near its
+  /// bounding sphere (in double), so they keep their precision in float.
   /// @throws hmesh::InvalidArgument on a non-finite p0 or dir, or dir == 0.
   std::optional<double> intersect(const Vec3& p0, const Vec3& dir) const;
   /// The batch version (Embree packets of 16 rays): origins and directions
