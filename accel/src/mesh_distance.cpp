@@ -423,18 +423,18 @@ struct MeshDistance::Impl {
   struct Cluster {
     Vec3 ax[3];
     double lo[3], hi[3];
+    Vec3 org;    // origin of the float block, the centre of the box
+    double rad;  // radius of the cluster about org
     std::uint32_t begin, end;
   };
   std::vector<Cluster> cl_;
-  // Per cluster, its triangles relative to the cluster origin `org_` in
+  // Per cluster, its triangles relative to the cluster origin `org` in
   // float, field-major over kClusterSize lanes (see Lane): the cheap,
   // vectorisable first pass of the exact test.
   struct alignas(64) Block {
     float f[kLanes][kClusterSize];
   };
   std::vector<Block> blk_;
-  std::vector<Vec3> org_;
-  std::vector<double> rad_;  // cluster radius about org_
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
@@ -479,10 +479,10 @@ struct MeshDistance::Impl {
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
-    const Vec3 pl = q.p - org_[ci];
+    const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
-    const double margin = (pl.norm() + rad_[ci]) * 0x1p-16;
+    const double margin = (pl.norm() + cl.rad) * 0x1p-16;
     double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
     for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
       if (static_cast<double>(d2f[i]) > lim2) continue;
@@ -531,13 +531,13 @@ struct MeshDistance::Impl {
       return true;
     }
     // The float pass bounds the cluster's exact distance from both sides.
-    const Vec3 pl = q.p - m.org_[ci];
+    const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(m.blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()),
                 d2f);
     float fmin = d2f[0];
     for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
-    const double margin = (pl.norm() + m.rad_[ci]) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
+    const double margin = (pl.norm() + cl.rad) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
@@ -819,8 +819,6 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   const std::size_t nc = (nt + kClusterSize - 1) / kClusterSize;
   resize_hinted(I.cl_, nc);
   resize_hinted(I.blk_, nc);
-  resize_hinted(I.org_, nc);
-  resize_hinted(I.rad_, nc);
   std::vector<RTCBounds> cbox(nc);
   const double obb_pad = 1e-12 * I.max_abs_;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
@@ -858,8 +856,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
         C.hi[k] += obb_pad;
       }
       const Vec3 o = 0.5 * (blo + bhi);
-      I.org_[c] = o;
-      I.rad_[c] = 0.5 * (bhi - blo).norm();
+      C.org = o;
+      C.rad = 0.5 * (bhi - blo).norm();
       Impl::Block& Bk = I.blk_[c];
       for (std::uint32_t i = 0; i < kClusterSize; ++i) {
         const std::uint32_t t = C.begin + i;
