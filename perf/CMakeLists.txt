@@ -26,3 +26,10 @@ if(TARGET hmesh_cli)
   target_link_libraries(hmesh_batch_reference PRIVATE hmesh::hmesh hmesh::kernel
                         nlohmann_json::nlohmann_json $<BUILD_INTERFACE:hmesh_warnings>)
 endif()
+# accel (issue 5): MeshDistance benchmarks; Embree directly for the bare
+# rtcPointQuery loop they are compared with.
+if(TARGET hmesh_accel)
+  find_package(embree 3 CONFIG REQUIRED)  # imported targets are per directory
+  target_sources(hmesh_bench PRIVATE bench_accel.cpp)
+  target_link_libraries(hmesh_bench PRIVATE hmesh::accel embree TBB::tbb)
+endif()

@@ -1,0 +1,1155 @@
+// MeshDistance on Embree 3.
+//
+// Layout built once by the constructor (t = triangle, k = local edge/corner):
+//   tri_[3t + k]   compact vertex index of corner k; edge k runs corner k -> k+1
+//   pos_[v]        the vertex in double (exact distances and signs)
+//   tn_[t]         unit normal of t (zero for a degenerate triangle)
+//   nbr_[3t + k]   triangle across edge k (kNone on a boundary)
+//   vn_[v]         angle-weighted vertex pseudonormal (not normalised)
+// An edge's pseudonormal is tn_[t] + tn_[nbr]: both faces meet it at angle pi.
+//
+// Closest point: Embree's rtcPointQuery with a callback that computes the
+// exact distance in double to each candidate triangle and shrinks the query
+// radius. Embree culls with float boxes around float vertices, so the radius
+// handed to it is padded by a few float ulps of the coordinates: every
+// triangle whose double distance is within the current best is still
+// visited. The answer is the minimum of (squared distance, triangle index),
+// a total order, so it depends neither on traversal order nor on the initial
+// radius as long as that radius is an upper bound; batches exploit this by
+// seeding each search with the distance to the previous point's triangle
+// along a Morton curve, which cuts the traversal to a few nodes.
+#include "hmesh/mesh_distance.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <numbers>
+#include <string>
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "hmesh/errors.h"
+#include "huge_alloc.h"
+
+namespace hmesh {
+namespace {
+
+using accel_detail::assign_hinted;
+using accel_detail::reserve_hinted;
+using accel_detail::resize_hinted;
+
+constexpr std::uint32_t kNone = 0xffffffffu;
+constexpr int kMaxRays = 64;
+// A ray hit this close to a triangle's edge (in barycentric terms) or this
+// close to parallel to it might be counted twice or missed: the ray is
+// replaced by the next direction instead.
+constexpr float kBaryEps = 1e-5f;
+constexpr float kCosEps = 1e-5f;
+// Triangles per cluster of the closest-point BVH (see Impl::Cluster).
+constexpr std::uint32_t kClusterSize = 16;
+// Mesh coordinates and ray origins must stay well inside Embree's float
+// range (it asserts |x| < 1.8e18).
+constexpr double kMaxCoord = 1e17;
+
+// ------------------------------------------------------------ Embree device
+void embree_error(void*, RTCError code, const char* str) {
+  // Errors are also polled with rtcGetDeviceError after each call that can
+  // fail; nothing to do here but keep Embree from printing.
+  (void)code;
+  (void)str;
+}
+
+RTCDevice device() {
+  static RTCDevice dev = [] {
+    RTCDevice d = rtcNewDevice(nullptr);
+    if (!d) throw std::runtime_error("MeshDistance: cannot create an Embree device");
+    rtcSetDeviceErrorFunction(d, embree_error, nullptr);
+    return d;
+  }();
+  return dev;
+}
+
+void check_embree(const char* what) {
+  const RTCError e = rtcGetDeviceError(device());
+  if (e != RTC_ERROR_NONE)
+    throw std::runtime_error(std::string("MeshDistance: Embree failed in ") + what + " (error " +
+                             std::to_string(static_cast<int>(e)) + ")");
+}
+
+// ------------------------------------------------------------ geometry
+// Features of a triangle holding the closest point.
+enum Feature : std::uint8_t { kFace = 0, kVert0 = 1, kVert1 = 2, kVert2 = 3, kEdge0 = 4, kEdge1 = 5, kEdge2 = 6 };
+
+struct Closest {
+  Vec3 c;
+  double d2;
+  Feature f;
+};
+
+// Closest point on segment a-b; feature codes for "a", "b", "inside".
+inline Closest closest_on_segment(const Vec3& p, const Vec3& a, const Vec3& b, Feature fa, Feature fb,
+                                  Feature fe) {
+  const Vec3 ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double s = l2 > 0 ? (p - a).dot(ab) / l2 : 0.0;
+  Closest r;
+  if (s <= 0) {
+    r.c = a;
+    r.f = fa;
+  } else if (s >= 1) {
+    r.c = b;
+    r.f = fb;
+  } else {
+    r.c = a + s * ab;
+    r.f = fe;
+  }
+  r.d2 = (p - r.c).squaredNorm();
+  return r;
+}
+
+// Closest point on triangle abc by the Voronoi regions of its features
+// (Ericson, Real-Time Collision Detection, 5.1.5), in double. A degenerate
+// triangle (no interior) falls back to its three edges.
+inline Closest closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {a, ap.squaredNorm(), kVert0};
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {b, bp.squaredNorm(), kVert1};
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {c, cp.squaredNorm(), kVert2};
+  const double vc = d1 * d4 - d3 * d2;
+  const double vb = d5 * d2 - d1 * d6;
+  const double va = d3 * d6 - d5 * d4;
+  const double sum = va + vb + vc;
+  if (!(sum > 0) || !std::isfinite(sum)) {
+    // Degenerate (collinear) triangle: the nearest of its edges.
+    Closest r = closest_on_segment(p, a, b, kVert0, kVert1, kEdge0);
+    Closest s = closest_on_segment(p, b, c, kVert1, kVert2, kEdge1);
+    if (s.d2 < r.d2) r = s;
+    s = closest_on_segment(p, c, a, kVert2, kVert0, kEdge2);
+    if (s.d2 < r.d2) r = s;
+    return r;
+  }
+  Closest r;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    r.c = a + v * ab;
+    r.f = kEdge0;
+  } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    r.c = a + w * ac;
+    r.f = kEdge2;
+  } else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    r.c = b + w * (c - b);
+    r.f = kEdge1;
+  } else {
+    const double v = vb / sum, w = vc / sum;
+    r.c = a + v * ab + w * ac;
+    r.f = kFace;
+  }
+  r.d2 = (p - r.c).squaredNorm();
+  return r;
+}
+
+// Interior angle at corner a of triangle abc (0 if an edge is degenerate).
+inline double corner_angle(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 u = b - a, v = c - a;
+  const double s = u.cross(v).norm(), d = u.dot(v);
+  if (s == 0 && d == 0) return 0.0;
+  return std::atan2(s, d);
+}
+
+// Fixed ray directions for the inside test: the R2 low-discrepancy sequence
+// (Roberts 2018) mapped to the sphere by equal-area (z, phi), so that every
+// prefix of the list is spread over the sphere; never axis-aligned.
+const std::array<Vec3, kMaxRays>& ray_directions() {
+  static const std::array<Vec3, kMaxRays> dirs = [] {
+    std::array<Vec3, kMaxRays> d;
+    const double g = 1.32471795724474602596;  // plastic number
+    const double a1 = 1.0 / g, a2 = 1.0 / (g * g);
+    for (int i = 0; i < kMaxRays; ++i) {
+      const double u = std::fmod(0.5 + a1 * (i + 1), 1.0), v = std::fmod(0.5 + a2 * (i + 1), 1.0);
+      const double z = 2 * u - 1, r = std::sqrt(std::max(0.0, 1 - z * z));
+      const double phi = 2 * std::numbers::pi * v;
+      d[static_cast<std::size_t>(i)] = Vec3(r * std::cos(phi), r * std::sin(phi), z).normalized();
+    }
+    return d;
+  }();
+  return dirs;
+}
+
+// Morton order of the points (10 bits per axis over their bounding box),
+// by a two-pass LSD radix sort: O(n), deterministic.
+std::vector<std::uint32_t> morton_order(std::span<const Vec3> pts) {
+  const std::size_t n = pts.size();
+  std::vector<std::uint32_t> order;
+  resize_hinted(order, n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  if (n < 64) return order;
+  Vec3 lo = pts[0], hi = pts[0];
+  for (const Vec3& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  auto spread = [](std::uint32_t x) {  // 10 bits -> every third bit
+    x &= 0x3ffu;
+    x = (x | (x << 16)) & 0x030000ffu;
+    x = (x | (x << 8)) & 0x0300f00fu;
+    x = (x | (x << 4)) & 0x030c30c3u;
+    x = (x | (x << 2)) & 0x09249249u;
+    return x;
+  };
+  std::vector<std::uint32_t> code;
+  resize_hinted(code, n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const Vec3 s = ((pts[i] - lo).cwiseQuotient(ext) * 1023.0).cwiseMax(0.0).cwiseMin(1023.0);
+      code[i] = spread(static_cast<std::uint32_t>(s.x())) | (spread(static_cast<std::uint32_t>(s.y())) << 1) |
+                (spread(static_cast<std::uint32_t>(s.z())) << 2);
+    }
+  });
+  std::vector<std::uint32_t> tmp;
+  resize_hinted(tmp, n);
+  std::vector<std::uint32_t> count(1u << 15);
+  for (int pass = 0; pass < 2; ++pass) {
+    const int shift = 15 * pass;
+    std::fill(count.begin(), count.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++count[(code[order[i]] >> shift) & 0x7fffu];
+    std::uint32_t sum = 0;
+    for (auto& c : count) {
+      const std::uint32_t t = c;
+      c = sum;
+      sum += t;
+    }
+    for (std::size_t i = 0; i < n; ++i) tmp[count[(code[order[i]] >> shift) & 0x7fffu]++] = order[i];
+    order.swap(tmp);
+  }
+  return order;
+}
+
+bool finite(const Vec3& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
+
+void check_points(const char* fn, std::span<const Vec3> pts) {
+  const std::size_t n = pts.size();
+  const std::size_t bad = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 65536), n,
+      [&](const auto& r, std::size_t b) {
+        for (std::size_t i = r.begin(); i != r.end() && i < b; ++i)
+          if (!finite(pts[i])) return i;
+        return b;
+      },
+      [](std::size_t a, std::size_t b) { return std::min(a, b); });
+  if (bad < n)
+    throw InvalidArgument(std::string("MeshDistance::") + fn + ": point " + std::to_string(bad) +
+                          " has a non-finite coordinate");
+}
+
+std::span<const Vec3> as_points(const char* fn, std::span<const double> xyz) {
+  if (xyz.size() % 3 != 0)
+    throw InvalidArgument(std::string("MeshDistance::") + fn + ": the flat point array has " +
+                          std::to_string(xyz.size()) + " values, not a multiple of 3");
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  return {reinterpret_cast<const Vec3*>(xyz.data()), xyz.size() / 3};
+}
+
+void check_upper(double upper) {
+  if (!(upper > 0))
+    throw InvalidArgument("MeshDistance::signed_distance: upper must be > 0, got " + std::to_string(upper));
+}
+
+void check_rays(int no_rays) {
+  if (no_rays < 1 || no_rays > kMaxRays)
+    throw InvalidArgument("MeshDistance::ray_inside_test: no_rays must be in [1, " + std::to_string(kMaxRays) +
+                          "], got " + std::to_string(no_rays));
+}
+
+// Per-ray crossing counter filled by the context filter.
+struct RayCount {
+  std::uint32_t hits = 0;
+  std::uint32_t ambiguous = 0;
+};
+
+struct CountContext {
+  RTCIntersectContext ctx;  // first member: Embree hands back this pointer
+  RayCount* counts;
+};
+
+// Context filter for the inside test: record every hit, reject it so that
+// traversal goes on, and flag hits too near an edge or too oblique to trust.
+void count_filter(const RTCFilterFunctionNArguments* a) {
+  const auto* cc = reinterpret_cast<const CountContext*>(a->context);
+  for (unsigned i = 0; i < a->N; ++i) {
+    if (a->valid[i] == 0) continue;
+    RayCount& rc = cc->counts[RTCRayN_id(a->ray, a->N, i)];
+    const float u = RTCHitN_u(a->hit, a->N, i), v = RTCHitN_v(a->hit, a->N, i), w = 1.0f - u - v;
+    const float nx = RTCHitN_Ng_x(a->hit, a->N, i), ny = RTCHitN_Ng_y(a->hit, a->N, i),
+                nz = RTCHitN_Ng_z(a->hit, a->N, i);
+    const float dx = RTCRayN_dir_x(a->ray, a->N, i), dy = RTCRayN_dir_y(a->ray, a->N, i),
+                dz = RTCRayN_dir_z(a->ray, a->N, i);
+    const float nn = std::sqrt(nx * nx + ny * ny + nz * nz);
+    const float cosine = std::fabs(nx * dx + ny * dy + nz * dz);  // |dir| == 1
+    if (std::min(u, std::min(v, w)) < kBaryEps || !(cosine >= kCosEps * nn)) rc.ambiguous = 1;
+    ++rc.hits;
+    a->valid[i] = 0;
+  }
+}
+
+void init_ray16(RTCRayHit16& rh, int lane, const Vec3& o, const Vec3& d, unsigned id) {
+  rh.ray.org_x[lane] = static_cast<float>(o.x());
+  rh.ray.org_y[lane] = static_cast<float>(o.y());
+  rh.ray.org_z[lane] = static_cast<float>(o.z());
+  rh.ray.dir_x[lane] = static_cast<float>(d.x());
+  rh.ray.dir_y[lane] = static_cast<float>(d.y());
+  rh.ray.dir_z[lane] = static_cast<float>(d.z());
+  rh.ray.tnear[lane] = 0.0f;
+  rh.ray.tfar[lane] = std::numeric_limits<float>::infinity();
+  rh.ray.time[lane] = 0.0f;
+  rh.ray.mask[lane] = 0xffffffffu;
+  rh.ray.id[lane] = id;
+  rh.ray.flags[lane] = 0;
+  rh.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID[lane] = RTC_INVALID_GEOMETRY_ID;
+}
+
+void init_ray1(RTCRayHit& rh, const Vec3& o, const Vec3& d, unsigned id) {
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.time = 0.0f;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = id;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+}
+
+void cluster_bounds(const RTCBoundsFunctionArguments* a) {
+  *a->bounds_o = static_cast<const RTCBounds*>(a->geometryUserPtr)[a->primID];
+}
+// The cluster scene only answers point queries.
+void no_intersect(const RTCIntersectFunctionNArguments*) {}
+void no_occluded(const RTCOccludedFunctionNArguments*) {}
+
+// Fields of a cluster's float block (see MeshDistance::Impl::Block).
+enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kInvNN, kIl0, kIl1, kIl2, kLanes };
+
+// Squared distances from p' (relative to the cluster origin) to the
+// cluster's triangles, in float, branch-free so that it vectorises (this
+// file is compiled with -fno-trapping-math, which lets GCC turn the
+// comparisons into masks): barycentrics of the projection on the plane if
+// it falls inside, else the nearest edge. Cloned for AVX2 (8 lanes at a
+// time), chosen at load time; the default clone runs on any x86-64.
+__attribute__((target_clones("avx2", "default")))
+void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+    const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
+    const float e0x = f[kE0x][i], e0y = f[kE0y][i], e0z = f[kE0z][i];
+    const float e1x = f[kE1x][i], e1y = f[kE1y][i], e1z = f[kE1z][i];
+    const float nx = f[kNx][i], ny = f[kNy][i], nz = f[kNz][i];
+    // beta = ((w x e1) . n) / |n|^2, gamma = ((e0 x w) . n) / |n|^2
+    const float c1x = wy * e1z - wz * e1y, c1y = wz * e1x - wx * e1z, c1z = wx * e1y - wy * e1x;
+    const float c0x = e0y * wz - e0z * wy, c0y = e0z * wx - e0x * wz, c0z = e0x * wy - e0y * wx;
+    const float inn = f[kInvNN][i];
+    const float beta = (c1x * nx + c1y * ny + c1z * nz) * inn;
+    const float gamma = (c0x * nx + c0y * ny + c0z * nz) * inn;
+    const float h = wx * nx + wy * ny + wz * nz;
+    const float plane = h * h * inn;
+    const float mi = std::min(std::min(inn, beta), std::min(gamma, 1.0f - beta - gamma));
+    // edges a-b, a-c, b-c
+    float t0 = (wx * e0x + wy * e0y + wz * e0z) * f[kIl0][i];
+    t0 = std::min(std::max(t0, 0.0f), 1.0f);
+    const float d0x = wx - t0 * e0x, d0y = wy - t0 * e0y, d0z = wz - t0 * e0z;
+    float t1 = (wx * e1x + wy * e1y + wz * e1z) * f[kIl1][i];
+    t1 = std::min(std::max(t1, 0.0f), 1.0f);
+    const float d1x = wx - t1 * e1x, d1y = wy - t1 * e1y, d1z = wz - t1 * e1z;
+    const float bx = wx - e0x, by = wy - e0y, bz = wz - e0z;
+    const float e2x = e1x - e0x, e2y = e1y - e0y, e2z = e1z - e0z;
+    float t2 = (bx * e2x + by * e2y + bz * e2z) * f[kIl2][i];
+    t2 = std::min(std::max(t2, 0.0f), 1.0f);
+    const float d2x = bx - t2 * e2x, d2y = by - t2 * e2y, d2z = bz - t2 * e2z;
+    const float s0 = d0x * d0x + d0y * d0y + d0z * d0z;
+    const float s1 = d1x * d1x + d1y * d1y + d1z * d1z;
+    const float s2 = d2x * d2x + d2y * d2y + d2z * d2z;
+    const float se = std::min(std::min(s0, s1), s2);
+    out[i] = (mi >= 0.0f && inn > 0.0f) ? plane : se;
+  }
+}
+
+}  // namespace
+
+// ------------------------------------------------------------ Impl
+struct MeshDistance::Impl {
+  std::vector<std::uint32_t> tri_;  // 3 per triangle, plus padding for Embree's SSE loads
+  std::vector<Vec3> pos_, tn_, vn_;
+  std::vector<std::uint32_t> nbr_;
+  std::size_t nt_ = 0;
+  double max_abs_ = 0, diag_ = 0;
+  Vec3 lo_, hi_;  // bounding box of the triangles
+
+  // A point outside the bounding box is outside: no ray needed (this also
+  // keeps far points, which Embree's float rays cannot start from, away).
+  bool outside_box(const Vec3& p) const {
+    return (p.array() < lo_.array()).any() || (p.array() > hi_.array()).any();
+  }
+  RTCScene scene_ = nullptr;   // the triangles, for rays
+  RTCScene cscene_ = nullptr;  // the clusters, for closest points
+
+  // A run of kClusterSize consecutive triangles (consecutive along a Morton
+  // curve of their centroids, so spatially compact) with an oriented box:
+  // axes ax (ax[2] along the cluster's mean normal, so the box is thin
+  // across the surface) and extents [lo, hi] of its vertices on each axis.
+  // The distance to that box is a lower bound on the distance to any of its
+  // triangles, far tighter than Embree's axis-aligned box for nearly flat
+  // patches: this is what keeps far queries from testing hundreds of
+  // triangles that are all nearly as close as the nearest one.
+  struct Cluster {
+    Vec3 ax[3];
+    double lo[3], hi[3];
+    Vec3 org;    // origin of the float block, the centre of the box
+    double rad;  // radius of the cluster about org
+    std::uint32_t begin, end;
+  };
+  std::vector<Cluster> cl_;
+  // Per cluster, its triangles relative to the cluster origin `org` in
+  // float, field-major over kClusterSize lanes (see Lane): the cheap,
+  // vectorisable first pass of the exact test.
+  struct alignas(64) Block {
+    float f[kLanes][kClusterSize];
+  };
+  std::vector<Block> blk_;
+
+  ~Impl() {
+    if (scene_) rtcReleaseScene(scene_);
+    if (cscene_) rtcReleaseScene(cscene_);
+  }
+
+  static double box_dist2(const Cluster& c, const Vec3& p) {
+    double s = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double x = c.ax[k].dot(p);
+      const double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      s += e * e;
+    }
+    return s;
+  }
+
+  // Search state of one point query, handed to the Embree callback.
+  static constexpr int kMaxCandidates = 128;
+  struct Candidate {
+    double lb2;  // squared lower bound from the oriented box
+    std::uint32_t cluster;
+  };
+  struct Query {
+    const Impl* impl;
+    Vec3 p;
+    double best_d2;  // exact: the best triangle so far
+    double ub2;      // <= best_d2: also the nearest cluster vertex seen
+    std::uint32_t best;
+    Feature feature;
+    Vec3 c;
+    float slack;
+    int n_cand;
+    Candidate cand[kMaxCandidates];
+  };
+
+  static void block_dist2(const Block& B, float px, float py, float pz, float* out) {
+    block_dist2_lanes(B.f, px, py, pz, out);
+  }
+
+  // Test the triangles of cluster ci: the float pass above, then the exact
+  // double test on those within the best distance plus the float pass's
+  // error bound (a generous 2^-16 of the local coordinates' magnitude).
+  void test_cluster(Query& q, std::uint32_t ci) const {
+    const Cluster& cl = cl_[ci];
+    const Vec3 pl = q.p - cl.org;
+    alignas(64) float d2f[kClusterSize];
+    block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
+    const double margin = (pl.norm() + cl.rad) * 0x1p-16;
+    double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
+    for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
+      if (static_cast<double>(d2f[i]) > lim2) continue;
+      const std::uint32_t t = cl.begin + i;
+      const std::uint32_t* v = &tri_[3 * std::size_t{t}];
+      const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
+      if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+        q.best_d2 = c.d2;
+        q.best = t;
+        q.feature = c.f;
+        q.c = c.c;
+        lim = std::sqrt(q.best_d2) + margin;
+        lim2 = lim * lim;
+      }
+    }
+    q.ub2 = std::min(q.ub2, q.best_d2);
+  }
+
+  // Radius for Embree: r rounded up and padded by the float error of the
+  // coordinates involved.
+  static float pad(double r, float slack) {
+    if (!(r < 1e37)) return std::numeric_limits<float>::infinity();
+    return static_cast<float>(r * (1.0 + 1e-6)) + slack;
+  }
+
+  // Embree calls this for each cluster whose axis-aligned box reaches the
+  // query sphere, in its traversal order, which is not nearest first. So the
+  // callback only files the cluster with its oriented-box lower bound and
+  // shrinks the radius to the distance of the cluster's first vertex (a point
+  // of the surface, hence an upper bound); the exact tests run afterwards in
+  // increasing order of the lower bounds and stop at the first bound beyond
+  // the best distance. Only the clusters touching the nearest point's
+  // neighbourhood get their triangles tested.
+  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
+    Query& q = *static_cast<Query*>(args->userPtr);
+    const Impl& m = *q.impl;
+    const std::uint32_t ci = args->primID;
+    const Cluster& cl = m.cl_[ci];
+    // boxes are padded at construction, so this never rejects a triangle
+    // whose exact distance is within the bound
+    const double lb2 = box_dist2(cl, q.p);
+    if (lb2 > q.ub2) return false;
+    if (q.n_cand == kMaxCandidates) {  // buffer full: test now
+      m.test_cluster(q, ci);
+      args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+      return true;
+    }
+    // The float pass bounds the cluster's exact distance from both sides.
+    const Vec3 pl = q.p - cl.org;
+    alignas(64) float d2f[kClusterSize];
+    block_dist2(m.blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()),
+                d2f);
+    float fmin = d2f[0];
+    for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
+    const double margin = (pl.norm() + cl.rad) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
+    const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
+    if (lo2 > q.ub2) return false;
+    q.cand[q.n_cand++] = {lo2, ci};
+    const double hi = df + margin;
+    if (!(hi * hi < q.ub2)) return false;
+    q.ub2 = hi * hi;
+    args->query->radius = pad(hi, q.slack);
+    return true;
+  }
+
+  Closest closest_to(const Vec3& p, std::uint32_t t) const {
+    const std::uint32_t* v = &tri_[3 * std::size_t{t}];
+    return closest_on_triangle(p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
+  }
+
+  Vec3 pseudonormal(std::uint32_t t, Feature f) const {
+    switch (f) {
+      case kFace: return tn_[t];
+      case kVert0: case kVert1: case kVert2: return vn_[tri_[3 * std::size_t{t} + (f - kVert0)]];
+      default: {
+        const std::uint32_t o = nbr_[3 * std::size_t{t} + (f - kEdge0)];
+        return o == kNone ? tn_[t] : Vec3(tn_[t] + tn_[o]);
+      }
+    }
+  }
+
+  // One unsigned search; seed = a triangle whose distance bounds the answer
+  // (kNone: start from upper). Returns the triangle or kNone beyond upper.
+  std::uint32_t search(Query& q, double upper, std::uint32_t seed) const {
+    q.impl = this;
+    q.best = kNone;
+    q.best_d2 = upper * upper;
+    q.n_cand = 0;
+    q.feature = kFace;
+    q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
+    double r = upper;
+    if (seed != kNone) {
+      const Closest c = closest_to(q.p, seed);
+      if (c.d2 <= q.best_d2) {
+        q.best_d2 = c.d2;
+        q.best = seed;
+        q.feature = c.f;
+        q.c = c.c;
+        r = std::sqrt(c.d2);
+      }
+    }
+    if (!(q.p.cwiseAbs().maxCoeff() < 1e18)) {
+      // Beyond float's comfortable range Embree's boxes say nothing: scan
+      // every cluster (only absurdly far points come here).
+      // The float pass would overflow here: exact tests only.
+      for (std::uint32_t ci = 0; ci < cl_.size(); ++ci) {
+        if (box_dist2(cl_[ci], q.p) > q.best_d2) continue;
+        for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) {
+          const Closest c = closest_to(q.p, t);
+          if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+            q.best_d2 = c.d2;
+            q.best = t;
+            q.feature = c.f;
+            q.c = c.c;
+          }
+        }
+      }
+      return q.best;
+    }
+    alignas(16) RTCPointQuery pq;
+    pq.x = static_cast<float>(q.p.x());
+    pq.y = static_cast<float>(q.p.y());
+    pq.z = static_cast<float>(q.p.z());
+    pq.time = 0.0f;
+    pq.radius = pad(r, q.slack);
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    q.ub2 = q.best_d2;
+    rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
+    std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
+      return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
+    });
+    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
+    return q.best;
+  }
+
+  double signed_from(const Query& q, double upper) const {
+    if (q.best == kNone) return inside_one(q.p, 3) ? -upper : upper;
+    const double d = std::sqrt(q.best_d2);
+    if (d == 0) return 0.0;
+    const double s = (q.p - q.c).dot(pseudonormal(q.best, q.feature));
+    if (s > 0) return d;
+    if (s < 0) return -d;
+    return inside_one(q.p, 3) ? -d : d;
+  }
+
+  // Crossings of one ray (scalar path).
+  RayCount cast_count(const Vec3& o, const Vec3& d) const {
+    RayCount rc;
+    CountContext cc;
+    rtcInitIntersectContext(&cc.ctx);
+    cc.ctx.filter = count_filter;
+    cc.counts = &rc;
+    RTCRayHit rh;
+    init_ray1(rh, o, d, 0);
+    rtcIntersect1(scene_, &cc.ctx, &rh);
+    return rc;
+  }
+
+  // Finish the vote of one point: `done` directions already cast with
+  // results res[0..done). Casts further directions with single rays.
+  static int vote(std::array<RayCount, kMaxRays>& res, int done, int no_rays, const Impl& m, const Vec3& p) {
+    const auto& dirs = ray_directions();
+    int unamb = 0;
+    for (int i = 0; i < done; ++i) unamb += res[static_cast<std::size_t>(i)].ambiguous == 0;
+    for (int i = done; i < kMaxRays && unamb < no_rays; ++i) {
+      res[static_cast<std::size_t>(i)] = m.cast_count(p, dirs[static_cast<std::size_t>(i)]);
+      unamb += res[static_cast<std::size_t>(i)].ambiguous == 0;
+      done = i + 1;
+    }
+    // The first no_rays unambiguous results vote; if too few, the ambiguous
+    // ones fill up in direction order.
+    int votes = 0, inside = 0;
+    for (int pass = 0; pass < 2 && votes < no_rays; ++pass)
+      for (int i = 0; i < done && votes < no_rays; ++i) {
+        const RayCount& r = res[static_cast<std::size_t>(i)];
+        if ((r.ambiguous == 0) == (pass == 0)) {
+          ++votes;
+          inside += r.hits & 1u;
+        }
+      }
+    return 2 * inside > no_rays ? 1 : 0;
+  }
+
+  int inside_one(const Vec3& p, int no_rays) const {
+    if (outside_box(p)) return 0;
+    std::array<RayCount, kMaxRays> res{};
+    return vote(res, 0, no_rays, *this, p);
+  }
+};
+
+// ------------------------------------------------------------ construction
+MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  const std::size_t nva = m.no_allocated_vertices(), nfa = m.no_allocated_faces(),
+                    nha = m.no_allocated_halfedges();
+  if (m.no_faces() == 0) throw InvalidArgument("MeshDistance: the mesh has no faces");
+  if (nva >= kNone || nha >= kNone) throw InvalidArgument("MeshDistance: mesh too large");
+
+  // Compact vertex numbering of the live vertices.
+  std::vector<std::uint32_t> vmap;
+  assign_hinted(vmap, nva, kNone);
+  std::uint32_t nv = 0;
+  for (std::size_t i = 0; i < nva; ++i)
+    if (m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)})) vmap[i] = nv++;
+  resize_hinted(I.pos_, nv);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      if (vmap[i] != kNone) I.pos_[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
+  });
+
+  // Triangles per face (n - 2 for an n-gon). The faces are laid out along a
+  // Morton curve of one of their vertices, so that runs of consecutive
+  // triangles are spatially compact (the clusters below) and nearby rays
+  // read nearby memory; a face's triangles start at ftri[f].
+  std::vector<std::uint32_t> fcnt, ftri;
+  assign_hinted(fcnt, nfa, 0u);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 8192), [&](const auto& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const FaceID fid{static_cast<std::uint32_t>(f)};
+      if (!m.face_in_use(fid)) continue;
+      const int n = m.no_edges(fid);
+      fcnt[f] = n >= 3 ? static_cast<std::uint32_t>(n - 2) : 0u;
+    }
+  });
+  std::vector<std::uint32_t> fids;
+  reserve_hinted(fids, m.no_faces());
+  for (std::size_t f = 0; f < nfa; ++f)
+    if (fcnt[f]) fids.push_back(static_cast<std::uint32_t>(f));
+  std::uint64_t total = 0;
+  {
+    std::vector<Vec3> fpos;
+    resize_hinted(fpos, fids.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fids.size(), 16384), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) fpos[i] = m.pos(m.vert(m.last(FaceID{fids[i]})));
+    });
+    std::vector<std::uint32_t> ford = morton_order(fpos);
+    assign_hinted(ftri, nfa, kNone);
+    for (const std::uint32_t i : ford) {
+      ftri[fids[i]] = static_cast<std::uint32_t>(std::min<std::uint64_t>(total, kNone));
+      total += fcnt[fids[i]];
+    }
+  }
+  if (total >= kNone / 3) throw InvalidArgument("MeshDistance: too many triangles");
+  const std::size_t nt = total;
+  if (nt == 0) throw InvalidArgument("MeshDistance: the mesh has no face with 3 or more sides");
+  I.nt_ = nt;
+  assign_hinted(I.tri_, 3 * nt + 1, 0u);  // + 1: Embree may read 16 bytes at the last triangle
+  assign_hinted(I.nbr_, 3 * nt, kNone);
+  resize_hinted(I.tn_, nt);
+  // Code 3t + k of the triangle edge that each halfedge became.
+  std::vector<std::uint32_t> he_code;
+  assign_hinted(he_code, nha, kNone);
+  std::atomic<bool> bad_pos{false};
+  std::vector<float> ang;  // corner angles, 3 per triangle (the weights of vn_)
+  resize_hinted(ang, 3 * nt);
+
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nfa, 4096), [&](const auto& r) {
+    std::vector<std::uint32_t> vs, hs;
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const std::uint32_t cnt = fcnt[f], t0 = ftri[f];
+      if (cnt == 0) continue;
+      vs.clear();
+      hs.clear();
+      // Halfedge h_i runs from vertex v_i to v_{i+1}.
+      m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(f)}, [&](HalfEdgeID h) {
+        vs.push_back(vmap[m.source(h).index()]);
+        hs.push_back(h.index());
+      });
+      const std::size_t n = vs.size();
+      for (std::uint32_t k = 1; k + 1 < n; ++k) {
+        const std::uint32_t t = t0 + k - 1;
+        std::uint32_t* tv = &I.tri_[3 * std::size_t{t}];
+        tv[0] = vs[0];
+        tv[1] = vs[k];
+        tv[2] = vs[k + 1];
+        // edge 0: v0 -> vk is h_0 for the first triangle, else a diagonal
+        if (k == 1) he_code[hs[0]] = 3 * t + 0;
+        else I.nbr_[3 * std::size_t{t} + 0] = t - 1;
+        he_code[hs[k]] = 3 * t + 1;
+        if (k + 2 == n) he_code[hs[n - 1]] = 3 * t + 2;
+        else I.nbr_[3 * std::size_t{t} + 2] = t + 1;
+        const Vec3 &a = I.pos_[tv[0]], &b = I.pos_[tv[1]], &c = I.pos_[tv[2]];
+        // Embree works in float and rejects coordinates beyond ~1.8e18
+        if (!(a.cwiseAbs().maxCoeff() < kMaxCoord) || !(b.cwiseAbs().maxCoeff() < kMaxCoord) ||
+            !(c.cwiseAbs().maxCoeff() < kMaxCoord))
+          bad_pos = true;
+        const Vec3 nrm = (b - a).cross(c - a);
+        const double len = nrm.norm();
+        I.tn_[t] = len > 0 && std::isfinite(len) ? Vec3(nrm / len) : Vec3::Zero();
+        ang[3 * std::size_t{t}] = static_cast<float>(corner_angle(a, b, c));
+        ang[3 * std::size_t{t} + 1] = static_cast<float>(corner_angle(b, c, a));
+        ang[3 * std::size_t{t} + 2] = static_cast<float>(corner_angle(c, a, b));
+      }
+    }
+  });
+  if (bad_pos)
+    throw InvalidArgument("MeshDistance: a vertex of a face has a non-finite coordinate or one beyond +-1e17");
+
+  // Neighbours across mesh edges.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nha, 16384), [&](const auto& r) {
+    for (std::size_t h = r.begin(); h != r.end(); ++h) {
+      const std::uint32_t c = he_code[h];
+      if (c == kNone) continue;
+      const std::uint32_t o = he_code[h ^ 1u];
+      if (o != kNone) I.nbr_[c] = o / 3;
+    }
+  });
+
+  // Angle-weighted vertex pseudonormals: the corner angles come from the
+  // parallel pass above; the sums run over the triangles in their (fixed,
+  // Morton) order in one thread, so they do not depend on the thread count,
+  // and nearby triangles share vertices, so the scattered adds stay in cache.
+  assign_hinted(I.vn_, nv, Vec3::Zero());
+  for (std::size_t t = 0; t < nt; ++t) {
+    const Vec3& n = I.tn_[t];
+    for (int k = 0; k < 3; ++k) I.vn_[I.tri_[3 * t + k]] += static_cast<double>(ang[3 * t + k]) * n;
+  }
+  std::vector<float>().swap(ang);
+
+  // Bounding box (min/max are exact: order does not matter).
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (std::size_t t = 0; t < 3 * nt; ++t) {
+    lo = lo.cwiseMin(I.pos_[I.tri_[t]]);
+    hi = hi.cwiseMax(I.pos_[I.tri_[t]]);
+  }
+  I.diag_ = (hi - lo).norm();
+  I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  I.lo_ = lo;
+  I.hi_ = hi;
+
+  // Clusters with their oriented boxes (padded by far more than the rounding
+  // of the projections) and float axis-aligned boxes rounded outwards.
+  const std::size_t nc = (nt + kClusterSize - 1) / kClusterSize;
+  resize_hinted(I.cl_, nc);
+  resize_hinted(I.blk_, nc);
+  std::vector<RTCBounds> cbox(nc);
+  const double obb_pad = 1e-12 * I.max_abs_;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      Impl::Cluster& C = I.cl_[c];
+      C.begin = static_cast<std::uint32_t>(c * kClusterSize);
+      C.end = static_cast<std::uint32_t>(std::min<std::size_t>(nt, (c + 1) * kClusterSize));
+      Vec3 n = Vec3::Zero();
+      for (std::uint32_t t = C.begin; t < C.end; ++t) {
+        const Vec3 &a = I.pos_[I.tri_[3 * std::size_t{t}]], &b = I.pos_[I.tri_[3 * std::size_t{t} + 1]],
+                   &cc = I.pos_[I.tri_[3 * std::size_t{t} + 2]];
+        n += (b - a).cross(cc - a);
+      }
+      const double nl = n.norm();
+      C.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+      C.ax[0] = (std::fabs(C.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(C.ax[2]).normalized();
+      C.ax[1] = C.ax[2].cross(C.ax[0]);
+      Vec3 blo = Vec3::Constant(std::numeric_limits<double>::infinity()), bhi = -blo;
+      for (int k = 0; k < 3; ++k) {
+        C.lo[k] = std::numeric_limits<double>::infinity();
+        C.hi[k] = -C.lo[k];
+      }
+      for (std::size_t j = 3 * std::size_t{C.begin}; j < 3 * std::size_t{C.end}; ++j) {
+        const Vec3& v = I.pos_[I.tri_[j]];
+        blo = blo.cwiseMin(v);
+        bhi = bhi.cwiseMax(v);
+        for (int k = 0; k < 3; ++k) {
+          const double x = C.ax[k].dot(v);
+          C.lo[k] = std::min(C.lo[k], x);
+          C.hi[k] = std::max(C.hi[k], x);
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        C.lo[k] -= obb_pad;
+        C.hi[k] += obb_pad;
+      }
+      const Vec3 o = 0.5 * (blo + bhi);
+      C.org = o;
+      C.rad = 0.5 * (bhi - blo).norm();
+      Impl::Block& Bk = I.blk_[c];
+      for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+        const std::uint32_t t = C.begin + i;
+        if (t >= C.end) {  // padding lane: far away, never inside
+          for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
+          Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+          continue;
+        }
+        const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
+        const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
+        const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
+        const Vec3 nn = e0.cross(e1);
+        const double n2 = nn.squaredNorm();
+        const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+        for (int k = 0; k < 3; ++k) {
+          Bk.f[kAx + k][i] = static_cast<float>(a[k]);
+          Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
+          Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
+          Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+        }
+        // a triangle whose normal is too small for float gets no interior
+        // (the edges still bound it): the exact test decides anyway
+        const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+        Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+        Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
+        Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
+        Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
+      }
+      const float inf = std::numeric_limits<float>::infinity();
+      RTCBounds& B = cbox[c];
+      B.lower_x = std::nextafter(static_cast<float>(blo.x()), -inf);
+      B.lower_y = std::nextafter(static_cast<float>(blo.y()), -inf);
+      B.lower_z = std::nextafter(static_cast<float>(blo.z()), -inf);
+      B.upper_x = std::nextafter(static_cast<float>(bhi.x()), inf);
+      B.upper_y = std::nextafter(static_cast<float>(bhi.y()), inf);
+      B.upper_z = std::nextafter(static_cast<float>(bhi.z()), inf);
+      B.align0 = B.align1 = 0.0f;
+    }
+  });
+
+  // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
+  // index array shared. ROBUST avoids traversal shortcuts that lose hits.
+  RTCDevice dev = device();
+  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+  if (!g) check_embree("rtcNewGeometry");
+  auto* vb = static_cast<float*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+  if (!vb) {
+    rtcReleaseGeometry(g);
+    check_embree("rtcSetNewGeometryBuffer");
+    throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(I.pos_[i][k]);
+  });
+  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, I.tri_.data(), 0,
+                             3 * sizeof(std::uint32_t), nt);
+  rtcCommitGeometry(g);
+  I.scene_ = rtcNewScene(dev);
+  rtcSetSceneFlags(I.scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+  rtcSetSceneBuildQuality(I.scene_, RTC_BUILD_QUALITY_MEDIUM);
+  rtcAttachGeometry(I.scene_, g);
+  rtcReleaseGeometry(g);
+  rtcCommitScene(I.scene_);
+  check_embree("rtcCommitScene");
+
+  // The cluster scene: user primitives whose boxes Embree takes from cbox.
+  RTCGeometry cg = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+  if (!cg) check_embree("rtcNewGeometry");
+  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(nc));
+  rtcSetGeometryUserData(cg, cbox.data());  // what the bounds callback sees
+  rtcSetGeometryBoundsFunction(cg, cluster_bounds, cbox.data());
+  rtcSetGeometryIntersectFunction(cg, no_intersect);
+  rtcSetGeometryOccludedFunction(cg, no_occluded);
+  rtcCommitGeometry(cg);
+  I.cscene_ = rtcNewScene(dev);
+  rtcSetSceneBuildQuality(I.cscene_, RTC_BUILD_QUALITY_MEDIUM);
+  rtcAttachGeometry(I.cscene_, cg);
+  rtcReleaseGeometry(cg);
+  rtcCommitScene(I.cscene_);
+  check_embree("rtcCommitScene (clusters)");
+}
+
+MeshDistance::~MeshDistance() = default;
+MeshDistance::MeshDistance(MeshDistance&&) noexcept = default;
+MeshDistance& MeshDistance::operator=(MeshDistance&&) noexcept = default;
+
+std::size_t MeshDistance::no_triangles() const { return impl_->nt_; }
+double MeshDistance::bbox_diagonal() const { return impl_->diag_; }
+
+// ------------------------------------------------------------ signed distance
+double MeshDistance::signed_distance(const Vec3& p, double upper) const {
+  check_upper(upper);
+  check_points("signed_distance", {&p, 1});
+  Impl::Query q;
+  q.p = p;
+  impl_->search(q, upper, kNone);
+  return impl_->signed_from(q, upper);
+}
+
+std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, double upper) const {
+  check_upper(upper);
+  check_points("signed_distance", pts);
+  const std::size_t n = pts.size();
+  std::vector<double> out;
+  resize_hinted(out, n);
+  if (n == 0) return out;
+  const std::vector<std::uint32_t> order = morton_order(pts);
+  // Fixed chunks of the curve, each a chain of seeded searches.
+  // Each chain starts with an unseeded (slow) search: long chains, but
+  // still hundreds of them for the threads to share.
+  constexpr std::size_t kChunk = 2048;
+  const Impl& I = *impl_;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          std::uint32_t seed = kNone;
+          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
+            const std::uint32_t idx = order[i];
+            Impl::Query q;
+            q.p = pts[idx];
+            const std::uint32_t t = I.search(q, upper, seed);
+            if (t != kNone) seed = t;
+            out[idx] = I.signed_from(q, upper);
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::vector<double> MeshDistance::signed_distance(std::span<const double> xyz, double upper) const {
+  return signed_distance(as_points("signed_distance", xyz), upper);
+}
+
+// ------------------------------------------------------------ inside test
+int MeshDistance::ray_inside_test(const Vec3& p, int no_rays) const {
+  check_rays(no_rays);
+  check_points("ray_inside_test", {&p, 1});
+  return impl_->inside_one(p, no_rays);
+}
+
+std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no_rays) const {
+  check_rays(no_rays);
+  check_points("ray_inside_test", pts);
+  const std::size_t n = pts.size();
+  std::vector<int> out;
+  resize_hinted(out, n);
+  if (n == 0) return out;
+  const std::vector<std::uint32_t> order = morton_order(pts);
+  const auto& dirs = ray_directions();
+  const Impl& I = *impl_;
+  constexpr std::size_t kChunk = 256;  // points per task; a multiple of 16
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        std::vector<std::array<RayCount, kMaxRays>> res(kChunk);
+        std::vector<RayCount> counts(kChunk);
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          const std::size_t b = c * kChunk, e = std::min(n, b + kChunk), m = e - b;
+          // The first no_rays directions in packets of 16 neighbouring points.
+          for (int d = 0; d < no_rays; ++d) {
+            std::fill(counts.begin(), counts.begin() + static_cast<std::ptrdiff_t>(m), RayCount{});
+            CountContext cc;
+            rtcInitIntersectContext(&cc.ctx);
+            cc.ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            cc.ctx.filter = count_filter;
+            cc.counts = counts.data();
+            for (std::size_t p0 = 0; p0 < m; p0 += 16) {
+              for (int l = 0; l < 16; ++l) {
+                const std::size_t j = p0 + static_cast<std::size_t>(l);
+                if (j < m && !I.outside_box(pts[order[b + j]])) {
+                  init_ray16(rh, l, pts[order[b + j]], dirs[static_cast<std::size_t>(d)],
+                             static_cast<unsigned>(j));
+                  valid[l] = -1;
+                } else {
+                  init_ray16(rh, l, Vec3::Zero(), dirs[0], 0);
+                  valid[l] = 0;
+                }
+              }
+              rtcIntersect16(valid, I.scene_, &cc.ctx, &rh);
+            }
+            for (std::size_t j = 0; j < m; ++j) res[j][static_cast<std::size_t>(d)] = counts[j];
+          }
+          for (std::size_t j = 0; j < m; ++j)
+            out[order[b + j]] = I.outside_box(pts[order[b + j]])
+                                    ? 0
+                                    : Impl::vote(res[j], no_rays, no_rays, I, pts[order[b + j]]);
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::vector<int> MeshDistance::ray_inside_test(std::span<const double> xyz, int no_rays) const {
+  return ray_inside_test(as_points("ray_inside_test", xyz), no_rays);
+}
+
+// ------------------------------------------------------------ intersect
+namespace {
+void check_ray(std::size_t i, const Vec3& p0, const Vec3& dir, bool batch) {
+  const std::string where = batch ? " of ray " + std::to_string(i) : "";
+  if (!finite(p0)) throw InvalidArgument("MeshDistance::intersect: non-finite origin" + where);
+  if (!finite(dir)) throw InvalidArgument("MeshDistance::intersect: non-finite direction" + where);
+  const double l = dir.norm();
+  if (!(l > 0) || !std::isfinite(l)) throw InvalidArgument("MeshDistance::intersect: zero direction" + where);
+}
+}  // namespace
+
+std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3> p0,
+                                                           std::span<const Vec3> dir) const {
+  if (p0.size() != dir.size())
+    throw InvalidArgument("MeshDistance::intersect: " + std::to_string(p0.size()) + " origins but " +
+                          std::to_string(dir.size()) + " directions");
+  const std::size_t n = p0.size();
+  for (std::size_t i = 0; i < n; ++i) check_ray(i, p0[i], dir[i], true);
+  std::vector<std::optional<double>> out;
+  resize_hinted(out, n);
+  const Impl& I = *impl_;
+  constexpr std::size_t kChunk = 1024;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
+      [&](const auto& r) {
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        std::array<Vec3, 16> unit;
+        std::array<double, 16> shift;
+        // A far origin is moved along its ray to near the bounding sphere
+        // before it is rounded to float (or the ray is a certain miss):
+        // float origins far away lose the mesh's scale, and Embree rejects
+        // them beyond 1.8e18.
+        const Vec3 centre = 0.5 * (I.lo_ + I.hi_);
+        const double R = 0.5 * I.diag_;
+        for (std::size_t c = r.begin(); c != r.end(); ++c) {
+          const std::size_t b = c * kChunk, e = std::min(n, b + kChunk);
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          for (std::size_t s = b; s < e; s += 16) {
+            for (int l = 0; l < 16; ++l) {
+              const std::size_t i = s + static_cast<std::size_t>(l);
+              const auto L = static_cast<std::size_t>(l);
+              bool use = i < e;
+              shift[L] = 0;
+              if (use) {
+                unit[L] = dir[i].normalized();
+                const Vec3 w = centre - p0[i];
+                const double w2 = w.squaredNorm();
+                if (w2 > 4 * R * R) {
+                  const double t0 = w.dot(unit[L]);
+                  if (t0 < 0 || w2 - t0 * t0 > R * R * (1 + 1e-9)) use = false;  // misses the sphere
+                  else shift[L] = std::max(0.0, t0 - 2 * R);
+                }
+              }
+              if (use) {
+                init_ray16(rh, l, p0[i] + shift[L] * unit[L], unit[L], static_cast<unsigned>(i));
+                valid[l] = -1;
+              } else {
+                init_ray16(rh, l, Vec3::Zero(), Vec3::UnitX(), 0);
+                valid[l] = 0;
+              }
+            }
+            rtcIntersect16(valid, I.scene_, &ctx, &rh);
+            for (int l = 0; l < 16 && s + static_cast<std::size_t>(l) < e; ++l) {
+              const std::size_t i = s + static_cast<std::size_t>(l);
+              if (valid[l] == 0 || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+              // The hit distance again in double, on the hit triangle's plane.
+              const std::uint32_t t = rh.hit.primID[l];
+              const Vec3& a = I.pos_[I.tri_[3 * std::size_t{t}]];
+              const Vec3& u = unit[static_cast<std::size_t>(l)];
+              const Vec3& nrm = I.tn_[t];
+              const double den = u.dot(nrm);
+              double dist = shift[static_cast<std::size_t>(l)] + rh.ray.tfar[l];
+              if (std::fabs(den) > 1e-6) {
+                const double td = (a - p0[i]).dot(nrm) / den;
+                if (td >= 0 && std::isfinite(td)) dist = td;
+              }
+              out[i] = dist;
+            }
+          }
+        }
+      },
+      tbb::simple_partitioner());
+  return out;
+}
+
+std::optional<double> MeshDistance::intersect(const Vec3& p0, const Vec3& dir) const {
+  check_ray(0, p0, dir, false);
+  return intersect(std::span<const Vec3>(&p0, 1), std::span<const Vec3>(&dir, 1))[0];
+}
+
+}  // namespace hmesh
