@@ -52,6 +52,7 @@ add_subdirectory(volume)
 add_library(hmesh_all INTERFACE)
 set_target_properties(hmesh_all PROPERTIES EXPORT_NAME hmesh)
 target_link_libraries(hmesh_all INTERFACE hmesh_kernel hmesh_parallel)
+target_link_libraries(hmesh_all INTERFACE hmesh_volume)
 add_library(hmesh::hmesh ALIAS hmesh_all)
 
 if(HMESH_BUILD_CLI)
@@ -78,6 +79,12 @@ install(TARGETS hmesh_kernel hmesh_parallel hmesh_all EXPORT hmeshTargets
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY kernel/include/hmesh parallel/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The volume component (its static library needs OpenVDB at the consumer's link).
+install(TARGETS hmesh_volume EXPORT hmeshTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY volume/include/hmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT hmeshTargets NAMESPACE hmesh:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hmesh)
 configure_package_config_file(cmake/hmeshConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/hmeshConfig.cmake

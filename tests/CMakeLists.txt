@@ -37,6 +37,7 @@ hmesh_test(test_operations)
 hmesh_test(test_determinism)
 hmesh_test(test_smooth hmesh::parallel nlohmann_json::nlohmann_json)
 hmesh_test(test_subdivide hmesh::parallel nlohmann_json::nlohmann_json)
+hmesh_test(test_volume hmesh::volume)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
   include(cli.cmake)  # the hmesh command's tests and the install/consumer test
 endif()

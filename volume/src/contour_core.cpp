@@ -1,0 +1,593 @@
+// The block-parallel isocontouring engine (see contour_core.h), with the
+// marching cubes case table it derives at start-up.
+//
+// The case table is built from one rule per cube face rather than typed in:
+// on a face whose four corners alternate inside/outside (the ambiguous face
+// of marching cubes) the inside corners are always cut off separately, i.e.
+// inside voxels connect through faces only (6-connectivity) and outside ones
+// also through edges. The rule depends on the face's four states alone, so the
+// two cells that share a face draw the same segments on it: the surface has
+// no cracks and every crossing edge is shared by exactly four polygons (one
+// per cell around it), which makes a closed isosurface a closed 2-manifold.
+// The polygons of a cell are the loops formed by chaining its face segments.
+#include "contour_core.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "hmesh/errors.h"
+
+namespace hmesh::detail {
+namespace {
+
+// ------------------------------------------------------------ cube geometry
+// Corner c = x + 2y + 4z. Edge e = 4 * axis + k; k = b_lo + 2 b_hi, where lo < hi
+// are the two other axes and b_* the corner bits the edge keeps fixed.
+struct EdgeGeom {
+  int axis;
+  std::array<int, 3> offset;  // minimum corner of the edge relative to the cell
+  int c0, c1;                 // corners at the edge's low and high end
+  int face[2];                // the two cube faces (2 * axis + side) holding it
+};
+
+constexpr int other_lo(int a) { return a == 0 ? 1 : 0; }
+constexpr int other_hi(int a) { return a == 2 ? 1 : 2; }
+
+std::array<EdgeGeom, 12> make_edges() {
+  std::array<EdgeGeom, 12> g{};
+  for (int e = 0; e < 12; ++e) {
+    const int a = e / 4, lo = other_lo(a), hi = other_hi(a);
+    const int blo = e & 1, bhi = (e >> 1) & 1;
+    EdgeGeom& eg = g[e];
+    eg.axis = a;
+    eg.offset = {0, 0, 0};
+    eg.offset[lo] = blo;
+    eg.offset[hi] = bhi;
+    eg.c0 = (blo << lo) | (bhi << hi);
+    eg.c1 = eg.c0 | (1 << a);
+    eg.face[0] = 2 * lo + blo;
+    eg.face[1] = 2 * hi + bhi;
+  }
+  return g;
+}
+const std::array<EdgeGeom, 12> kEdges = make_edges();
+
+int edge_between(int c0, int c1) {
+  const int d = c0 ^ c1;
+  const int a = d == 1 ? 0 : d == 2 ? 1 : 2;
+  const int base = c0 & ~d;
+  const int lo = other_lo(a), hi = other_hi(a);
+  return 4 * a + ((base >> lo) & 1) + 2 * ((base >> hi) & 1);
+}
+
+bool share_face(int e0, int e1) {
+  for (int f0 : kEdges[e0].face)
+    for (int f1 : kEdges[e1].face)
+      if (f0 == f1) return true;
+  return false;
+}
+
+// ------------------------------------------------------------ case table
+constexpr std::uint8_t kCentroid = 0xff;
+
+struct CaseInfo {
+  std::uint8_t nloops = 0;
+  std::uint8_t nedges = 0;
+  std::uint8_t start[5] = {};          // loop l is edges[start[l] .. start[l+1])
+  std::uint8_t edges[12] = {};         // cube edges; each loop in outward (CCW) order
+  std::uint8_t apex[4] = {};           // fan apex within the loop, or kCentroid
+  std::int8_t loop_of_edge[12] = {};   // loop holding edge e, -1 if e is not crossed
+};
+
+std::array<CaseInfo, 256> make_cases() {
+  std::array<CaseInfo, 256> table{};
+  for (int cs = 0; cs < 256; ++cs) {
+    auto inside = [&](int c) { return (cs >> c) & 1; };
+    int next[12];
+    std::fill(std::begin(next), std::end(next), -1);
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        // Corners counter-clockwise seen from outside the cube.
+        const int u = (a + 1) % 3, w = (a + 2) % 3;
+        int corner[4];
+        const int uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        for (int i = 0; i < 4; ++i) {
+          const int j = s ? i : 3 - i;
+          corner[i] = (s << a) | (uv[j][0] << u) | (uv[j][1] << w);
+        }
+        for (int i = 0; i < 4; ++i) {
+          if (!inside(corner[i]) || inside(corner[(i + 1) & 3])) continue;
+          // Leaving the inside at side i: walk back over the run of inside
+          // corners to the side where it was entered; cut that run off.
+          int m = i;
+          while (inside(corner[(m + 3) & 3])) m = (m + 3) & 3;
+          const int enter = (m + 3) & 3;
+          next[edge_between(corner[i], corner[(i + 1) & 3])] =
+              edge_between(corner[enter], corner[(enter + 1) & 3]);
+        }
+      }
+    CaseInfo& ci = table[cs];
+    std::fill(std::begin(ci.loop_of_edge), std::end(ci.loop_of_edge), std::int8_t{-1});
+    bool seen[12] = {};
+    for (int e = 0; e < 12; ++e) {
+      if (next[e] < 0 || seen[e]) continue;
+      // The chain of next[] runs with the inside on its left seen from outside,
+      // i.e. clockwise around the outward normal: store it reversed.
+      int chain[12], k = 0;
+      for (int x = e; !seen[x]; x = next[x]) {
+        seen[x] = true;
+        chain[k++] = x;
+        HMESH_ASSERT(next[x] >= 0);
+      }
+      const int l = ci.nloops++;
+      ci.start[l] = ci.nedges;
+      for (int i = k - 1; i >= 0; --i) {
+        ci.loop_of_edge[chain[i]] = static_cast<std::int8_t>(l);
+        ci.edges[ci.nedges++] = static_cast<std::uint8_t>(chain[i]);
+      }
+      ci.start[l + 1] = ci.nedges;
+      // A fan whose diagonals never join two vertices of one cube face: such a
+      // diagonal could be drawn by the neighbour across that face as well.
+      ci.apex[l] = kCentroid;
+      const std::uint8_t* L = ci.edges + ci.start[l];
+      for (int ap = 0; ap < k && ci.apex[l] == kCentroid; ++ap) {
+        bool ok = true;
+        for (int j = 0; j < k && ok; ++j) {
+          if (j == ap || j == (ap + 1) % k || j == (ap + k - 1) % k) continue;
+          ok = !share_face(L[ap], L[j]);
+        }
+        if (ok) ci.apex[l] = static_cast<std::uint8_t>(ap);
+      }
+    }
+  }
+  return table;
+}
+const std::array<CaseInfo, 256> kCases = make_cases();
+
+// ------------------------------------------------------------ block data
+constexpr int kCells = kBlock * kBlock * kBlock;
+constexpr int kWords = kCells / 64;
+
+inline int gidx(int x, int y, int z) { return x + kGather * (y + kGather * z); }
+inline int cidx(int x, int y, int z) { return x + kBlock * (y + kBlock * z); }
+constexpr int kGStride[3] = {1, kGather, kGather * kGather};
+
+struct BlockData {
+  std::uint64_t cross[3][kWords];    // owned crossing edges, bit = cell
+  std::uint16_t word_prefix[3][kWords];
+  std::uint16_t axis_prefix[4];
+  std::uint64_t invalid[kWords];     // cells that produce nothing (NaN corner, missing owner)
+  std::uint8_t cases[kCells];
+  std::uint16_t loop_prefix[kCells];  // dual mode: vertices of the cells before
+  std::size_t nb[27];                 // neighbour blocks, index (dx+1) + 3(dy+1) + 9(dz+1)
+};
+
+inline int nb_index(int dx, int dy, int dz) { return (dx + 1) + 3 * (dy + 1) + 9 * (dz + 1); }
+
+inline bool bit(const std::uint64_t* m, int c) { return (m[c >> 6] >> (c & 63)) & 1u; }
+
+inline std::uint32_t edge_rank(const BlockData& d, int axis, int c) {
+  const int w = c >> 6;
+  const std::uint64_t below = d.cross[axis][w] & ((std::uint64_t{1} << (c & 63)) - 1);
+  return d.axis_prefix[axis] + d.word_prefix[axis][w] + static_cast<std::uint32_t>(std::popcount(below));
+}
+
+struct Scratch {
+  double val[kGather3];
+  std::uint8_t oob[kGather3];
+  std::uint8_t in[kGather3];
+  std::uint8_t nan[kGather3];
+};
+
+class Engine {
+ public:
+  Engine(const BlockSource& src, const ContourOptions& o) : src_(src), o_(o), n_(src.size()) {}
+
+  Manifold run();
+
+ private:
+  bool load(std::size_t b, Scratch& s) const;
+  void classify(std::size_t b, Scratch& s);
+  void count_dual_faces(std::size_t b);
+  void fill_primal(std::size_t b, Scratch& s);
+  void fill_dual_vertices(std::size_t b, Scratch& s);
+  void fill_dual_faces(std::size_t b, Scratch& s);
+
+  Eigen::Vector3d edge_point(std::size_t b, const Scratch& s, int g, int axis) const;
+  const BlockData* block_at(const BlockData& d, int dx, int dy, int dz, std::size_t& nb) const {
+    nb = d.nb[nb_index(dx, dy, dz)];
+    return nb == kNoBlock ? nullptr : data_[nb].get();
+  }
+
+  const BlockSource& src_;
+  const ContourOptions& o_;
+  std::size_t n_;
+  std::vector<std::unique_ptr<BlockData>> data_;
+  std::vector<std::uint64_t> nverts_, nfaces_, ncorners_;  // counts, then offsets
+  std::vector<double> xyz_;
+  std::vector<int> sizes_, indices_;
+};
+
+bool Engine::load(std::size_t b, Scratch& s) const {
+  src_.gather(b, s.val, s.oob);
+  int n_in = 0, n_nan = 0;
+  const double tau = o_.tau;
+  const bool hi = o_.high_is_inside;
+  for (int i = 0; i < kGather3; ++i) {
+    const double v = s.val[i];
+    const bool is_nan = !s.oob[i] && std::isnan(v);
+    const bool inside = !s.oob[i] && !is_nan && (hi ? v > tau : v <= tau);
+    s.in[i] = inside;
+    s.nan[i] = is_nan;
+    n_in += inside;
+    n_nan += is_nan;
+  }
+  return !(n_nan == 0 && (n_in == 0 || n_in == kGather3));
+}
+
+void Engine::classify(std::size_t b, Scratch& s) {
+  if (!load(b, s)) return;
+  auto d = std::make_unique<BlockData>();
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        d->nb[nb_index(dx, dy, dz)] = (dx | dy | dz) ? src_.neighbour(b, dx, dy, dz) : b;
+  std::fill(&d->cross[0][0], &d->cross[0][0] + 3 * kWords, 0);
+  std::fill(std::begin(d->invalid), std::end(d->invalid), 0);
+  // Owned crossing edges.
+  for (int a = 0; a < 3; ++a) {
+    const int st = kGStride[a];
+    for (int z = 0; z < kBlock; ++z)
+      for (int y = 0; y < kBlock; ++y)
+        for (int x = 0; x < kBlock; ++x) {
+          const int g = gidx(x, y, z);
+          if (s.in[g] != s.in[g + st] && !s.nan[g] && !s.nan[g + st]) {
+            const int c = cidx(x, y, z);
+            d->cross[a][c >> 6] |= std::uint64_t{1} << (c & 63);
+          }
+        }
+  }
+  std::uint32_t total = 0;
+  for (int a = 0; a < 3; ++a) {
+    d->axis_prefix[a] = static_cast<std::uint16_t>(total);
+    std::uint32_t acc = 0;
+    for (int w = 0; w < kWords; ++w) {
+      d->word_prefix[a][w] = static_cast<std::uint16_t>(acc);
+      acc += static_cast<std::uint32_t>(std::popcount(d->cross[a][w]));
+    }
+    total += acc;
+  }
+  d->axis_prefix[3] = static_cast<std::uint16_t>(total);
+  // Cube cases; a cell produces nothing if a corner is NaN or an edge it
+  // crosses belongs to a block that is not visited.
+  std::uint64_t verts = o_.dual_connectivity ? 0 : total, faces = 0, corners = 0;
+  std::uint32_t loops_before = 0;
+  for (int z = 0; z < kBlock; ++z)
+    for (int y = 0; y < kBlock; ++y)
+      for (int x = 0; x < kBlock; ++x) {
+        const int c = cidx(x, y, z), g = gidx(x, y, z);
+        d->loop_prefix[c] = static_cast<std::uint16_t>(loops_before);
+        int cs = 0;
+        bool bad = false;
+        for (int k = 0; k < 8; ++k) {
+          const int gk = g + (k & 1) + kGather * ((k >> 1) & 1) + kGather * kGather * (k >> 2);
+          cs |= s.in[gk] << k;
+          bad |= s.nan[gk] != 0;
+        }
+        d->cases[c] = static_cast<std::uint8_t>(cs);
+        if (cs == 0 || cs == 255) continue;
+        const CaseInfo& ci = kCases[cs];
+        if (!bad && !o_.dual_connectivity) {
+          for (int i = 0; i < ci.nedges && !bad; ++i) {
+            const EdgeGeom& eg = kEdges[ci.edges[i]];
+            const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
+            bad = d->nb[nb_index(q[0] >> 3, q[1] >> 3, q[2] >> 3)] == kNoBlock;
+          }
+        }
+        if (bad) {
+          d->invalid[c >> 6] |= std::uint64_t{1} << (c & 63);
+          continue;
+        }
+        loops_before += ci.nloops;
+        if (o_.dual_connectivity) continue;
+        for (int l = 0; l < ci.nloops; ++l) {
+          const int k = ci.start[l + 1] - ci.start[l];
+          if (!o_.make_triangles) {
+            faces += 1;
+            corners += k;
+          } else if (ci.apex[l] == kCentroid) {
+            verts += 1;
+            faces += k;
+          } else {
+            faces += k - 2;
+          }
+        }
+      }
+  if (o_.dual_connectivity) verts = loops_before;
+  else if (o_.make_triangles) corners = 3 * faces;
+  nverts_[b] = verts;
+  nfaces_[b] = faces;
+  ncorners_[b] = corners;
+  data_[b] = std::move(d);
+}
+
+// The four cells around the edge (p, a), p a local voxel of block b, in the
+// order whose quad has normal +e_a; false if one of them yields nothing.
+struct Ring {
+  std::size_t block[4];
+  int cell[4];
+  int edge[4];
+};
+
+bool ring_around(const BlockData& d, const std::vector<std::unique_ptr<BlockData>>& data,
+                 int px, int py, int pz, int a, Ring& r) {
+  const int u = (a + 1) % 3, w = (a + 2) % 3;
+  const int du[4] = {0, 1, 1, 0}, dw[4] = {0, 0, 1, 1};
+  for (int i = 0; i < 4; ++i) {
+    int m[3] = {px, py, pz};
+    m[u] -= du[i];
+    m[w] -= dw[i];
+    int bo[3];
+    for (int t = 0; t < 3; ++t) {
+      bo[t] = m[t] < 0 ? -1 : 0;
+      m[t] -= kBlock * bo[t];
+    }
+    const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+    if (nb == kNoBlock || !data[nb]) return false;
+    const BlockData& nd = *data[nb];
+    const int c = cidx(m[0], m[1], m[2]);
+    if (bit(nd.invalid, c)) return false;
+    const int cs = nd.cases[c];
+    // The edge (p, a) seen from cell m: its fixed bits in the other axes.
+    const int lo = other_lo(a), hi = other_hi(a);
+    const int off[3] = {du[i] * (u == 0) + dw[i] * (w == 0), du[i] * (u == 1) + dw[i] * (w == 1),
+                        du[i] * (u == 2) + dw[i] * (w == 2)};
+    const int e = 4 * a + off[lo] + 2 * off[hi];
+    if (kCases[cs].loop_of_edge[e] < 0) return false;  // cannot happen for consistent data
+    r.block[i] = nb;
+    r.cell[i] = c;
+    r.edge[i] = e;
+  }
+  return true;
+}
+
+void Engine::count_dual_faces(std::size_t b) {
+  if (!data_[b]) return;
+  const BlockData& d = *data_[b];
+  std::uint64_t faces = 0;
+  Ring r;
+  for (int a = 0; a < 3; ++a)
+    for (int w = 0; w < kWords; ++w)
+      for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
+        const int c = 64 * w + std::countr_zero(m);
+        if (ring_around(d, data_, c & 7, (c >> 3) & 7, c >> 6, a, r)) ++faces;
+      }
+  nfaces_[b] = o_.make_triangles ? 2 * faces : faces;
+  ncorners_[b] = o_.make_triangles ? 6 * faces : 4 * faces;
+}
+
+Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int axis) const {
+  const int h = g + kGStride[axis];
+  double t;
+  if (s.oob[h]) t = 0.0;
+  else if (s.oob[g]) t = 1.0;
+  else {
+    const double va = s.val[g], vb = s.val[h];
+    t = (o_.tau - va) / (vb - va);
+    if (!(t >= 0.0)) t = 0.0;  // also NaN from infinite values
+    if (t > 1.0) t = 1.0;
+  }
+  const auto org = src_.origin(b);
+  const int x = g % kGather, y = (g / kGather) % kGather, z = g / (kGather * kGather);
+  Eigen::Vector3d p(static_cast<double>(org[0] + x), static_cast<double>(org[1] + y),
+                    static_cast<double>(org[2] + z));
+  p[axis] += t;
+  return o_.xform.linear * p + o_.xform.offset;
+}
+
+void Engine::fill_primal(std::size_t b, Scratch& s) {
+  if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
+  const BlockData& d = *data_[b];
+  load(b, s);
+  const std::uint64_t vbase = nverts_[b];
+  double* out = xyz_.data();
+  auto put = [&](std::uint64_t v, const Eigen::Vector3d& p) {
+    out[3 * v] = p[0];
+    out[3 * v + 1] = p[1];
+    out[3 * v + 2] = p[2];
+  };
+  for (int a = 0; a < 3; ++a)
+    for (int w = 0; w < kWords; ++w)
+      for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
+        const int c = 64 * w + std::countr_zero(m);
+        put(vbase + edge_rank(d, a, c), edge_point(b, s, gidx(c & 7, (c >> 3) & 7, c >> 6), a));
+      }
+  std::uint64_t extra = vbase + d.axis_prefix[3];
+  std::uint64_t f = nfaces_[b], k = ncorners_[b];
+  int ids[12];
+  Eigen::Vector3d pts[12];
+  for (int c = 0; c < kCells; ++c) {
+    const int cs = d.cases[c];
+    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
+    const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+    const CaseInfo& ci = kCases[cs];
+    for (int i = 0; i < ci.nedges; ++i) {
+      const EdgeGeom& eg = kEdges[ci.edges[i]];
+      int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
+      const int bo[3] = {q[0] >> 3, q[1] >> 3, q[2] >> 3};
+      const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+      const BlockData& od = *data_[nb];
+      const int oc = cidx(q[0] - 8 * bo[0], q[1] - 8 * bo[1], q[2] - 8 * bo[2]);
+      HMESH_ASSERT(bit(od.cross[eg.axis], oc));
+      ids[i] = static_cast<int>(nverts_[nb] + edge_rank(od, eg.axis, oc));
+    }
+    for (int l = 0; l < ci.nloops; ++l) {
+      const int s0 = ci.start[l], kk = ci.start[l + 1] - s0;
+      const int* L = ids + s0;
+      if (!o_.make_triangles) {
+        sizes_[f++] = kk;
+        for (int i = 0; i < kk; ++i) indices_[k++] = L[i];
+      } else if (ci.apex[l] == kCentroid) {
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (int i = 0; i < kk; ++i) {
+          const EdgeGeom& eg = kEdges[ci.edges[s0 + i]];
+          pts[i] = edge_point(b, s, gidx(x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]), eg.axis);
+          centre += pts[i];
+        }
+        put(extra, centre / kk);
+        const int cv = static_cast<int>(extra++);
+        for (int i = 0; i < kk; ++i) {
+          indices_[k++] = L[i];
+          indices_[k++] = L[(i + 1) % kk];
+          indices_[k++] = cv;
+        }
+        f += kk;
+      } else {
+        const int ap = ci.apex[l];
+        for (int i = 1; i + 1 < kk; ++i) {
+          indices_[k++] = L[ap];
+          indices_[k++] = L[(ap + i) % kk];
+          indices_[k++] = L[(ap + i + 1) % kk];
+        }
+        f += kk - 2;
+      }
+    }
+  }
+  HMESH_ASSERT(f == nfaces_[b + 1] && k == ncorners_[b + 1] && extra == nverts_[b + 1]);
+}
+
+void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
+  if (!data_[b] || nverts_[b + 1] == nverts_[b]) return;
+  const BlockData& d = *data_[b];
+  load(b, s);
+  double* out = xyz_.data();
+  for (int c = 0; c < kCells; ++c) {
+    const int cs = d.cases[c];
+    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
+    const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+    const CaseInfo& ci = kCases[cs];
+    for (int l = 0; l < ci.nloops; ++l) {
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      const int kk = ci.start[l + 1] - ci.start[l];
+      for (int i = ci.start[l]; i < ci.start[l + 1]; ++i) {
+        const EdgeGeom& eg = kEdges[ci.edges[i]];
+        p += edge_point(b, s, gidx(x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]), eg.axis);
+      }
+      p /= kk;
+      const std::uint64_t v = nverts_[b] + d.loop_prefix[c] + l;
+      out[3 * v] = p[0];
+      out[3 * v + 1] = p[1];
+      out[3 * v + 2] = p[2];
+    }
+  }
+}
+
+void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
+  if (!data_[b] || nfaces_[b + 1] == nfaces_[b]) return;
+  const BlockData& d = *data_[b];
+  load(b, s);
+  std::uint64_t f = nfaces_[b], k = ncorners_[b];
+  const double* P = xyz_.data();
+  auto dist2 = [&](int i, int j) {
+    double r = 0;
+    for (int t = 0; t < 3; ++t) {
+      const double e = P[3 * std::size_t(i) + t] - P[3 * std::size_t(j) + t];
+      r += e * e;
+    }
+    return r;
+  };
+  Ring r;
+  for (int a = 0; a < 3; ++a)
+    for (int w = 0; w < kWords; ++w)
+      for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
+        const int c = 64 * w + std::countr_zero(m);
+        const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+        if (!ring_around(d, data_, x, y, z, a, r)) continue;
+        int q[4];
+        for (int i = 0; i < 4; ++i) {
+          const BlockData& nd = *data_[r.block[i]];
+          q[i] = static_cast<int>(nverts_[r.block[i]] + nd.loop_prefix[r.cell[i]] +
+                                  kCases[nd.cases[r.cell[i]]].loop_of_edge[r.edge[i]]);
+        }
+        // Outward normal: towards the outside end of the edge.
+        if (!s.in[gidx(x, y, z)]) std::swap(q[1], q[3]);
+        if (!o_.make_triangles) {
+          sizes_[f++] = 4;
+          for (int i = 0; i < 4; ++i) indices_[k++] = q[i];
+        } else {
+          // Split along the shorter diagonal (pygel3d triangulates the same way).
+          const int sft = dist2(q[1], q[3]) < dist2(q[0], q[2]) ? 1 : 0;
+          const int t0[3] = {q[sft], q[sft + 1], q[(sft + 2) & 3]};
+          const int t1[3] = {q[sft], q[(sft + 2) & 3], q[(sft + 3) & 3]};
+          for (int i = 0; i < 3; ++i) indices_[k++] = t0[i];
+          for (int i = 0; i < 3; ++i) indices_[k++] = t1[i];
+          f += 2;
+        }
+      }
+  HMESH_ASSERT(f == nfaces_[b + 1] && k == ncorners_[b + 1]);
+}
+
+void exclusive_scan(std::vector<std::uint64_t>& v) {
+  std::uint64_t acc = 0;
+  for (auto& x : v) {
+    const std::uint64_t c = x;
+    x = acc;
+    acc += c;
+  }
+}
+
+template <class F>
+void for_blocks(std::size_t n, F&& f) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16), [&](const tbb::blocked_range<std::size_t>& r) {
+    auto s = std::make_unique<Scratch>();
+    for (std::size_t b = r.begin(); b != r.end(); ++b) f(b, *s);
+  });
+}
+
+Manifold Engine::run() {
+  data_.resize(n_);
+  nverts_.assign(n_ + 1, 0);
+  nfaces_.assign(n_ + 1, 0);
+  ncorners_.assign(n_ + 1, 0);
+  for_blocks(n_, [&](std::size_t b, Scratch& s) { classify(b, s); });
+  if (o_.dual_connectivity)
+    for_blocks(n_, [&](std::size_t b, Scratch&) { count_dual_faces(b); });
+  exclusive_scan(nverts_);
+  exclusive_scan(nfaces_);
+  exclusive_scan(ncorners_);
+  const std::uint64_t nv = nverts_[n_], nf = nfaces_[n_], nc = ncorners_[n_];
+  constexpr std::uint64_t kMaxIndex = std::numeric_limits<int>::max();
+  if (nv > kMaxIndex || nc > kMaxIndex)
+    throw InvalidArgument("volumetric_isocontour: the surface would have " + std::to_string(nv) +
+                          " vertices and " + std::to_string(nf) + " faces, beyond the builder's index range");
+  if (nf == 0) return Manifold{};
+  xyz_.resize(3 * nv);
+  indices_.resize(nc);
+  if (!o_.make_triangles) sizes_.resize(nf);
+  if (o_.dual_connectivity) {
+    for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_dual_vertices(b, s); });
+    for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_dual_faces(b, s); });
+  } else {
+    for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_primal(b, s); });
+  }
+  data_.clear();
+  data_.shrink_to_fit();
+  if (o_.make_triangles) return Manifold::from_triangles(xyz_, indices_);
+  return Manifold::from_polygons(xyz_, sizes_, indices_);
+}
+
+}  // namespace
+
+Manifold contour(const BlockSource& src, const ContourOptions& opt) {
+  Engine e(src, opt);
+  return e.run();
+}
+
+}  // namespace hmesh::detail
