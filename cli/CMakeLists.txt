@@ -9,6 +9,7 @@ add_executable(hmesh_cli
   src/info.cpp
   src/process.cpp
   src/registry.cpp
+  src/volume_cmd.cpp
 )
 set_target_properties(hmesh_cli PROPERTIES OUTPUT_NAME hmesh)
 target_compile_definitions(hmesh_cli PRIVATE HMESH_VERSION="${PROJECT_VERSION}")

@@ -38,3 +38,19 @@ endif()
 
 include(${CMAKE_CURRENT_LIST_DIR}/install.cmake)
 include(${CMAKE_CURRENT_LIST_DIR}/headers.cmake)
+
+# hmesh isocontour / level-set (tests/volume_cli_test.cmake).
+if(TARGET hmesh_cli)
+  foreach(case raw level_set bad_volumes usage)
+    add_test(NAME cli_volume_${case}
+             COMMAND ${CMAKE_COMMAND}
+                     -DHMESH=$<TARGET_FILE:hmesh_cli>
+                     -DCASE=${case}
+                     -DSAMPLE=${PROJECT_SOURCE_DIR}/data/sample/gel-torus.obj
+                     -DDATA_DIR=${HMESH_DATA_DIR}
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/volume_cli_work
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/volume_cli_test.cmake)
+    set_tests_properties(cli_volume_${case} PROPERTIES LABELS cli TIMEOUT 300
+                         SKIP_REGULAR_EXPRESSION "SKIP: ")
+  endforeach()
+endif()

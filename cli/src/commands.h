@@ -1,6 +1,7 @@
 #pragma once
 // The subcommands of the hmesh command. Each returns an exit code or throws one
 // of the errors in common.h; main() maps exceptions to exit codes.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,5 +45,17 @@ struct BatchOptions {
 /// Exit 0 if every item ran, 1 if any failed or timed out, 128 + signal when
 /// interrupted by SIGINT/SIGTERM.
 int run_batch(const BatchOptions& o, const OperationRegistry& registry);
+
+}  // namespace hmesh::cli
+
+namespace CLI {
+class App;
+}
+namespace hmesh::cli {
+
+/// `hmesh isocontour` and `hmesh level-set` (volume_cmd.cpp): adds both
+/// subcommands to app; the returned function, called after parsing, runs the
+/// chosen one and returns its exit code, or -1 if neither was chosen.
+std::function<int()> add_volume_commands(CLI::App& app, const std::function<void(CLI::App*)>& add_threads);
 
 }  // namespace hmesh::cli

@@ -6,6 +6,8 @@
 //   hmesh ops [--json]
 //   hmesh batch MANIFEST --log RESULTS.jsonl [--jobs N] [--shard I/N] [--resume]
 //               [--timeout S] [--ops OP...]
+//   hmesh isocontour VOLUME -o MESH [--tau T] [--dual] [--quads]   (volume_cmd.cpp)
+//   hmesh level-set MESH -o GRID.vdb --voxel S
 //
 // Exit codes: 0 success, 1 processing failure, 2 usage error, 3 unreadable or
 // malformed input. No exception leaves main(); errors are one line on stderr
@@ -100,6 +102,8 @@ int run(int argc, char** argv) {
                         "Operations for items that list none (text manifests)");
   add_threads(batch_cmd);
 
+  const std::function<int()> run_volume = add_volume_commands(app, add_threads);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -118,6 +122,7 @@ int run(int argc, char** argv) {
   if (*convert_cmd) return run_convert(convert);
   if (*process_cmd) return run_process(process, registry);
   if (*ops_cmd) return run_ops(registry, ops_json);
+  if (const int rc = run_volume(); rc >= 0) return rc;
   return kExitUsage;  // unreachable: require_subcommand(1)
 }
 

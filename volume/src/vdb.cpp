@@ -13,20 +13,15 @@
 #include <tuple>
 #include <vector>
 
-#include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/MeshToVolume.h>
 
 #include "contour_core.h"
 #include "hmesh/errors.h"
+#include "vdb_impl.h"
 
 namespace hmesh {
-
-struct VdbGrid::Impl {
-  openvdb::GridBase::Ptr grid;  // a FloatGrid or a DoubleGrid
-  ValueType type = ValueType::Float;
-};
 
 namespace {
 
