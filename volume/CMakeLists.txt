@@ -30,4 +30,4 @@ target_include_directories(hmesh_volume PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hmesh_volume PUBLIC hmesh::kernel
-                      PRIVATE TBB::tbb OpenVDB::openvdb $<BUILD_INTERFACE:hmesh_warnings>)
+                      PRIVATE TBB::tbb TBB::tbbmalloc OpenVDB::openvdb $<BUILD_INTERFACE:hmesh_warnings>)

@@ -12,15 +12,21 @@
 // The polygons of a cell are the loops formed by chaining its face segments.
 #include "contour_core.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <memory>
+#include <new>
 #include <string>
 #include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/scalable_allocator.h>
 
 #include "hmesh/errors.h"
 
@@ -84,7 +90,29 @@ struct CaseInfo {
   std::uint8_t edges[12] = {};         // cube edges; each loop in outward (CCW) order
   std::uint8_t apex[4] = {};           // fan apex within the loop, or kCentroid
   std::int8_t loop_of_edge[12] = {};   // loop holding edge e, -1 if e is not crossed
+  // Loop step i (edges[i] -> edges[i+1] within its loop) runs on cube face
+  // step_face[i] = 2 * axis + side, as segment step_sigma[i] (0 or 1) of that
+  // face in an order both cells sharing the face agree on.
+  std::uint8_t step_face[12] = {};
+  std::uint8_t step_sigma[12] = {};
+  std::uint8_t low_segments[3] = {};   // segments on the faces (axis, side 0)
+  std::uint8_t low_offset[3] = {};     // segments on the low faces of smaller axes
+  std::uint8_t internal_edges = 0;     // fan diagonals and centre spokes
 };
+
+// Face-local number (0..3) of cube edge e on face (a, s); the same for both
+// cells sharing the face, since they differ only along a.
+int face_local(int a, int e) {
+  const int b = kEdges[e].axis, o = 3 - a - b;
+  return (b == (a + 1) % 3 ? 0 : 2) + kEdges[e].offset[o];
+}
+
+int common_face(int e0, int e1) {
+  for (int f0 : kEdges[e0].face)
+    for (int f1 : kEdges[e1].face)
+      if (f0 == f1) return f0;
+  return -1;
+}
 
 std::array<CaseInfo, 256> make_cases() {
   std::array<CaseInfo, 256> table{};
@@ -115,6 +143,23 @@ std::array<CaseInfo, 256> make_cases() {
       }
     CaseInfo& ci = table[cs];
     std::fill(std::begin(ci.loop_of_edge), std::end(ci.loop_of_edge), std::int8_t{-1});
+    // Segment e -> next[e] for every exit edge e: its face and canonical index.
+    int seg_face[12], seg_sigma[12];
+    for (int e = 0; e < 12; ++e) {
+      if (next[e] < 0) continue;
+      seg_face[e] = common_face(e, next[e]);
+      HMESH_ASSERT(seg_face[e] >= 0);
+      const int a = seg_face[e] / 2;
+      const int key = std::min(face_local(a, e), face_local(a, next[e]));
+      seg_sigma[e] = 0;
+      for (int o = 0; o < 12; ++o)
+        if (o != e && next[o] >= 0 && seg_face[o] == seg_face[e] &&
+            std::min(face_local(a, o), face_local(a, next[o])) < key)
+          seg_sigma[e] = 1;
+      if (seg_face[e] % 2 == 0) ++ci.low_segments[a];
+    }
+    ci.low_offset[1] = ci.low_segments[0];
+    ci.low_offset[2] = static_cast<std::uint8_t>(ci.low_segments[0] + ci.low_segments[1]);
     bool seen[12] = {};
     for (int e = 0; e < 12; ++e) {
       if (next[e] < 0 || seen[e]) continue;
@@ -133,6 +178,12 @@ std::array<CaseInfo, 256> make_cases() {
         ci.edges[ci.nedges++] = static_cast<std::uint8_t>(chain[i]);
       }
       ci.start[l + 1] = ci.nedges;
+      // Step i of the stored (reversed) loop is chain segment L[i+1] -> L[i].
+      for (int i = 0; i < k; ++i) {
+        const int from = ci.edges[ci.start[l] + (i + 1) % k];
+        ci.step_face[ci.start[l] + i] = static_cast<std::uint8_t>(seg_face[from]);
+        ci.step_sigma[ci.start[l] + i] = static_cast<std::uint8_t>(seg_sigma[from]);
+      }
       // A fan whose diagonals never join two vertices of one cube face: such a
       // diagonal could be drawn by the neighbour across that face as well.
       ci.apex[l] = kCentroid;
@@ -145,6 +196,7 @@ std::array<CaseInfo, 256> make_cases() {
         }
         if (ok) ci.apex[l] = static_cast<std::uint8_t>(ap);
       }
+      ci.internal_edges = static_cast<std::uint8_t>(ci.internal_edges + (ci.apex[l] == kCentroid ? k : k - 3));
     }
   }
   return table;
@@ -166,8 +218,23 @@ struct BlockData {
   std::uint64_t invalid[kWords];     // cells that produce nothing (NaN corner, missing owner)
   std::uint8_t cases[kCells];
   std::uint16_t loop_prefix[kCells];  // dual mode: vertices of the cells before
+  std::uint16_t seg_prefix[kCells];   // segments on the low faces of the cells before
+  std::uint32_t seg_total;
   std::size_t nb[27];                 // neighbour blocks, index (dx+1) + 3(dy+1) + 9(dz+1)
 };
+
+// Block records come from oneTBB's scalable allocator: thousands of small
+// allocations from several threads, reused from its pools on the next call
+// instead of freshly faulted-in pages.
+struct BlockDataDelete {
+  void operator()(BlockData* d) const { scalable_free(d); }
+};
+using BlockDataPtr = std::unique_ptr<BlockData, BlockDataDelete>;
+BlockDataPtr new_block_data() {
+  void* p = scalable_malloc(sizeof(BlockData));
+  if (!p) throw std::bad_alloc();
+  return BlockDataPtr(static_cast<BlockData*>(p));  // trivial type: every field is written by classify()
+}
 
 inline int nb_index(int dx, int dy, int dz) { return (dx + 1) + 3 * (dy + 1) + 9 * (dz + 1); }
 
@@ -197,6 +264,7 @@ class Engine {
   void classify(std::size_t b, Scratch& s);
   void count_dual_faces(std::size_t b);
   void fill_primal(std::size_t b, Scratch& s);
+  void fill_direct(std::size_t b, Scratch& s);
   void fill_dual_vertices(std::size_t b, Scratch& s);
   void fill_dual_faces(std::size_t b, Scratch& s);
 
@@ -209,21 +277,25 @@ class Engine {
   const BlockSource& src_;
   const ContourOptions& o_;
   std::size_t n_;
-  std::vector<std::unique_ptr<BlockData>> data_;
-  std::vector<std::uint64_t> nverts_, nfaces_, ncorners_;  // counts, then offsets
+  std::vector<BlockDataPtr> data_;
+  std::vector<std::uint64_t> nverts_, nfaces_, ncorners_, nedges_;  // counts, then offsets
+  std::atomic<bool> needs_builder_{false};  // a cell yields nothing, or a face has one side only
+  MeshArrays arrays_;
   std::vector<double> xyz_;
   std::vector<int> sizes_, indices_;
 };
 
 bool Engine::load(std::size_t b, Scratch& s) const {
   src_.gather(b, s.val, s.oob);
-  int n_in = 0, n_nan = 0;
+  // Branch-free so that it vectorises: NaN compares false both ways.
   const double tau = o_.tau;
-  const bool hi = o_.high_is_inside;
+  const std::uint8_t want_gt = o_.high_is_inside;
+  int n_in = 0, n_nan = 0;
   for (int i = 0; i < kGather3; ++i) {
     const double v = s.val[i];
-    const bool is_nan = !s.oob[i] && std::isnan(v);
-    const bool inside = !s.oob[i] && !is_nan && (hi ? v > tau : v <= tau);
+    const std::uint8_t gt = v > tau, le = v <= tau, in_domain = !s.oob[i];
+    const std::uint8_t inside = (want_gt ? gt : le) & in_domain;
+    const std::uint8_t is_nan = !(gt | le) & in_domain;
     s.in[i] = inside;
     s.nan[i] = is_nan;
     n_in += inside;
@@ -233,8 +305,8 @@ bool Engine::load(std::size_t b, Scratch& s) const {
 }
 
 void Engine::classify(std::size_t b, Scratch& s) {
-  if (!load(b, s)) return;
-  auto d = std::make_unique<BlockData>();
+  if (src_.surely_uniform(b, o_.tau) || !load(b, s)) return;
+  BlockDataPtr d = new_block_data();
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
@@ -267,13 +339,15 @@ void Engine::classify(std::size_t b, Scratch& s) {
   d->axis_prefix[3] = static_cast<std::uint16_t>(total);
   // Cube cases; a cell produces nothing if a corner is NaN or an edge it
   // crosses belongs to a block that is not visited.
-  std::uint64_t verts = o_.dual_connectivity ? 0 : total, faces = 0, corners = 0;
-  std::uint32_t loops_before = 0;
+  std::uint64_t verts = o_.dual_connectivity ? 0 : total, faces = 0, corners = 0, internal = 0;
+  std::uint32_t loops_before = 0, segs_before = 0;
+  bool one_sided = false;
   for (int z = 0; z < kBlock; ++z)
     for (int y = 0; y < kBlock; ++y)
       for (int x = 0; x < kBlock; ++x) {
         const int c = cidx(x, y, z), g = gidx(x, y, z);
         d->loop_prefix[c] = static_cast<std::uint16_t>(loops_before);
+        d->seg_prefix[c] = static_cast<std::uint16_t>(segs_before);
         int cs = 0;
         bool bad = false;
         for (int k = 0; k < 8; ++k) {
@@ -293,9 +367,18 @@ void Engine::classify(std::size_t b, Scratch& s) {
         }
         if (bad) {
           d->invalid[c >> 6] |= std::uint64_t{1} << (c & 63);
+          one_sided = true;
           continue;
         }
         loops_before += ci.nloops;
+        segs_before += ci.low_segments[0] + ci.low_segments[1] + ci.low_segments[2];
+        internal += o_.make_triangles ? ci.internal_edges : 0;
+        // A segment on a low face whose other cell is in a block not visited.
+        const int lc[3] = {x, y, z};
+        for (int a = 0; a < 3; ++a)
+          if (lc[a] == 0 && ci.low_segments[a] &&
+              d->nb[nb_index(-(a == 0), -(a == 1), -(a == 2))] == kNoBlock)
+            one_sided = true;
         if (o_.dual_connectivity) continue;
         for (int l = 0; l < ci.nloops; ++l) {
           const int k = ci.start[l + 1] - ci.start[l];
@@ -312,6 +395,9 @@ void Engine::classify(std::size_t b, Scratch& s) {
       }
   if (o_.dual_connectivity) verts = loops_before;
   else if (o_.make_triangles) corners = 3 * faces;
+  d->seg_total = segs_before;
+  nedges_[b] = segs_before + internal;
+  if (one_sided) needs_builder_.store(true, std::memory_order_relaxed);
   nverts_[b] = verts;
   nfaces_[b] = faces;
   ncorners_[b] = corners;
@@ -326,7 +412,7 @@ struct Ring {
   int edge[4];
 };
 
-bool ring_around(const BlockData& d, const std::vector<std::unique_ptr<BlockData>>& data,
+bool ring_around(const BlockData& d, const std::vector<BlockDataPtr>& data,
                  int px, int py, int pz, int a, Ring& r) {
   const int u = (a + 1) % 3, w = (a + 2) % 3;
   const int du[4] = {0, 1, 1, 0}, dw[4] = {0, 0, 1, 1};
@@ -534,6 +620,131 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
   HMESH_ASSERT(f == nfaces_[b + 1] && k == ncorners_[b + 1]);
 }
 
+// Marching cubes straight into halfedge arrays (no builder): every edge has an
+// id from its owner (a segment: the cell on the high side of its cube face;
+// a diagonal or spoke: its cell), halfedge 2e is the owner's side, 2e + 1 the
+// other cell's, so each halfedge is written by exactly one cell.
+void Engine::fill_direct(std::size_t b, Scratch& s) {
+  if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
+  const BlockData& d = *data_[b];
+  load(b, s);
+  MeshArrays& A = arrays_;
+  const std::uint64_t vbase = nverts_[b];
+  for (int a = 0; a < 3; ++a)
+    for (int w = 0; w < kWords; ++w)
+      for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
+        const int c = 64 * w + std::countr_zero(m);
+        A.pos[vbase + edge_rank(d, a, c)] = edge_point(b, s, gidx(c & 7, (c >> 3) & 7, c >> 6), a);
+      }
+  std::uint64_t extra = vbase + d.axis_prefix[3];
+  std::uint64_t f = nfaces_[b];
+  std::uint64_t internal = nedges_[b] + d.seg_total;
+  std::uint32_t ids[12], seg[12];
+  auto face = [&](std::uint32_t h0, std::uint32_t h1, std::uint32_t h2, std::uint32_t t0, std::uint32_t t1,
+                  std::uint32_t t2) {
+    // Halfedges h0 -> h1 -> h2 ending at t0, t1, t2.
+    const auto fid = static_cast<std::uint32_t>(f++);
+    A.he_next[h0] = h1, A.he_next[h1] = h2, A.he_next[h2] = h0;
+    A.he_prev[h1] = h0, A.he_prev[h2] = h1, A.he_prev[h0] = h2;
+    A.he_vert[h0] = t0, A.he_vert[h1] = t1, A.he_vert[h2] = t2;
+    A.he_face[h0] = A.he_face[h1] = A.he_face[h2] = fid;
+    A.f_last[fid] = h2;
+  };
+  for (int c = 0; c < kCells; ++c) {
+    const int cs = d.cases[c];
+    if (cs == 0 || cs == 255) continue;
+    const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+    const CaseInfo& ci = kCases[cs];
+    for (int i = 0; i < ci.nedges; ++i) {
+      const EdgeGeom& eg = kEdges[ci.edges[i]];
+      const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
+      const int bo[3] = {q[0] >> 3, q[1] >> 3, q[2] >> 3};
+      const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+      const BlockData& od = *data_[nb];
+      const int oc = cidx(q[0] - 8 * bo[0], q[1] - 8 * bo[1], q[2] - 8 * bo[2]);
+      ids[i] = static_cast<std::uint32_t>(nverts_[nb] + edge_rank(od, eg.axis, oc));
+      // The segment of step i, from its owner: this cell (low face) or the
+      // cell above along the face's axis.
+      const int fa = ci.step_face[i] >> 1, side = ci.step_face[i] & 1;
+      std::uint64_t e;
+      if (!side) {
+        e = nedges_[b] + d.seg_prefix[c] + ci.low_offset[fa] + ci.step_sigma[i];
+      } else {
+        int r[3] = {x, y, z};
+        r[fa] += 1;
+        int ro[3] = {0, 0, 0};
+        if (r[fa] == kBlock) ro[fa] = 1, r[fa] = 0;
+        const std::size_t ob = d.nb[nb_index(ro[0], ro[1], ro[2])];
+        const BlockData& sd = *data_[ob];
+        const int rc = cidx(r[0], r[1], r[2]);
+        e = nedges_[ob] + sd.seg_prefix[rc] + kCases[sd.cases[rc]].low_offset[fa] + ci.step_sigma[i];
+      }
+      seg[i] = static_cast<std::uint32_t>(2 * e + side);
+      if (eg.offset[0] == 0 && eg.offset[1] == 0 && eg.offset[2] == 0) A.v_out[ids[i]] = seg[i];
+    }
+    for (int l = 0; l < ci.nloops; ++l) {
+      const int s0 = ci.start[l], k = ci.start[l + 1] - s0;
+      const std::uint32_t* L = ids + s0;
+      const std::uint32_t* S = seg + s0;  // S[i]: L[i] -> L[i+1]
+      if (!o_.make_triangles) {
+        const auto fid = static_cast<std::uint32_t>(f++);
+        for (int i = 0; i < k; ++i) {
+          const std::uint32_t h = S[i];
+          A.he_next[h] = S[(i + 1) % k];
+          A.he_prev[h] = S[(i + k - 1) % k];
+          A.he_vert[h] = L[(i + 1) % k];
+          A.he_face[h] = fid;
+        }
+        A.f_last[fid] = S[k - 1];
+      } else if (ci.apex[l] == kCentroid) {
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (int i = 0; i < k; ++i) {
+          const EdgeGeom& eg = kEdges[ci.edges[s0 + i]];
+          centre += edge_point(b, s, gidx(x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]), eg.axis);
+        }
+        const auto cv = static_cast<std::uint32_t>(extra++);
+        A.pos[cv] = centre / k;
+        // Spoke j joins L[j] and the centre: 2e runs L[j] -> centre.
+        const auto sp = static_cast<std::uint32_t>(internal);
+        internal += k;
+        for (int i = 0; i < k; ++i) {
+          const std::uint32_t in = 2 * (sp + (i + 1) % k), out = 2 * (sp + i) + 1;
+          face(S[i], in, out, L[(i + 1) % k], cv, L[i]);
+        }
+        A.v_out[cv] = 2 * sp + 1;
+      } else {
+        // Fan from L[ap]; diagonal j (2 <= j <= k-2) joins L[ap] and L[ap+j],
+        // its 2e running L[ap] -> L[ap+j].
+        const int ap = ci.apex[l];
+        const auto dg = static_cast<std::uint32_t>(internal) - 2;
+        internal += k - 3;
+        for (int j = 1; j + 1 < k; ++j) {
+          const int pb = (ap + j) % k, pc = (ap + j + 1) % k;
+          const std::uint32_t ab = j == 1 ? S[ap] : 2 * (dg + j);
+          const std::uint32_t ca = j + 1 == k - 1 ? S[(ap + k - 1) % k] : 2 * (dg + j + 1) + 1;
+          face(ab, S[pb], ca, L[pb], L[pc], L[ap]);
+        }
+      }
+    }
+  }
+  HMESH_ASSERT(f == nfaces_[b + 1] && extra == nverts_[b + 1] && internal == nedges_[b + 1]);
+}
+
+/// v.resize(n) with the transparent huge-page hint on the new storage before
+/// its first touch (first-touch page faults are slow on virtual machines).
+template <class V>
+void resize_huge(V& v, std::size_t n) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  v.reserve(n);
+  const std::size_t bytes = n * sizeof(typename V::value_type);
+  if (bytes >= kHuge) {
+    const auto p = reinterpret_cast<std::uintptr_t>(v.data());
+    const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
+    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+  }
+  v.resize(n);
+}
+
 void exclusive_scan(std::vector<std::uint64_t>& v) {
   std::uint64_t acc = 0;
   for (auto& x : v) {
@@ -546,8 +757,8 @@ void exclusive_scan(std::vector<std::uint64_t>& v) {
 template <class F>
 void for_blocks(std::size_t n, F&& f) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16), [&](const tbb::blocked_range<std::size_t>& r) {
-    auto s = std::make_unique<Scratch>();
-    for (std::size_t b = r.begin(); b != r.end(); ++b) f(b, *s);
+    Scratch s;  // left uninitialised: load() writes all of it
+    for (std::size_t b = r.begin(); b != r.end(); ++b) f(b, s);
   });
 }
 
@@ -556,18 +767,38 @@ Manifold Engine::run() {
   nverts_.assign(n_ + 1, 0);
   nfaces_.assign(n_ + 1, 0);
   ncorners_.assign(n_ + 1, 0);
+  nedges_.assign(n_ + 1, 0);
   for_blocks(n_, [&](std::size_t b, Scratch& s) { classify(b, s); });
   if (o_.dual_connectivity)
     for_blocks(n_, [&](std::size_t b, Scratch&) { count_dual_faces(b); });
   exclusive_scan(nverts_);
   exclusive_scan(nfaces_);
   exclusive_scan(ncorners_);
+  exclusive_scan(nedges_);
   const std::uint64_t nv = nverts_[n_], nf = nfaces_[n_], nc = ncorners_[n_];
   constexpr std::uint64_t kMaxIndex = std::numeric_limits<int>::max();
   if (nv > kMaxIndex || nc > kMaxIndex)
     throw InvalidArgument("volumetric_isocontour: the surface would have " + std::to_string(nv) +
                           " vertices and " + std::to_string(nf) + " faces, beyond the builder's index range");
   if (nf == 0) return Manifold{};
+  if (!o_.dual_connectivity && !needs_builder_.load()) {
+    const std::uint64_t nh = 2 * nedges_[n_];
+    if (nh > 0xfffffffeull || nv > 0xfffffffeull || nf > 0xfffffffeull)
+      throw InvalidArgument("volumetric_isocontour: the surface exceeds 32-bit ids");
+    // Value-initialising the arrays first-touches their pages: one array per
+    // task so that the page faults are spread over the threads.
+    MeshArrays& A = arrays_;
+    tbb::parallel_invoke([&] { resize_huge(A.he_next, nh); }, [&] { resize_huge(A.he_prev, nh); },
+                         [&] { resize_huge(A.he_vert, nh); }, [&] { resize_huge(A.he_face, nh); },
+                         [&] {
+                           resize_huge(A.v_out, nv);
+                           resize_huge(A.f_last, nf);
+                           resize_huge(A.pos, nv);
+                         });
+    for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_direct(b, s); });
+    data_.clear();
+    return Manifold::from_arrays(std::move(arrays_));
+  }
   xyz_.resize(3 * nv);
   indices_.resize(nc);
   if (!o_.make_triangles) sizes_.resize(nf);

@@ -50,6 +50,9 @@ class BlockSource {
   /// grid: it counts as outside, and a crossing towards it is placed on its
   /// in-domain neighbour (pygel3d's rule for the grid border).
   virtual void gather(std::size_t b, double* val, std::uint8_t* outside_domain) const = 0;
+  /// Optional shortcut: true only if block b certainly has no crossing (all
+  /// its 9^3 voxels in the domain, none NaN, all > tau or all <= tau).
+  virtual bool surely_uniform(std::size_t b, double tau) const { return false; }
 };
 
 struct ContourOptions {

@@ -55,6 +55,29 @@ class DenseSource final : public detail::BlockSource {
       if (c[a] < 0 || c[a] >= nb_[a]) return detail::kNoBlock;
     return static_cast<std::size_t>(c[0] + nb_[0] * (c[1] + nb_[1] * c[2]));
   }
+  bool surely_uniform(std::size_t b, double tau) const override {
+    const auto o = origin(b);
+    constexpr int G = detail::kGather;
+    if (o[0] < 0 || o[1] < 0 || o[2] < 0 || o[0] + G > dims_[0] || o[1] + G > dims_[1] || o[2] + G > dims_[2])
+      return false;
+    // Compare in T: for float values, v > tau exactly when v > t with t the
+    // largest float <= tau (no float lies strictly between t and tau).
+    T t = static_cast<T>(tau);
+    if (static_cast<double>(t) > tau) t = std::nextafter(t, -std::numeric_limits<T>::infinity());
+    if (!(std::abs(static_cast<double>(t)) < static_cast<double>(std::numeric_limits<T>::max()))) return false;
+    const std::int64_t sy = dims_[0], sz = dims_[0] * dims_[1];
+    // Counts of values above tau and of values at or below it (NaN is neither).
+    int above = 0, below = 0;
+    for (int z = 0; z < G; ++z)
+      for (int y = 0; y < G; ++y) {
+        const T* row = v_ + (o[0] + sy * (o[1] + y) + sz * (o[2] + z));
+        for (int x = 0; x < G; ++x) {
+          above += row[x] > t;
+          below += row[x] <= t;
+        }
+      }
+    return above == detail::kGather3 || below == detail::kGather3;
+  }
   void gather(std::size_t b, double* val, std::uint8_t* oob) const override {
     const auto o = origin(b);
     constexpr int G = detail::kGather;
