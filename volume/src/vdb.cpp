@@ -108,6 +108,20 @@ class VdbSource final : public detail::BlockSource {
     auto it = std::lower_bound(blocks_.begin(), blocks_.end(), c, sorted_less_);
     return it != blocks_.end() && *it == c ? static_cast<std::size_t>(it - blocks_.begin()) : detail::kNoBlock;
   }
+  bool surely_uniform(std::size_t b, double tau) const override {
+    // Without a leaf node among the eight 8^3 regions the block reads, its
+    // values are eight tile values.
+    const Coord3& o = blocks_[b];
+    int above = 0, below = 0;
+    for (int d = 0; d < 8; ++d) {
+      const openvdb::Coord c(o[0] + 8 * (d & 1), o[1] + 8 * ((d >> 1) & 1), o[2] + 8 * (d >> 2));
+      if (tree_.probeConstLeaf(c)) return false;
+      const double v = static_cast<double>(tree_.getValue(c));
+      above += v > tau;
+      below += v <= tau;
+    }
+    return above == 8 || below == 8;
+  }
   void gather(std::size_t b, double* val, std::uint8_t* oob) const override {
     constexpr int G = detail::kGather;
     std::fill(oob, oob + detail::kGather3, std::uint8_t{0});
@@ -117,11 +131,12 @@ class VdbSource final : public detail::BlockSource {
       const openvdb::Coord c(o[0] + 8 * dx, o[1] + 8 * dy, o[2] + 8 * dz);
       const int x0 = 8 * dx, x1 = dx ? G : 8, y0 = 8 * dy, y1 = dy ? G : 8, z0 = 8 * dz, z1 = dz ? G : 8;
       if (const auto* leaf = tree_.probeConstLeaf(c)) {
-        for (int z = z0; z < z1; ++z)
-          for (int y = y0; y < y1; ++y)
-            for (int x = x0; x < x1; ++x)
-              val[x + G * (y + G * z)] = static_cast<double>(
-                  leaf->getValue(static_cast<openvdb::Index>(((x - x0) << 6) | ((y - y0) << 3) | (z - z0))));
+        const auto* data = leaf->buffer().data();  // leaf order: offset = x << 6 | y << 3 | z
+        for (int x = x0; x < x1; ++x)
+          for (int y = y0; y < y1; ++y) {
+            const auto* col = data + (((x - x0) << 6) | ((y - y0) << 3));
+            for (int z = z0; z < z1; ++z) val[x + G * (y + G * z)] = static_cast<double>(col[z - z0]);
+          }
       } else {
         const double v = static_cast<double>(tree_.getValue(c));
         for (int z = z0; z < z1; ++z)
