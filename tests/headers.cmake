@@ -22,3 +22,22 @@ if(_hmesh_header_tus)
            COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target hmesh_header_check)
   set_tests_properties(headers_compile_alone PROPERTIES LABELS install TIMEOUT 600)
 endif()
+
+# The volume component's public headers, the same way (they must not need
+# OpenVDB's headers).
+file(GLOB HMESH_VOLUME_HEADERS CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/volume/include/hmesh/*.h")
+set(_hmesh_volume_tus "")
+foreach(header ${HMESH_VOLUME_HEADERS})
+  get_filename_component(name "${header}" NAME_WE)
+  set(tu "${CMAKE_CURRENT_BINARY_DIR}/header_check_volume/${name}.cpp")
+  file(CONFIGURE OUTPUT "${tu}"
+       CONTENT "#include <hmesh/${name}.h>\n#include <hmesh/${name}.h>\n" @ONLY)
+  list(APPEND _hmesh_volume_tus "${tu}")
+endforeach()
+if(_hmesh_volume_tus)
+  add_library(hmesh_header_check_volume OBJECT ${_hmesh_volume_tus})
+  target_link_libraries(hmesh_header_check_volume PRIVATE hmesh::volume hmesh_warnings)
+  add_test(NAME headers_compile_alone_volume
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target hmesh_header_check_volume)
+  set_tests_properties(headers_compile_alone_volume PROPERTIES LABELS install TIMEOUT 600)
+endif()

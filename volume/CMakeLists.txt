@@ -18,7 +18,8 @@ list(APPEND CMAKE_MODULE_PATH "${_hmesh_openvdb_module_dir}")
 find_package(OpenVDB REQUIRED)
 set(HMESH_OPENVDB_MODULE_DIR "${_hmesh_openvdb_module_dir}" PARENT_SCOPE)
 
-add_library(hmesh_volume
+# STATIC like the other components (FindOpenVDB.cmake sets BUILD_SHARED_LIBS).
+add_library(hmesh_volume STATIC
   src/contour_core.cpp
   src/isocontour.cpp
   src/vdb.cpp

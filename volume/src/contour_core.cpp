@@ -295,7 +295,7 @@ bool Engine::load(std::size_t b, Scratch& s) const {
     const double v = s.val[i];
     const std::uint8_t gt = v > tau, le = v <= tau, in_domain = !s.oob[i];
     const std::uint8_t inside = (want_gt ? gt : le) & in_domain;
-    const std::uint8_t is_nan = !(gt | le) & in_domain;
+    const std::uint8_t is_nan = static_cast<std::uint8_t>((1 - (gt | le)) & in_domain);
     s.in[i] = inside;
     s.nan[i] = is_nan;
     n_in += inside;
