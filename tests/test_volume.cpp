@@ -268,6 +268,23 @@ TEST(Isocontour, NaNVoxelsLeaveHolesNotCrashes) {
   }
 }
 
+TEST(Isocontour, DirectArraysMatchTheBuilder) {
+  // Marching cubes normally writes the halfedge arrays itself; a NaN voxel far
+  // from the surface sends the same surface through Manifold::from_polygons.
+  const std::size_t n = 30;
+  const auto v = torus_sdf(n, 8.0, 3.5);
+  auto with_nan = v;
+  with_nan[0] = std::numeric_limits<float>::quiet_NaN();
+  for (bool tri : {true, false}) {
+    const Manifold direct = contour_unit(v, {n, n, n}, tri);
+    const Manifold built = contour_unit(with_nan, {n, n, n}, tri);
+    expect_closed_manifold(direct, "direct");
+    EXPECT_EQ(direct.no_vertices(), built.no_vertices());
+    EXPECT_EQ(direct.no_edges(), built.no_edges());
+    EXPECT_EQ(face_set(direct), face_set(built)) << (tri ? "triangles" : "polygons");
+  }
+}
+
 TEST(Isocontour, TauSelectsTheLevel) {
   const std::size_t n = 40;
   const auto v = sphere_sdf(n, 8.0);

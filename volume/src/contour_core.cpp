@@ -146,9 +146,11 @@ std::array<CaseInfo, 256> make_cases() {
     // Segment e -> next[e] for every exit edge e: its face and canonical index.
     int seg_face[12], seg_sigma[12];
     for (int e = 0; e < 12; ++e) {
+      seg_face[e] = next[e] < 0 ? -1 : common_face(e, next[e]);
+      HMESH_ASSERT(next[e] < 0 || seg_face[e] >= 0);
+    }
+    for (int e = 0; e < 12; ++e) {
       if (next[e] < 0) continue;
-      seg_face[e] = common_face(e, next[e]);
-      HMESH_ASSERT(seg_face[e] >= 0);
       const int a = seg_face[e] / 2;
       const int key = std::min(face_local(a, e), face_local(a, next[e]));
       seg_sigma[e] = 0;
