@@ -21,6 +21,16 @@
 #include "hmesh/errors.h"
 #include "vdb_impl.h"
 
+#if defined(__SANITIZE_ADDRESS__)
+// OpenVDB 10 leaks the node it is reading when a truncated or corrupt file
+// throws inside RootNode::readTopology (its error path, not ours); keep that
+// one known third-party leak out of sanitizer runs. Weak, so that a program
+// with its own suppressions wins.
+extern "C" __attribute__((weak)) const char* __lsan_default_suppressions() {
+  return "leak:openvdb::v10_0::tree::RootNode*::readTopology\n";
+}
+#endif
+
 namespace hmesh {
 
 namespace {
