@@ -10,6 +10,7 @@ add_executable(hmesh_cli
   src/process.cpp
   src/registry.cpp
   src/distance.cpp
+  src/volume_cmd.cpp
 )
 set_target_properties(hmesh_cli PROPERTIES OUTPUT_NAME hmesh)
 target_compile_definitions(hmesh_cli PRIVATE HMESH_VERSION="${PROJECT_VERSION}")

@@ -33,3 +33,9 @@ if(TARGET hmesh_accel)
   target_sources(hmesh_bench PRIVATE bench_accel.cpp)
   target_link_libraries(hmesh_bench PRIVATE hmesh::accel embree TBB::tbb)
 endif()
+# The volume component's benchmarks, next to OpenVDB's own tools (so this
+# binary links OpenVDB too; FindOpenVDB.cmake as in volume/CMakeLists.txt).
+list(APPEND CMAKE_MODULE_PATH "${HMESH_OPENVDB_MODULE_DIR}")
+find_package(OpenVDB REQUIRED)
+target_sources(hmesh_bench PRIVATE bench_volume.cpp)
+target_link_libraries(hmesh_bench PRIVATE hmesh::volume OpenVDB::openvdb)

@@ -43,6 +43,7 @@ hmesh_test(test_triangulate hmesh::parallel nlohmann_json::nlohmann_json)
 hmesh_test(test_repair hmesh::parallel nlohmann_json::nlohmann_json)
 hmesh_test(test_face_loops hmesh::parallel)
 hmesh_test(test_delaunay hmesh::parallel)
+hmesh_test(test_volume hmesh::volume)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
   include(cli.cmake)  # the hmesh command's tests and the install/consumer test
 endif()

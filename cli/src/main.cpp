@@ -7,6 +7,8 @@
 //   hmesh distance MESH POINTS -o OUT [--signed | --inside [--rays N]] [--upper U]
 //   hmesh batch MANIFEST --log RESULTS.jsonl [--jobs N] [--shard I/N] [--resume]
 //               [--timeout S] [--ops OP...]
+//   hmesh isocontour VOLUME -o MESH [--tau T] [--dual] [--quads]   (volume_cmd.cpp)
+//   hmesh level-set MESH -o GRID.vdb --voxel S
 //
 // Exit codes: 0 success, 1 processing failure, 2 usage error, 3 unreadable or
 // malformed input. No exception leaves main(); errors are one line on stderr
@@ -115,6 +117,8 @@ int run(int argc, char** argv) {
   distance_cmd->add_option("--upper", distance.upper, "Distances beyond this are clamped to it");
   add_threads(distance_cmd);
 
+  const std::function<int()> run_volume = add_volume_commands(app, add_threads);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -134,6 +138,7 @@ int run(int argc, char** argv) {
   if (*process_cmd) return run_process(process, registry);
   if (*ops_cmd) return run_ops(registry, ops_json);
   if (*distance_cmd) return run_distance(distance);
+  if (const int rc = run_volume(); rc >= 0) return rc;
   return kExitUsage;  // unreachable: require_subcommand(1)
 }
 
