@@ -11,3 +11,6 @@ target_include_directories(hmesh_parallel PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(hmesh_parallel PUBLIC hmesh::kernel
                       PRIVATE TBB::tbb $<BUILD_INTERFACE:hmesh_warnings>)
+
+# Edge flips, quadric simplification, edge refinement (issue 4, second half).
+target_sources(hmesh_parallel PRIVATE src/flips.cpp)

@@ -40,3 +40,6 @@ hmesh_test(test_subdivide hmesh::parallel nlohmann_json::nlohmann_json)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
   include(cli.cmake)  # the hmesh command's tests and the install/consumer test
 endif()
+# Edge flips, quadric simplification, edge refinement (issue 4, second half).
+hmesh_test(test_flips hmesh::parallel)
+hmesh_test(test_simplify hmesh::parallel)

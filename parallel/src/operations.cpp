@@ -3,6 +3,7 @@
 
 #include "hmesh/smooth.h"
 #include "hmesh/subdivide.h"
+#include "hmesh/flips.h"
 
 namespace hmesh {
 
@@ -32,6 +33,36 @@ void register_parallel_operations(OperationRegistry& registry) {
   registry.add({"cc_smooth", "The averaging half of a Catmull-Clark step (after cc_split)",
                 {{"iter", T::Int, "1", "number of sweeps (>= 0)"}},
                 [](Manifold& m, const OpArgs& a) { cc_smooth(m, a.get_int("iter")); }});
+
+  // Edge flips (issue 4, second half).
+  registry.add({"minimize_curvature",
+                "Flip edges to lower the integrated mean curvature (sum of length x dihedral angle)",
+                {{"anneal", T::Bool, "false", "simulated annealing instead of greedy descent"}},
+                [](Manifold& m, const OpArgs& a) { minimize_curvature(m, a.get_bool("anneal")); }});
+  registry.add({"minimize_dihedral_angle", "Flip edges to lower the dihedral angle energy",
+                {{"max_iter", T::Int, "10000", "annealing passes (with anneal)"},
+                 {"anneal", T::Bool, "false", "simulated annealing instead of greedy descent"},
+                 {"alpha", T::Bool, "false", "use angles instead of 1 - cosines"},
+                 {"gamma", T::Double, "4.0", "the energy is (length x angle term)^(1/gamma)"}},
+                [](Manifold& m, const OpArgs& a) {
+                  minimize_dihedral_angle(m, a.get_int("max_iter"), a.get_bool("anneal"),
+                                          a.get_bool("alpha"), a.get_double("gamma"));
+                }});
+  registry.add({"maximize_min_angle",
+                "Flip edges to raise the smallest triangle angles (Delaunay-like flips)",
+                {{"dihedral_thresh", T::Double, "0.95",
+                  "flip only where the new triangles' normals have dot product above this"},
+                 {"anneal", T::Bool, "false", "simulated annealing instead of greedy descent"}},
+                [](Manifold& m, const OpArgs& a) {
+                  maximize_min_angle(m, a.get_double("dihedral_thresh"), a.get_bool("anneal"));
+                }});
+  registry.add({"optimize_valency",
+                "Flip edges towards valency 6 inside and 4 on the boundary",
+                {{"anneal", T::Bool, "false", "simulated annealing instead of greedy descent"}},
+                [](Manifold& m, const OpArgs& a) { optimize_valency(m, a.get_bool("anneal")); }});
+  registry.add({"randomize_mesh", "Random edge flips (reproducible: hash-based random numbers)",
+                {{"max_iter", T::Int, "1", "passes over the edges (>= 0)"}},
+                [](Manifold& m, const OpArgs& a) { randomize_mesh(m, a.get_int("max_iter")); }});
 }
 
 }  // namespace hmesh

@@ -1,0 +1,539 @@
+// Edge-flip optimisation in deterministic parallel rounds (see flips.h).
+//
+// The quad of edge e (halfedge h = 2e, ho = h ^ 1):
+//   a = vert(h), b = vert(ho), c = vert(next(h)), d = vert(next(ho));
+//   before: F1 = (b, a, c) = {h, hn, hp},   F2 = (a, b, d) = {ho, hon, hop};
+//   after:  G1 = (a, c, d) = {hn, h, hop},  G2 = (b, d, c) = {hon, ho, hp}.
+// A flip rewrites only the halfedges of F1 and F2 and the out() of a and b,
+// and it changes the energy terms of the five quad edges only. Every input of
+// an edge's energy change lies in faces that contain one of its quad
+// vertices, so flips with disjoint quad vertices are independent: they can be
+// applied together, and evaluating them together on the old mesh gives the
+// same numbers as evaluating them one after the other.
+#include "hmesh/flips.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "flip_rounds.h"
+#include "hmesh/errors.h"
+
+namespace hmesh {
+namespace {
+
+using detail::kNoKey;
+
+enum class Energy { Curvature, Dihedral, MinAngle, Valency, Random };
+
+struct Params {
+  Energy energy = Energy::Dihedral;
+  double inv_gamma = 0.25;
+  bool alpha = false;
+  double thresh = 0.95;  // maximize_min_angle's dihedral_thresh
+};
+
+constexpr int kMaxRounds = 10000;     // GEL stops an edge after 10000 re-queues
+constexpr std::uint64_t kSeed = 0x68'6d'65'73'68'66'6c'70ull;  // stream of the flip hashes
+constexpr double kAnnealMinCos = -0.4;  // GEL's fold guard while annealing
+
+struct Quad {
+  HalfEdgeID h, ho, hn, hp, hon, hop;
+  VertexID a, b, c, d;
+  FaceID f1, f2;
+};
+
+/// The quad of edge e if both sides are triangles.
+bool get_quad(const Manifold& m, std::uint32_t e, Quad& q) {
+  q.h = HalfEdgeID{2 * e};
+  q.ho = HalfEdgeID{2 * e + 1};
+  q.f1 = m.face(q.h);
+  q.f2 = m.face(q.ho);
+  if (!q.f1.valid() || !q.f2.valid()) return false;
+  q.hn = m.next(q.h);
+  q.hp = m.prev(q.h);
+  q.hon = m.next(q.ho);
+  q.hop = m.prev(q.ho);
+  if (m.next(q.hn) != q.hp || m.next(q.hon) != q.hop) return false;
+  q.a = m.vert(q.h);
+  q.b = m.vert(q.ho);
+  q.c = m.vert(q.hn);
+  q.d = m.vert(q.hon);
+  return true;
+}
+
+struct State {
+  const Params& p;
+  Manifold& m;
+  std::vector<std::int32_t> val;    // valency per vertex, kept up to date
+  std::vector<std::uint8_t> bnd;    // vertex on a boundary (flips never change it)
+  std::vector<Vec3> fn;             // unit face normals (zero if degenerate), if needed
+  bool need_normals = false;
+
+  bool adjacent(VertexID x, VertexID y) const {
+    bool found = false;
+    m.for_each_outgoing(x, [&](HalfEdgeID h) { found = found || m.vert(h) == y; });
+    return found;
+  }
+  /// The kernel's precond_flip_edge on a quad, with cached valencies.
+  bool flippable(const Quad& q) const {
+    if (val[q.a.index()] < 4 && !bnd[q.a.index()]) return false;
+    if (val[q.b.index()] < 4 && !bnd[q.b.index()]) return false;
+    if (q.c == q.d) return false;
+    const bool c_smaller = val[q.c.index()] <= val[q.d.index()];
+    return c_smaller ? !adjacent(q.c, q.d) : !adjacent(q.d, q.c);
+  }
+};
+
+Vec3 tri_normal(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+  Vec3 n = (p1 - p0).cross(p2 - p0);
+  const double l = n.norm();
+  return l > 0 ? Vec3(n / l) : Vec3::Zero();
+}
+
+Vec3 face_unit_normal(const Manifold& m, FaceID f) {
+  const HalfEdgeID h = m.last(f);
+  const HalfEdgeID n = m.next(h), nn = m.next(n);
+  if (m.next(nn) == h) return tri_normal(m.pos(m.vert(h)), m.pos(m.vert(n)), m.pos(m.vert(nn)));
+  return m.face_normal(f);
+}
+
+double clamp_cos(double c) { return std::max(-1.0, std::min(1.0, c)); }
+
+/// max cosine of the corners of a triangle = cosine of its smallest angle
+/// (1 for a degenerate one).
+double max_corner_cos(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
+  Vec3 e0 = p1 - p0, e1 = p2 - p1, e2 = p0 - p2;
+  const double l0 = e0.norm(), l1 = e1.norm(), l2 = e2.norm();
+  if (!(l0 > 0) || !(l1 > 0) || !(l2 > 0)) return 1.0;
+  e0 /= l0;
+  e1 /= l1;
+  e2 /= l2;
+  return std::max({-e0.dot(e2), -e1.dot(e0), -e2.dot(e1)});
+}
+
+struct EvalResult {
+  double delta = 0;      // energy after - before
+  double tol = 0;        // changes above -tol count as no improvement
+  double min_cos = 1;    // smallest dihedral cosine after the flip (annealing guard)
+  bool ok = false;       // energy defined here (min angle: new normals agree)
+  bool degenerate = false;  // a new triangle would have zero area
+};
+
+/// The energy change of flipping q (not Random: that one is drawn by the caller).
+EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
+  const Manifold& m = s.m;
+  const Params& p = s.p;
+  EvalResult r;
+  if (p.energy == Energy::Valency) {
+    auto dev = [&](VertexID v, int dv) {
+      const int t = s.bnd[v.index()] ? 4 : 6;
+      const int x = s.val[v.index()] + dv - t;
+      return x * x;
+    };
+    const int before = dev(q.a, 0) + dev(q.b, 0) + dev(q.c, 0) + dev(q.d, 0);
+    const int after = dev(q.a, -1) + dev(q.b, -1) + dev(q.c, 1) + dev(q.d, 1);
+    r.delta = after - before;
+    r.tol = 0.5;
+    r.ok = true;
+    if (!want_min_cos) return r;
+  }
+  const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
+  const Vec3 g1 = tri_normal(pa, pc, pd), g2 = tri_normal(pb, pd, pc);
+  if (p.energy == Energy::MinAngle) {
+    if (!(g1.dot(g2) > p.thresh)) return r;  // the new pair would fold: no flip
+    const double before = std::max(max_corner_cos(pb, pa, pc), max_corner_cos(pa, pb, pd));
+    const double after = std::max(max_corner_cos(pa, pc, pd), max_corner_cos(pb, pd, pc));
+    r.delta = after - before;
+    r.tol = 1e-12;
+    r.ok = true;
+    if (!want_min_cos) return r;
+  }
+  // Normals of the outer faces across the quad edges (zero across a boundary).
+  auto outer = [&](HalfEdgeID x) {
+    const FaceID f = m.face(Manifold::opp(x));
+    return f.valid() ? s.fn[f.index()] : Vec3(Vec3::Zero());
+  };
+  const Vec3 na = outer(q.hn), nb = outer(q.hp), nc = outer(q.hon), nd = outer(q.hop);
+  const bool ha = m.face(Manifold::opp(q.hn)).valid(), hb = m.face(Manifold::opp(q.hp)).valid(),
+             hc = m.face(Manifold::opp(q.hon)).valid(), hd = m.face(Manifold::opp(q.hop)).valid();
+  if (want_min_cos) {
+    r.degenerate = g1.isZero(0) || g2.isZero(0);
+    double mc = clamp_cos(g1.dot(g2));
+    if (ha) mc = std::min(mc, clamp_cos(g1.dot(na)));
+    if (hb) mc = std::min(mc, clamp_cos(g2.dot(nb)));
+    if (hc) mc = std::min(mc, clamp_cos(g2.dot(nc)));
+    if (hd) mc = std::min(mc, clamp_cos(g1.dot(nd)));
+    r.min_cos = mc;
+  }
+  if (p.energy != Energy::Curvature && p.energy != Energy::Dihedral) return r;
+  const Vec3 &n1 = s.fn[q.f1.index()], &n2 = s.fn[q.f2.index()];
+  auto term = [&](double len, double c) {
+    c = clamp_cos(c);
+    if (p.energy == Energy::Curvature) return len * std::acos(c);
+    const double x = p.alpha ? len * std::acos(c) : len * (1.0 - c);
+    if (p.inv_gamma == 0.25) return std::sqrt(std::sqrt(x));
+    if (p.inv_gamma == 0.5) return std::sqrt(x);
+    if (p.inv_gamma == 1.0) return x;
+    return std::pow(x, p.inv_gamma);
+  };
+  const double lab = (pa - pb).norm(), lcd = (pc - pd).norm(), lac = (pa - pc).norm(),
+               lcb = (pc - pb).norm(), lbd = (pb - pd).norm(), lda = (pd - pa).norm();
+  double before = term(lab, n1.dot(n2)), after = term(lcd, g1.dot(g2));
+  if (ha) {
+    before += term(lac, n1.dot(na));
+    after += term(lac, g1.dot(na));
+  }
+  if (hb) {
+    before += term(lcb, n1.dot(nb));
+    after += term(lcb, g2.dot(nb));
+  }
+  if (hc) {
+    before += term(lbd, n2.dot(nc));
+    after += term(lbd, g2.dot(nc));
+  }
+  if (hd) {
+    before += term(lda, n2.dot(nd));
+    after += term(lda, g1.dot(nd));
+  }
+  r.delta = after - before;
+  r.tol = 1e-12 * (before + after) + std::numeric_limits<double>::min();
+  r.ok = std::isfinite(r.delta);
+  return r;
+}
+
+/// Apply the flip of q (preconditions checked by the caller).
+void apply_flip(State& s, const Quad& q) {
+  Manifold& m = s.m;
+  m.set_face(q.hop, q.f1);
+  m.set_face(q.hp, q.f2);
+  m.set_last(q.f1, q.h);
+  m.set_last(q.f2, q.ho);
+  m.link(q.hn, q.h);
+  m.link(q.h, q.hop);
+  m.link(q.hop, q.hn);
+  m.link(q.hon, q.ho);
+  m.link(q.ho, q.hp);
+  m.link(q.hp, q.hon);
+  m.set_vert(q.h, q.d);
+  m.set_vert(q.ho, q.c);
+  if (m.out(q.a) == q.ho) m.set_out(q.a, q.hn);
+  if (m.out(q.b) == q.h) m.set_out(q.b, q.hon);
+  --s.val[q.a.index()];
+  --s.val[q.b.index()];
+  ++s.val[q.c.index()];
+  ++s.val[q.d.index()];
+  if (s.need_normals) {
+    s.fn[q.f1.index()] = tri_normal(m.pos(q.a), m.pos(q.c), m.pos(q.d));
+    s.fn[q.f2.index()] = tri_normal(m.pos(q.b), m.pos(q.d), m.pos(q.c));
+  }
+}
+
+/// One candidate flip with its quad vertices and key.
+struct Cand {
+  std::uint64_t key;
+  std::uint32_t e;
+  std::uint32_t v[4];
+};
+
+Cand make_cand(const Quad& q, std::uint32_t e, std::uint64_t key) {
+  return Cand{key, e, {q.a.index(), q.b.index(), q.c.index(), q.d.index()}};
+}
+
+/// The candidates that are the smallest key at each of their four vertices;
+/// vmin is all kNoKey before and after.
+void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
+                        std::vector<std::uint8_t>& selected) {
+  const std::size_t n = cands.size();
+  selected.assign(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        for (std::uint32_t v : cands[i].v) detail::atomic_min(vmin[v], cands[i].key);
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        bool best = true;
+                        for (std::uint32_t v : cands[i].v) best = best && vmin[v] == cands[i].key;
+                        selected[i] = best;
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        for (std::uint32_t v : cands[i].v) detail::atomic_store(vmin[v], kNoKey);
+                    });
+}
+
+/// Mark the edges whose quads contain one of the vertices of the applied flips
+/// (claiming each once) and collect them.
+void collect_dirty(const State& s, const std::vector<Cand>& cands,
+                   const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty,
+                   std::vector<std::uint32_t>& out) {
+  const Manifold& m = s.m;
+  detail::ThreadLists<std::uint32_t> lists;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      auto& l = lists.local();
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        if (!applied[i]) continue;
+                        for (std::uint32_t v : cands[i].v)
+                          m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+                            const std::uint32_t e0 = h.index() >> 1;
+                            if (detail::claim(dirty[e0])) l.push_back(e0);
+                            if (m.face(h).valid()) {
+                              const std::uint32_t e1 = m.next(h).index() >> 1;
+                              if (detail::claim(dirty[e1])) l.push_back(e1);
+                            }
+                          });
+                      }
+                    });
+  out.clear();
+  lists.flatten_into(out);
+}
+
+void init_state(State& s) {
+  Manifold& m = s.m;
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  s.val.assign(nv, 0);
+  s.bnd.assign(nv, 0);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+                        const VertexID v{i};
+                        if (!m.vertex_in_use(v)) continue;
+                        int n = 0;
+                        m.for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
+                        s.val[i] = n;
+                        const HalfEdgeID h = m.out(v);
+                        s.bnd[i] = h.valid() && !m.face(h).valid();
+                      }
+                    });
+  if (s.need_normals) {
+    const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+    s.fn.assign(nf, Vec3::Zero());
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t i = r.begin(); i != r.end(); ++i)
+                          if (m.face_in_use(FaceID{i})) s.fn[i] = face_unit_normal(m, FaceID{i});
+                      });
+  }
+}
+
+/// Greedy descent: rounds of independent improving flips until none is left.
+void greedy(State& s) {
+  Manifold& m = s.m;
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  std::vector<std::uint64_t> vmin(m.no_allocated_vertices(), kNoKey);
+  std::vector<std::uint8_t> dirty(ne, 0), selected;
+  std::vector<std::uint32_t> dirty_list;
+  std::vector<Cand> cands, next;
+  detail::ThreadLists<Cand> found;
+
+  // Evaluate the edges in `edges` (all edges first), add the improving ones.
+  auto evaluate_edges = [&](auto&& edge_at, std::size_t count) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 2048),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& l = found.local();
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                          const std::uint32_t e = edge_at(i);
+                          dirty[e] = 0;
+                          Quad q;
+                          if (!m.edge_in_use(EdgeID{e}) || !get_quad(m, e, q) || !s.flippable(q))
+                            continue;
+                          const EvalResult ev = evaluate(s, q, false);
+                          if (ev.ok && ev.delta < -ev.tol)
+                            l.push_back(make_cand(q, e, detail::make_key(ev.delta, e)));
+                        }
+                      });
+  };
+  evaluate_edges([](std::size_t i) { return static_cast<std::uint32_t>(i); }, ne);
+  found.flatten_into(cands);
+
+  for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
+    select_independent(cands, vmin, selected);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                          if (!selected[i]) continue;
+                          Quad q;
+                          get_quad(m, cands[i].e, q);
+                          apply_flip(s, q);
+                        }
+                      });
+    collect_dirty(s, cands, selected, dirty, dirty_list);
+    // Survivors: unselected candidates whose quad did not change.
+    next.clear();
+    for (std::size_t i = 0; i < cands.size(); ++i)
+      if (!selected[i] && !dirty[cands[i].e]) next.push_back(cands[i]);
+    evaluate_edges([&](std::size_t i) { return dirty_list[i]; }, dirty_list.size());
+    found.flatten_into(next);
+    cands.swap(next);
+  }
+}
+
+/// GEL's simulated annealing schedule in rounds (see flips.h); Random energy
+/// is randomize_mesh.
+void anneal(State& s, int max_iter) {
+  Manifold& m = s.m;
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const bool random = s.p.energy == Energy::Random;
+  auto interior = [&](std::uint32_t e) {
+    return m.edge_in_use(EdgeID{e}) && m.face(HalfEdgeID{2 * e}).valid() &&
+           m.face(HalfEdgeID{2 * e + 1}).valid();
+  };
+  // Start temperature: -2 x the most negative change (GEL: 1 if none).
+  double T = 1;
+  if (!random) {
+    const double tmin = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, ne, 4096), 0.0,
+        [&](const tbb::blocked_range<std::uint32_t>& r, double acc) {
+          for (std::uint32_t e = r.begin(); e != r.end(); ++e) {
+            Quad q;
+            if (!interior(e) || !get_quad(m, e, q)) continue;
+            const EvalResult ev = evaluate(s, q, false);
+            if (ev.ok) acc = std::min(acc, ev.delta);
+          }
+          return acc;
+        },
+        [](double x, double y) { return std::min(x, y); });  // min: exact in any order
+    if (tmin < 0) T = -2 * tmin;
+  }
+  std::vector<std::uint64_t> vmin(m.no_allocated_vertices(), kNoKey);
+  std::vector<std::uint8_t> selected, flipped, dummy_dirty(ne, 0);
+  std::vector<Cand> pending, rest;
+  detail::ThreadLists<Cand> found;
+  for (int iter = 0; iter < max_iter; ++iter) {
+    const auto pass = static_cast<std::uint64_t>(iter);
+    // Every interior triangle-pair edge is visited once this pass, in the
+    // order of a hash (the key); independent visits run together.
+    std::vector<std::uint32_t> todo;
+    for (std::uint32_t e = 0; e < ne; ++e)
+      if (interior(e)) todo.push_back(e);
+    std::size_t swaps = 0;
+    while (!todo.empty()) {
+      pending.clear();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 2048),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          auto& l = found.local();
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = todo[i];
+                            Quad q;
+                            if (!get_quad(m, e, q)) continue;  // not a triangle pair now
+                            const std::uint64_t prio = detail::hash3(kSeed, pass, e) >> 32;
+                            l.push_back(make_cand(q, e, (prio << 32) | e));
+                          }
+                        });
+      found.flatten_into(pending);
+      if (pending.empty()) break;
+      select_independent(pending, vmin, selected);
+      flipped.assign(pending.size(), 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pending.size(), 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            if (!selected[i]) continue;
+                            const std::uint32_t e = pending[i].e;
+                            Quad q;
+                            get_quad(m, e, q);
+                            if (!s.flippable(q)) continue;
+                            const EvalResult ev = evaluate(s, q, true);
+                            if (!random && !ev.ok) continue;
+                            if (!(ev.min_cos > kAnnealMinCos) || ev.degenerate) continue;
+                            double delta = random ? detail::unit(detail::hash3(kSeed + 1, pass, e))
+                                                  : ev.delta;
+                            bool accept = delta < -1e-8;
+                            if (!accept) {
+                              delta = std::max(1e-8, delta);
+                              const double prob = std::min(0.9999, std::exp(-delta / T));
+                              accept = detail::unit(detail::hash3(kSeed + 2, pass, e)) < prob;
+                            }
+                            if (accept) flipped[i] = 1;
+                          }
+                        });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pending.size(), 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            if (!flipped[i]) continue;
+                            Quad q;
+                            get_quad(m, pending[i].e, q);
+                            apply_flip(s, q);
+                          }
+                        });
+      std::vector<std::uint32_t> left;
+      left.reserve(pending.size());
+      for (std::size_t i = 0; i < pending.size(); ++i) {
+        swaps += flipped[i];
+        if (!selected[i]) left.push_back(pending[i].e);
+      }
+      todo.swap(left);
+    }
+    if (iter % 5 == 0 && iter > 0) T *= 0.9;
+    if (swaps == 0) break;
+  }
+}
+
+void run(Manifold& m, const Params& p, bool do_anneal, int max_iter) {
+  if (m.no_faces() == 0) return;
+  State s{p, m, {}, {}, {}, false};
+  s.need_normals = do_anneal || p.energy == Energy::Curvature || p.energy == Energy::Dihedral;
+  init_state(s);
+  if (do_anneal)
+    anneal(s, max_iter);
+  else
+    greedy(s);
+}
+
+}  // namespace
+
+void minimize_curvature(Manifold& m, bool anneal) {
+  Params p;
+  p.energy = Energy::Curvature;
+  run(m, p, anneal, 10000);
+}
+
+void minimize_dihedral_angle(Manifold& m, int max_iter, bool anneal, bool alpha, double gamma) {
+  if (max_iter < 0)
+    throw InvalidArgument("minimize_dihedral_angle: max_iter must be >= 0, got " +
+                          std::to_string(max_iter));
+  if (!std::isfinite(gamma) || !(gamma > 0))
+    throw InvalidArgument("minimize_dihedral_angle: gamma must be finite and > 0, got " +
+                          std::to_string(gamma));
+  Params p;
+  p.energy = Energy::Dihedral;
+  p.inv_gamma = 1.0 / gamma;
+  p.alpha = alpha;
+  run(m, p, anneal, max_iter);
+}
+
+void maximize_min_angle(Manifold& m, double dihedral_thresh, bool anneal) {
+  if (std::isnan(dihedral_thresh))
+    throw InvalidArgument("maximize_min_angle: dihedral_thresh is NaN");
+  Params p;
+  p.energy = Energy::MinAngle;
+  p.thresh = dihedral_thresh;
+  run(m, p, anneal, 10000);
+}
+
+void optimize_valency(Manifold& m, bool anneal) {
+  Params p;
+  p.energy = Energy::Valency;
+  run(m, p, anneal, 10000);
+}
+
+void randomize_mesh(Manifold& m, int max_iter) {
+  if (max_iter < 0)
+    throw InvalidArgument("randomize_mesh: max_iter must be >= 0, got " + std::to_string(max_iter));
+  Params p;
+  p.energy = Energy::Random;
+  run(m, p, true, max_iter);
+}
+
+}  // namespace hmesh
