@@ -13,4 +13,4 @@ target_link_libraries(hmesh_parallel PUBLIC hmesh::kernel
                       PRIVATE TBB::tbb $<BUILD_INTERFACE:hmesh_warnings>)
 
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
-target_sources(hmesh_parallel PRIVATE src/flips.cpp)
+target_sources(hmesh_parallel PRIVATE src/flips.cpp src/simplify.cpp)

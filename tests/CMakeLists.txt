@@ -42,4 +42,4 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli.cmake)
 endif()
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
 hmesh_test(test_flips hmesh::parallel)
-hmesh_test(test_simplify hmesh::parallel)
+hmesh_test(test_simplify hmesh::parallel nlohmann_json::nlohmann_json)

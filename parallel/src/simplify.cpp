@@ -1,0 +1,624 @@
+// Quadric simplification in deterministic parallel rounds, and refine_edges.
+//
+// Round structure (see simplify.h for the contract):
+//  1. every live vertex v holds best[v], the smallest key (cost, edge id) of
+//     its incident edges that are not blocked; these are the proposals;
+//  2. a proposal e is dropped at once if some vertex of its region R(e) (the
+//     end points and every vertex of a face around them) proposes a smaller
+//     key; the rest write their key into a per-vertex minimum over R(e) and
+//     keep it only if they are the minimum everywhere in R(e);
+//  3. the kept collapses have disjoint regions, so each can be checked (link
+//     condition, face turning) and applied by one thread without locks: every
+//     face a collapse rewrites has all its corners in its region, and every
+//     face it reads contains a vertex of its region;
+//  4. elements are marked dead afterwards in one sequential sweep (the live
+//     counters are plain integers), then the costs of the edges at the moved
+//     vertices and the proposals of the vertices next to them are refreshed.
+// A checked proposal that fails is blocked until a collapse next to one of
+// its end points changes the neighbourhood. Every step is a function of the
+// mesh alone, never of the schedule, hence bit-identical for any thread count.
+#include "hmesh/simplify.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "flip_rounds.h"
+#include "hmesh/errors.h"
+
+namespace hmesh {
+namespace {
+
+using detail::kNoKey;
+constexpr std::uint32_t kNone = Manifold::kNone;
+constexpr double kBoundaryWeight = 10.0;
+
+/// Sum of w (n.x + d)^2 over planes: x^T A x + 2 b.x + c, A stored as its
+/// upper triangle (xx, xy, xz, yy, yz, zz).
+struct Quadric {
+  std::array<double, 6> a{};
+  std::array<double, 3> b{};
+  double c = 0;
+
+  void add_plane(const Vec3& n, double d, double w) {
+    a[0] += w * n[0] * n[0];
+    a[1] += w * n[0] * n[1];
+    a[2] += w * n[0] * n[2];
+    a[3] += w * n[1] * n[1];
+    a[4] += w * n[1] * n[2];
+    a[5] += w * n[2] * n[2];
+    b[0] += w * d * n[0];
+    b[1] += w * d * n[1];
+    b[2] += w * d * n[2];
+    c += w * d * d;
+  }
+  Quadric operator+(const Quadric& o) const {
+    Quadric r;
+    for (int i = 0; i < 6; ++i) r.a[i] = a[i] + o.a[i];
+    for (int i = 0; i < 3; ++i) r.b[i] = b[i] + o.b[i];
+    r.c = c + o.c;
+    return r;
+  }
+  Eigen::Matrix3d A() const {
+    Eigen::Matrix3d m;
+    m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
+    return m;
+  }
+  /// Sum of the plane weights (the normals are unit vectors).
+  double weight() const { return a[0] + a[3] + a[5]; }
+};
+
+struct Placement {
+  Vec3 x;
+  double err;
+};
+
+/// The minimiser of q near the midpoint of p0 and p1: directions with an
+/// eigenvalue below singular_thresh x the largest stay at the midpoint.
+Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
+  const Vec3 x0 = 0.5 * (p0 + p1);
+  const Eigen::Matrix3d A = q.A();
+  const Vec3 b(q.b[0], q.b[1], q.b[2]);
+  // In coordinates y = x - x0: y^T A y + 2 bb.y + c0.
+  const Vec3 bb = b + A * x0;
+  const double c0 = x0.dot(A * x0) + 2 * b.dot(x0) + q.c;
+  Vec3 y = Vec3::Zero();
+  if (q.weight() > 0) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(A);
+    const Vec3 lam = es.eigenvalues();
+    const double lmax = lam[2];
+    if (lmax > 0)
+      for (int i = 0; i < 3; ++i)
+        if (lam[i] > singular_thresh * lmax) {
+          const Vec3 u = es.eigenvectors().col(i);
+          y -= u * (u.dot(bb) / lam[i]);
+        }
+  }
+  const double err = std::max(0.0, c0 + bb.dot(y));
+  return {x0 + y, err};
+}
+
+/// 2 x the vector area of face f, with the corners v0 and v1 moved to x when
+/// `moved` (Newell's formula about the first corner).
+Vec3 face_area_vector(const Manifold& m, FaceID f, VertexID v0, VertexID v1, const Vec3& x,
+                      bool moved) {
+  auto p = [&](VertexID v) -> Vec3 { return moved && (v == v0 || v == v1) ? x : m.pos(v); };
+  const HalfEdgeID h0 = m.last(f);
+  const Vec3 o = p(m.vert(h0));
+  Vec3 s = Vec3::Zero();
+  HalfEdgeID h = m.next(h0);
+  Vec3 prev = p(m.vert(h)) - o;
+  for (h = m.next(h); h != h0; h = m.next(h)) {
+    const Vec3 cur = p(m.vert(h)) - o;
+    s += prev.cross(cur);
+    prev = cur;
+  }
+  return s;
+}
+
+bool is_triangle(const Manifold& m, HalfEdgeID h) { return m.next(m.next(m.next(h))) == h; }
+
+bool on_hole(const Manifold& m, VertexID v) {
+  const HalfEdgeID h = m.out(v);
+  return h.valid() && !m.face(h).valid();
+}
+
+int valency(const Manifold& m, VertexID v) {
+  int n = 0;
+  m.for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
+  return n;
+}
+
+/// The kernel's precond_collapse_edge (same seven tests, same answers) on
+/// small stack arrays; very high valencies go to the kernel's version.
+bool can_collapse(const Manifold& m, HalfEdgeID h) {
+  constexpr int K = 48;
+  const HalfEdgeID ho = Manifold::opp(h);
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  std::array<std::uint32_t, K> ring0, ring1, faces0, faces1;
+  int n0 = 0, n1 = 0, nf0 = 0, nf1 = 0;
+  bool overflow = false;
+  m.for_each_outgoing(v0, [&](HalfEdgeID x) {
+    if (n0 == K) {
+      overflow = true;
+      return;
+    }
+    ring0[n0++] = m.vert(x).index();
+    if (x != h) faces0[nf0++] = m.face(x).index();
+  });
+  m.for_each_outgoing(v1, [&](HalfEdgeID x) {
+    if (n1 == K) {
+      overflow = true;
+      return;
+    }
+    ring1[n1++] = m.vert(x).index();
+    if (x != ho) faces1[nf1++] = m.face(x).index();
+  });
+  if (overflow) return m.precond_collapse_edge(h);
+  // 7: a face (or hole) in both fans other than the edge's own.
+  for (int i = 0; i < nf0; ++i)
+    for (int j = 0; j < nf1; ++j)
+      if (faces0[i] == faces1[j]) return false;
+  // 2, 5: the apex of a triangle on the edge keeps at least two edges.
+  const bool tri0 = is_triangle(m, h), tri1 = is_triangle(m, ho);
+  std::uint32_t apex0 = kNone, apex1 = kNone;
+  if (tri0) {
+    apex0 = m.vert(m.next(h)).index();
+    if (valency(m, VertexID{apex0}) < 3) return false;
+  }
+  if (tri1) {
+    apex1 = m.vert(m.next(ho)).index();
+    if (valency(m, VertexID{apex1}) < 3) return false;
+  }
+  if (tri0 && tri1 && apex0 == apex1) return false;
+  // 3: no other common neighbour.
+  for (int i = 0; i < n0; ++i) {
+    const std::uint32_t r = ring0[i];
+    if ((tri0 && r == apex0) || (tri1 && r == apex1)) continue;
+    for (int j = 0; j < n1; ++j)
+      if (ring1[j] == r) return false;
+  }
+  // 4: tetrahedron.
+  if (tri0 && tri1 && n0 == 3 && n1 == 3) return false;
+  // 6: do not merge holes.
+  if (on_hole(m, v0) && on_hole(m, v1) && m.face(h).valid() && m.face(ho).valid()) return false;
+  return true;
+}
+
+/// can_collapse, and besides (a rule of ours, not the kernel's): a hole of
+/// three edges is not closed by collapsing one of them, so boundaries stay.
+bool can_simplify(const Manifold& m, HalfEdgeID h) {
+  const HalfEdgeID ho = Manifold::opp(h);
+  if (!m.face(h).valid() && is_triangle(m, h)) return false;
+  if (!m.face(ho).valid() && is_triangle(m, ho)) return false;
+  return can_collapse(m, h);
+}
+
+/// No face around v0 or v1 turns by 90 degrees or more, or loses its area,
+/// when both move to x (faces that vanish, the triangles on the edge, skipped;
+/// faces already without area are not judged).
+bool keeps_orientation(const Manifold& m, HalfEdgeID h, const Vec3& x) {
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  const FaceID fa = is_triangle(m, h) ? m.face(h) : InvalidFaceID;
+  const FaceID fb = is_triangle(m, Manifold::opp(h)) ? m.face(Manifold::opp(h)) : InvalidFaceID;
+  bool ok = true;
+  auto check = [&](HalfEdgeID y) {
+    const FaceID f = m.face(y);
+    if (!ok || !f.valid() || f == fa || f == fb) return;
+    const Vec3 before = face_area_vector(m, f, v0, v1, x, false);
+    if (before.squaredNorm() == 0) return;
+    const Vec3 after = face_area_vector(m, f, v0, v1, x, true);
+    if (!(after.dot(before) > 0)) ok = false;
+  };
+  m.for_each_outgoing(v0, check);
+  m.for_each_outgoing(v1, check);
+  return ok;
+}
+
+/// Visit every vertex of the region of a collapse of v0-v1: both end points,
+/// their neighbours, and all corners of the faces around them (repeats allowed).
+template <class F>
+void for_region(const Manifold& m, VertexID v0, VertexID v1, F&& f) {
+  for (VertexID v : {v0, v1}) {
+    f(v.index());
+    m.for_each_outgoing(v, [&](HalfEdgeID h) {
+      f(m.vert(h).index());
+      if (m.face(h).valid() && !is_triangle(m, h))
+        for (HalfEdgeID x = m.next(h); x != h; x = m.next(x)) f(m.vert(x).index());
+    });
+  }
+}
+
+/// What one collapse kills (applied in the sequential sweep).
+struct Kills {
+  std::uint32_t v = kNone;
+  std::array<std::uint32_t, 3> e{kNone, kNone, kNone};
+  std::array<std::uint32_t, 2> f{kNone, kNone};
+  int ne = 0, nf = 0;
+  bool edge_killed(HalfEdgeID h) const {
+    const std::uint32_t e0 = h.index() >> 1;
+    for (int i = 0; i < ne; ++i)
+      if (e[i] == e0) return true;
+    return false;
+  }
+};
+
+/// The kernel's replace_in_loop / remove_if_two_gon, with the kills recorded.
+void replace_in_loop(Manifold& m, HalfEdgeID keep, HalfEdgeID gone) {
+  const HalfEdgeID p = m.prev(gone), n = m.next(gone);
+  const FaceID f = m.face(gone);
+  m.link(p, keep);
+  m.link(keep, n);
+  m.set_face(keep, f);
+  if (f.valid() && m.last(f) == gone) m.set_last(f, keep);
+}
+
+void remove_if_two_gon(Manifold& m, HalfEdgeID h, Kills& k) {
+  const HalfEdgeID n = m.next(h);
+  if (m.next(n) != h) return;
+  const FaceID f = m.face(h);
+  const VertexID a = m.source(h), b = m.vert(h);
+  replace_in_loop(m, h, Manifold::opp(n));
+  if (f.valid()) k.f[k.nf++] = f.index();
+  k.e[k.ne++] = n.index() >> 1;
+  m.set_out(a, h);
+  m.set_out(b, Manifold::opp(h));
+}
+
+/// The kernel's collapse_edge (removes source(h), keeps vert(h) at x), with
+/// the element kills deferred into k.
+void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
+  const HalfEdgeID ho = Manifold::opp(h);
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  const HalfEdgeID hn = m.next(h), hp = m.prev(h), hon = m.next(ho), hop = m.prev(ho);
+  const FaceID f = m.face(h), fo = m.face(ho);
+  m.pos(v1) = x;
+  // Every halfedge into v0 now goes into v1 (the walk uses prev and opp,
+  // which this does not change).
+  m.for_each_outgoing(v0, [&](HalfEdgeID y) { m.set_vert(Manifold::opp(y), v1); });
+  m.link(hp, hn);
+  if (f.valid() && m.last(f) == h) m.set_last(f, hn);
+  m.link(hop, hon);
+  if (fo.valid() && m.last(fo) == ho) m.set_last(fo, hon);
+  m.set_out(v0, HalfEdgeID{});
+  k.v = v0.index();
+  k.e[k.ne++] = h.index() >> 1;
+  m.set_out(v1, hn);
+  const VertexID a0 = m.vert(hn), a1 = m.vert(hon);
+  remove_if_two_gon(m, hn, k);
+  if (!k.edge_killed(hon)) remove_if_two_gon(m, hon, k);
+  m.set_out(v1, !k.edge_killed(hn) ? hn : hon);
+  m.fix_out(v1);
+  m.fix_out(a0);
+  m.fix_out(a1);
+}
+
+struct Simplifier {
+  Manifold& m;
+  double singular_thresh;
+  double limit2;  // (error_thresh x radius)^2 on cost / weight
+  std::vector<Quadric> q;
+  std::vector<std::uint64_t> ekey, best, vmin;
+  std::vector<std::uint8_t> blocked, edirty, vdirty;
+
+  std::uint64_t edge_key(std::uint32_t e) const {
+    const HalfEdgeID h{2 * e};
+    const VertexID v1 = m.vert(h), v0 = m.source(h);
+    const Quadric qq = q[v0.index()] + q[v1.index()];
+    const Placement p = place(qq, m.pos(v0), m.pos(v1), singular_thresh);
+    if (p.err > limit2 * qq.weight()) return kNoKey;
+    return detail::make_key(p.err, e);
+  }
+  std::uint64_t vertex_best(std::uint32_t v) const {
+    std::uint64_t b = kNoKey;
+    m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+      const std::uint32_t e = h.index() >> 1;
+      if (!blocked[e]) b = std::min(b, ekey[e]);
+    });
+    return b;
+  }
+
+  void init_quadrics() {
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    q.assign(nv, Quadric{});
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+                          const VertexID v{i};
+                          if (!m.vertex_in_use(v)) continue;
+                          Quadric& qv = q[i];
+                          m.for_each_outgoing(v, [&](HalfEdgeID h) {
+                            const FaceID f = m.face(h);
+                            if (f.valid()) {
+                              const Vec3 s = face_area_vector(m, f, v, v, Vec3::Zero(), false);
+                              const double len = s.norm();
+                              if (len > 0) {
+                                const Vec3 n = s / len;
+                                qv.add_plane(n, -n.dot(m.pos(v)), 0.5 * len);
+                              }
+                            }
+                            // Boundary edges at v: a plane through the edge,
+                            // at right angles to its face.
+                            const HalfEdgeID hb = f.valid() ? Manifold::opp(h) : h;
+                            const FaceID fi = m.face(Manifold::opp(hb));
+                            if (!m.face(hb).valid() && fi.valid()) {
+                              const Vec3 d = m.pos(m.vert(hb)) - m.pos(m.source(hb));
+                              const Vec3 s = face_area_vector(m, fi, v, v, Vec3::Zero(), false);
+                              Vec3 nb = d.cross(s);
+                              const double l = nb.norm();
+                              if (l > 0) {
+                                nb /= l;
+                                qv.add_plane(nb, -nb.dot(m.pos(v)), kBoundaryWeight * d.squaredNorm());
+                              }
+                            }
+                          });
+                        }
+                      });
+  }
+
+  /// Run until `work` collapses are done or nothing is left to do; returns
+  /// the number done.
+  std::size_t run(std::size_t work) {
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+    init_quadrics();
+    ekey.assign(ne, kNoKey);
+    blocked.assign(ne, 0);
+    edirty.assign(ne, 0);
+    best.assign(nv, kNoKey);
+    vmin.assign(nv, kNoKey);
+    vdirty.assign(nv, 0);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t e = r.begin(); e != r.end(); ++e)
+                          if (m.edge_in_use(EdgeID{e})) ekey[e] = edge_key(e);
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t v = r.begin(); v != r.end(); ++v)
+                          if (m.vertex_in_use(VertexID{v})) best[v] = vertex_best(v);
+                      });
+
+    std::vector<std::uint32_t> cands, survivors, chosen, dirty_e, dirty_v;
+    std::vector<std::uint8_t> win;
+    std::vector<Vec3> target;
+    std::vector<Quadric> merged;
+    std::vector<Kills> kills;
+    detail::ThreadLists<std::uint32_t> lists, elists, vlists;
+    std::size_t done = 0;
+
+    auto other_end = [&](std::uint32_t e, std::uint32_t v) {
+      const std::uint32_t a = m.vert(HalfEdgeID{2 * e}).index();
+      return a == v ? m.vert(HalfEdgeID{2 * e + 1}).index() : a;
+    };
+    auto ends = [&](std::uint32_t e) {
+      const HalfEdgeID h{2 * e};
+      return std::pair{m.source(h), m.vert(h)};
+    };
+    auto mark_v = [&](std::uint32_t v) {
+      if (detail::claim(vdirty[v])) vlists.local().push_back(v);
+    };
+    auto mark_e = [&](std::uint32_t e) {
+      if (detail::claim(edirty[e])) elists.local().push_back(e);
+    };
+
+    while (done < work) {
+      // 1. proposals, once per edge.
+      cands.clear();
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                        [&](const tbb::blocked_range<std::uint32_t>& r) {
+                          auto& l = lists.local();
+                          for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
+                            const std::uint64_t k = best[v];
+                            if (k == kNoKey) continue;
+                            const auto e = static_cast<std::uint32_t>(k);
+                            const std::uint32_t w = other_end(e, v);
+                            if (best[w] != k || v < w) l.push_back(e);
+                          }
+                        });
+      lists.flatten_into(cands);
+      if (cands.empty()) break;
+      // 2. local minima.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 1024),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          auto& l = lists.local();
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = cands[i];
+                            const std::uint64_t k = ekey[e];
+                            const auto [v0, v1] = ends(e);
+                            bool keep = true;
+                            for_region(m, v0, v1, [&](std::uint32_t v) { keep = keep && best[v] >= k; });
+                            if (keep) l.push_back(e);
+                          }
+                        });
+      survivors.clear();
+      lists.flatten_into(survivors);
+      const std::size_t ns = survivors.size();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = survivors[i];
+                            const auto [v0, v1] = ends(e);
+                            for_region(m, v0, v1, [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
+                          }
+                        });
+      win.assign(ns, 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = survivors[i];
+                            const auto [v0, v1] = ends(e);
+                            bool w = true;
+                            for_region(m, v0, v1, [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
+                            win[i] = w;
+                          }
+                        });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const auto [v0, v1] = ends(survivors[i]);
+                            for_region(m, v0, v1, [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
+                          }
+                        });
+      chosen.clear();
+      for (std::size_t i = 0; i < ns; ++i)
+        if (win[i]) chosen.push_back(survivors[i]);
+      // 3a. check the chosen collapses; failures are blocked.
+      const std::size_t nc = chosen.size();
+      target.resize(nc);
+      merged.resize(nc);
+      win.assign(nc, 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = chosen[i];
+                            const HalfEdgeID h{2 * e};
+                            const auto [v0, v1] = ends(e);
+                            bool ok = can_simplify(m, h);
+                            if (ok) {
+                              merged[i] = q[v0.index()] + q[v1.index()];
+                              target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
+                              ok = keeps_orientation(m, h, target[i]);
+                            }
+                            if (ok) {
+                              win[i] = 1;
+                            } else {
+                              blocked[e] = 1;
+                              mark_v(v0.index());
+                              mark_v(v1.index());
+                            }
+                          }
+                        });
+      // The last round takes only the cheapest collapses still needed.
+      std::vector<std::size_t> order;
+      for (std::size_t i = 0; i < nc; ++i)
+        if (win[i]) order.push_back(i);
+      if (order.size() > work - done) {
+        std::sort(order.begin(), order.end(),
+                  [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
+        order.resize(work - done);
+      }
+      // 3b. apply.
+      kills.assign(order.size(), Kills{});
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t j = r.begin(); j != r.end(); ++j) {
+                            const std::size_t i = order[j];
+                            const HalfEdgeID h{2 * chosen[i]};
+                            const VertexID v1 = m.vert(h);
+                            collapse(m, h, target[i], kills[j]);
+                            q[v1.index()] = merged[i];
+                            best[kills[j].v] = kNoKey;
+                            // Costs change on the edges at v1; what is legal
+                            // may change on the edges at v1's neighbours.
+                            mark_v(v1.index());
+                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+                              mark_e(y.index() >> 1);
+                              const VertexID w = m.vert(y);
+                              mark_v(w.index());
+                              m.for_each_outgoing(w, [&](HalfEdgeID z) {
+                                std::atomic_ref<std::uint8_t>(blocked[z.index() >> 1])
+                                    .store(0, std::memory_order_relaxed);
+                              });
+                            });
+                          }
+                        });
+      // 4. kills, then refresh.
+      for (const Kills& k : kills) {
+        m.kill_vertex(VertexID{k.v});
+        for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
+        for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
+      }
+      done += kills.size();
+      dirty_e.clear();
+      elists.flatten_into(dirty_e);
+      dirty_v.clear();
+      vlists.flatten_into(dirty_v);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_e.size(), 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = dirty_e[i];
+                            edirty[e] = 0;
+                            ekey[e] = m.edge_in_use(EdgeID{e}) ? edge_key(e) : kNoKey;
+                          }
+                        });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_v.size(), 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t v = dirty_v[i];
+                            vdirty[v] = 0;
+                            best[v] = m.vertex_in_use(VertexID{v}) ? vertex_best(v) : kNoKey;
+                          }
+                        });
+    }
+    return done;
+  }
+};
+
+}  // namespace
+
+void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
+                      double error_thresh) {
+  if (!(keep_fraction >= 0 && keep_fraction <= 1))
+    throw InvalidArgument("quadric_simplify: keep_fraction must be in [0, 1], got " +
+                          std::to_string(keep_fraction));
+  if (!std::isfinite(singular_thresh) || singular_thresh < 0)
+    throw InvalidArgument("quadric_simplify: singular_thresh must be finite and >= 0, got " +
+                          std::to_string(singular_thresh));
+  if (!std::isfinite(error_thresh) || error_thresh < 0)
+    throw InvalidArgument("quadric_simplify: error_thresh must be finite and >= 0, got " +
+                          std::to_string(error_thresh));
+  const double n = static_cast<double>(m.no_vertices());
+  const auto work = static_cast<std::size_t>(n - keep_fraction * n);
+  if (work == 0 || m.no_faces() == 0) return;
+  // Radius: half the bounding-box diagonal (min/max: exact in any order).
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  using Box = std::pair<Vec3, Vec3>;
+  const double inf = std::numeric_limits<double>::infinity();
+  const Box box = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, nv, 8192), Box{Vec3::Constant(inf), Vec3::Constant(-inf)},
+      [&](const tbb::blocked_range<std::uint32_t>& r, Box b) {
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i)
+          if (m.vertex_in_use(VertexID{i})) {
+            b.first = b.first.cwiseMin(m.pos(VertexID{i}));
+            b.second = b.second.cwiseMax(m.pos(VertexID{i}));
+          }
+        return b;
+      },
+      [](const Box& a, const Box& b) {
+        return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
+      });
+  const double radius = 0.5 * (box.second - box.first).norm();
+  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}};
+  s.run(work);
+}
+
+int refine_edges(Manifold& m, double threshold) {
+  if (std::isnan(threshold)) throw InvalidArgument("refine_edges: threshold is NaN");
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  std::vector<HalfEdgeID> split;
+  for (std::uint32_t e = 0; e < ne; ++e) {
+    if (!m.edge_in_use(EdgeID{e})) continue;
+    // GEL visits halfedges in id order and splits the first with a face.
+    HalfEdgeID h{2 * e};
+    if (!m.face(h).valid()) h = Manifold::opp(h);
+    if (!m.face(h).valid()) continue;
+    const double len = (m.pos(m.vert(h)) - m.pos(m.source(h))).norm();
+    if (len >= threshold) split.push_back(h);
+  }
+  for (HalfEdgeID h : split) m.split_edge(h);
+  return static_cast<int>(split.size());
+}
+
+}  // namespace hmesh

@@ -1,0 +1,394 @@
+// quadric_simplify and refine_edges: validity on every shape and shared mesh,
+// counts at keep_fraction, boundaries kept, no turned faces, a sampled
+// symmetric Hausdorff distance on the armadillo, GEL parity at 50%,
+// determinism for 1 and 2 threads.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hmesh/io.h"
+#include "hmesh/measures.h"
+#include "hmesh/simplify.h"
+#include "hmesh/threads.h"
+#include "support/shapes.h"
+#include "support/test_util.h"
+
+using namespace hmesh;
+namespace fs = std::filesystem;
+
+namespace {
+
+// ------------------------------------------------ closest points on a mesh
+struct Tri {
+  Vec3 a, b, c;
+};
+
+/// Closest point to p on triangle abc (Ericson, Real-Time Collision
+/// Detection, 5.1.5: Voronoi regions of the corners and edges).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+/// Triangles of a mesh in a uniform grid, for nearest-triangle queries.
+class TriangleGrid {
+ public:
+  explicit TriangleGrid(const Manifold& m) {
+    for (FaceID f : m.faces()) {
+      std::vector<Vec3> p;
+      m.for_each_face_halfedge(f, [&](HalfEdgeID h) { p.push_back(m.pos(m.vert(h))); });
+      for (std::size_t i = 1; i + 1 < p.size(); ++i) {
+        tris_.push_back({p[0], p[i], p[i + 1]});
+        face_.push_back(f);
+      }
+    }
+    lo_ = Vec3::Constant(std::numeric_limits<double>::infinity());
+    Vec3 hi = -lo_;
+    for (const Tri& t : tris_)
+      for (const Vec3* q : {&t.a, &t.b, &t.c}) {
+        lo_ = lo_.cwiseMin(*q);
+        hi = hi.cwiseMax(*q);
+      }
+    const Vec3 ext = hi - lo_;
+    const double cells = std::max<double>(1, static_cast<double>(tris_.size()) / 2);
+    cell_ = std::cbrt(ext.prod() / cells);
+    if (!(cell_ > 0)) cell_ = std::max(ext.maxCoeff(), 1e-9) / 16;
+    for (int i = 0; i < 3; ++i) n_[i] = std::max(1, static_cast<int>(std::ceil(ext[i] / cell_)));
+    cells_.resize(static_cast<std::size_t>(n_[0]) * n_[1] * n_[2]);
+    for (std::uint32_t t = 0; t < tris_.size(); ++t) {
+      const Vec3 mn = tris_[t].a.cwiseMin(tris_[t].b).cwiseMin(tris_[t].c);
+      const Vec3 mx = tris_[t].a.cwiseMax(tris_[t].b).cwiseMax(tris_[t].c);
+      const auto i0 = index(mn), i1 = index(mx);
+      for (int x = i0[0]; x <= i1[0]; ++x)
+        for (int y = i0[1]; y <= i1[1]; ++y)
+          for (int z = i0[2]; z <= i1[2]; ++z) cells_[flat(x, y, z)].push_back(t);
+    }
+  }
+  /// Distance from p to the mesh; face gets the nearest triangle's face.
+  double distance(const Vec3& p, FaceID* face = nullptr) const {
+    const auto c = index(p);
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t bt = 0;
+    const int rmax = std::max({n_[0], n_[1], n_[2]});
+    for (int r = 0; r <= rmax; ++r) {
+      // Everything within r cells is searched: stop once the best beats it.
+      for (int x = c[0] - r; x <= c[0] + r; ++x)
+        for (int y = c[1] - r; y <= c[1] + r; ++y)
+          for (int z = c[2] - r; z <= c[2] + r; ++z) {
+            if (std::max({std::abs(x - c[0]), std::abs(y - c[1]), std::abs(z - c[2])}) != r) continue;
+            if (x < 0 || y < 0 || z < 0 || x >= n_[0] || y >= n_[1] || z >= n_[2]) continue;
+            for (std::uint32_t t : cells_[flat(x, y, z)]) {
+              const double d = (closest_on_triangle(p, tris_[t].a, tris_[t].b, tris_[t].c) - p).norm();
+              if (d < best) {
+                best = d;
+                bt = t;
+              }
+            }
+          }
+      if (best <= r * cell_) break;
+    }
+    if (face) *face = face_[bt];
+    return best;
+  }
+  const std::vector<Tri>& tris() const { return tris_; }
+
+ private:
+  std::array<int, 3> index(const Vec3& p) const {
+    std::array<int, 3> r{};
+    for (int i = 0; i < 3; ++i)
+      r[i] = std::clamp(static_cast<int>(std::floor((p[i] - lo_[i]) / cell_)), 0, n_[i] - 1);
+    return r;
+  }
+  std::size_t flat(int x, int y, int z) const {
+    return (static_cast<std::size_t>(x) * n_[1] + y) * n_[2] + z;
+  }
+  std::vector<Tri> tris_;
+  std::vector<FaceID> face_;
+  std::vector<std::vector<std::uint32_t>> cells_;
+  Vec3 lo_;
+  double cell_ = 1;
+  std::array<int, 3> n_{1, 1, 1};
+};
+
+/// Sample points on the triangles of g: corners plus `per_tri` fixed
+/// barycentric points per triangle.
+std::vector<Vec3> samples(const TriangleGrid& g) {
+  static const double bary[][3] = {{1. / 3, 1. / 3, 1. / 3}, {0.6, 0.2, 0.2}, {0.2, 0.6, 0.2},
+                                   {0.2, 0.2, 0.6},          {0.5, 0.5, 0},   {0, 0.5, 0.5}};
+  std::vector<Vec3> r;
+  for (const Tri& t : g.tris()) {
+    r.push_back(t.a);
+    for (const auto& w : bary) r.push_back(w[0] * t.a + w[1] * t.b + w[2] * t.c);
+  }
+  return r;
+}
+
+/// Sampled one-sided Hausdorff distance from the surface of a to b.
+double one_sided(const TriangleGrid& a, const TriangleGrid& b) {
+  double h = 0;
+  for (const Vec3& p : samples(a)) h = std::max(h, b.distance(p));
+  return h;
+}
+
+double diagonal(const Manifold& m) {
+  const auto [lo, hi] = bbox(m);
+  return (hi - lo).norm();
+}
+
+std::vector<fs::path> shared_meshes() {
+  std::vector<fs::path> r;
+  const std::string d = test::data_path("meshes");
+  if (d.empty() || !fs::is_directory(d)) return r;
+  for (const auto& e : fs::recursive_directory_iterator(d))
+    if (e.is_regular_file()) r.push_back(e.path());
+  std::sort(r.begin(), r.end());
+  return r;
+}
+
+std::size_t expected_vertices(std::size_t n, double keep) {
+  const double dn = static_cast<double>(n);
+  return n - static_cast<std::size_t>(dn - keep * dn);
+}
+
+}  // namespace
+
+TEST(Simplify, RejectsBadArguments) {
+  Manifold m = shapes::icosphere(2);
+  const Manifold ref = m;
+  EXPECT_THROW(quadric_simplify(m, -0.1), InvalidArgument);
+  EXPECT_THROW(quadric_simplify(m, 1.5), InvalidArgument);
+  EXPECT_THROW(quadric_simplify(m, std::nan("")), InvalidArgument);
+  EXPECT_THROW(quadric_simplify(m, 0.5, -1), InvalidArgument);
+  EXPECT_THROW(quadric_simplify(m, 0.5, std::numeric_limits<double>::infinity()), InvalidArgument);
+  EXPECT_THROW(quadric_simplify(m, 0.5, 1e-4, std::nan("")), InvalidArgument);
+  EXPECT_THROW(refine_edges(m, std::nan("")), InvalidArgument);
+  EXPECT_TRUE(test::same_arrays(m, ref));
+  quadric_simplify(m, 1.0);
+  EXPECT_TRUE(test::same_arrays(m, ref));
+  Manifold e = shapes::empty();
+  quadric_simplify(e, 0.1);
+  EXPECT_EQ(refine_edges(e, 0.1), 0);
+}
+
+class SimplifyEveryShape : public ::testing::TestWithParam<shapes::ShapeCase> {};
+TEST_P(SimplifyEveryShape, StaysValidAndClosedAndKeepsBoundaries) {
+  for (double keep : {0.5, 0.0}) {
+    Manifold m = GetParam().make();
+    const bool was_closed = closed(m);
+    const auto curves = count_boundary_curves(m);
+    const auto nv = m.no_vertices();
+    quadric_simplify(m, keep);
+    ASSERT_TRUE(valid(m)) << GetParam().name << " keep " << keep;
+    EXPECT_EQ(closed(m), was_closed) << GetParam().name;
+    EXPECT_EQ(count_boundary_curves(m), curves) << GetParam().name;
+    EXPECT_GE(m.no_vertices(), expected_vertices(nv, keep)) << GetParam().name;
+    EXPECT_TRUE(test::all_finite(m));
+  }
+}
+INSTANTIATE_TEST_SUITE_P(Shapes, SimplifyEveryShape, ::testing::ValuesIn(shapes::all_shapes()),
+                         [](const auto& info) { return info.param.name; });
+
+TEST(Simplify, SphereReachesTheTargetCountAndStaysRound) {
+  Manifold m = shapes::icosphere(4);  // 2562 vertices
+  const auto nv = m.no_vertices();
+  quadric_simplify(m, 0.1);
+  ASSERT_TRUE(valid(m));
+  EXPECT_EQ(m.no_vertices(), expected_vertices(nv, 0.1));
+  EXPECT_EQ(m.no_faces(), 2 * m.no_vertices() - 4);  // closed genus 0
+  for (VertexID v : m.vertices()) EXPECT_NEAR(m.pos(v).norm(), 1.0, 0.02);
+  EXPECT_TRUE(closed(m));
+}
+
+TEST(Simplify, ZeroErrorThresholdKeepsCurvedSurfacesAndFlattensPlanes) {
+  Manifold s = shapes::icosphere(3);
+  const auto nv = s.no_vertices();
+  quadric_simplify(s, 0.1, 1e-4, 0.0);
+  EXPECT_EQ(s.no_vertices(), nv);  // every collapse has some error on a sphere
+  // A flat grid: interior collapses cost nothing, so they happen; the outline
+  // (held by the boundary planes) keeps its corners and straight sides.
+  Manifold g = shapes::triangle_grid(10, 10);
+  const double a0 = area(g);
+  quadric_simplify(g, 0.1, 1e-4, 0.0);
+  ASSERT_TRUE(valid(g));
+  EXPECT_LT(g.no_vertices(), 121u / 2);
+  EXPECT_NEAR(area(g), a0, 1e-9);
+  const auto [lo, hi] = bbox(g);
+  EXPECT_NEAR(lo[0], 0, 1e-12);
+  EXPECT_NEAR(hi[0], 10, 1e-12);
+  for (VertexID v : g.vertices()) EXPECT_NEAR(g.pos(v)[2], 0, 1e-12);
+}
+
+TEST(Simplify, OpenMeshKeepsItsBoundary) {
+  Manifold g = shapes::triangle_grid(12, 8);
+  quadric_simplify(g, 0.2);
+  ASSERT_TRUE(valid(g));
+  EXPECT_EQ(count_boundary_curves(g), 1u);
+  // Every boundary vertex stays on the rectangle's outline.
+  for (VertexID v : g.vertices()) {
+    if (!g.is_vertex_at_boundary(v)) continue;
+    const Vec3 p = g.pos(v);
+    const double d = std::min({std::abs(p[0]), std::abs(p[0] - 12), std::abs(p[1]), std::abs(p[1] - 8)});
+    EXPECT_LT(d, 1e-9) << p.transpose();
+  }
+}
+
+TEST(Simplify, DeadElementsAreLeftForCleanup) {
+  Manifold m = shapes::icosphere(3);
+  quadric_simplify(m, 0.5);
+  EXPECT_LT(m.no_vertices(), m.no_allocated_vertices());
+  m.cleanup();
+  EXPECT_TRUE(valid(m));
+  EXPECT_EQ(m.no_vertices(), m.no_allocated_vertices());
+}
+
+TEST(Determinism, SimplifyIsIdenticalForOneAndTwoThreads) {
+  Manifold base = shapes::icosphere(5);
+  Manifold a = base, b = base;
+  with_threads(1, [&] { quadric_simplify(a, 0.1); });
+  with_threads(2, [&] { quadric_simplify(b, 0.1); });
+  EXPECT_TRUE(test::same_arrays(a, b));
+  if (!test::data_dir().empty()) {
+    Manifold arma = load(test::data_path("meshes/closed/gel-armadillo.obj"));
+    Manifold c = arma, d = arma;
+    with_threads(1, [&] { quadric_simplify(c, 0.2); });
+    with_threads(2, [&] { quadric_simplify(d, 0.2); });
+    EXPECT_TRUE(test::same_arrays(c, d));
+  }
+}
+
+TEST(RealMeshes, SimplifyKeepsEverySharedMeshValid) {
+  HMESH_REQUIRE_DATA();
+  const auto files = shared_meshes();
+  if (files.empty()) GTEST_SKIP() << "no shared meshes";
+  for (const auto& f : files) {
+    Manifold m;
+    try {
+      m = load(f.string());
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << f << ": " << e.what();
+      continue;
+    }
+    const bool was_closed = closed(m);
+    const auto curves = count_boundary_curves(m);
+    const auto nv = m.no_vertices();
+    quadric_simplify(m, 0.3);
+    EXPECT_TRUE(valid(m)) << f;
+    EXPECT_EQ(closed(m), was_closed) << f;
+    EXPECT_EQ(count_boundary_curves(m), curves) << f;
+    EXPECT_GE(m.no_vertices(), expected_vertices(nv, 0.3)) << f;
+    EXPECT_TRUE(test::all_finite(m)) << f;
+  }
+}
+
+TEST(RealMeshes, ArmadilloAtTenPercent) {
+  HMESH_REQUIRE_DATA();
+  const Manifold ref = load(test::data_path("meshes/closed/gel-armadillo.obj"));
+  Manifold m = ref;
+  quadric_simplify(m, 0.1);
+  ASSERT_TRUE(valid(m));
+  EXPECT_TRUE(closed(m));
+  EXPECT_EQ(m.no_vertices(), expected_vertices(ref.no_vertices(), 0.1));
+  EXPECT_EQ(m.no_faces(), 2 * m.no_vertices() - 4);
+  const TriangleGrid gr(ref), gm(m);
+  const double diag = diagonal(ref);
+  const double h_rm = one_sided(gr, gm), h_mr = one_sided(gm, gr);
+  const double h = std::max(h_rm, h_mr);
+  std::printf("[ armadillo 10%% ] %zu -> %zu vertices, %zu faces; sampled symmetric Hausdorff "
+              "%.4f (%.3f%% of the bbox diagonal %.2f; original->simplified %.4f, "
+              "simplified->original %.4f)\n",
+              ref.no_vertices(), m.no_vertices(), m.no_faces(), h, 100 * h / diag, diag, h_rm,
+              h_mr);
+  RecordProperty("hausdorff", std::to_string(h));
+  EXPECT_LT(h, 0.01 * diag);
+  // No face turned over: each face's normal agrees with the original surface
+  // nearest its centre (up to a few faces on thin parts, fingers and ears,
+  // where the nearest original point can lie on the other side).
+  std::size_t turned = 0;
+  for (FaceID f : m.faces()) {
+    FaceID g;
+    gr.distance(m.centre(f), &g);
+    if (m.face_normal(f).dot(ref.face_normal(g)) <= 0) ++turned;
+  }
+  EXPECT_LE(turned, m.no_faces() / 200) << turned << " faces turned";
+  EXPECT_NEAR(volume(m), volume(ref), 0.01 * volume(ref));
+}
+
+TEST(GelParity, QuadricSimplifyAtHalf) {
+  HMESH_REQUIRE_DATA();
+  const fs::path ref = fs::path(test::data_dir()).parent_path() / "reference" / "gel";
+  if (!fs::is_directory(ref)) GTEST_SKIP() << "no shared/reference/gel";
+  int compared = 0;
+  for (const char* cat : {"closed", "genus"}) {
+    if (!fs::is_directory(ref / cat)) continue;
+    for (const auto& entry : fs::directory_iterator(ref / cat)) {
+      std::ifstream in(entry.path());
+      const auto j = nlohmann::json::parse(in, nullptr, false);
+      if (j.is_discarded() || !j.contains("quadric_simplify_0.5")) continue;
+      const auto& g = j["quadric_simplify_0.5"];
+      if (!g.contains("vertices") || j["load"]["max_face_degree"] != 3) continue;
+      const std::string name = entry.path().stem().string();  // "<mesh file>"
+      const fs::path mesh = fs::path(test::data_path("meshes")) / cat / name;
+      if (!fs::is_regular_file(mesh)) continue;
+      Manifold m = load(mesh.string());
+      if (m.no_vertices() != j["load"]["vertices"].get<std::size_t>()) continue;
+      quadric_simplify(m, 0.5);
+      ASSERT_TRUE(valid(m)) << name;
+      EXPECT_EQ(m.no_vertices(), g["vertices"].get<std::size_t>()) << name;
+      EXPECT_EQ(m.no_faces(), g["faces"].get<std::size_t>()) << name;
+      EXPECT_LT(test::rel_err(area(m), g["area"].get<double>()), 0.02) << name;
+      if (g.contains("volume")) {
+        EXPECT_LT(test::rel_err(volume(m), g["volume"].get<double>()), 0.02) << name;
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 5);
+}
+
+TEST(RefineEdges, SplitsLongEdgesOnce) {
+  Manifold m = shapes::cube_triangles();  // edges 1 (12) and sqrt 2 (6)
+  const auto nv = m.no_vertices();
+  EXPECT_EQ(refine_edges(m, 1.2), 6);
+  EXPECT_TRUE(valid(m));
+  EXPECT_EQ(m.no_vertices(), nv + 6);
+  int two = 0;
+  for (VertexID v : m.vertices()) two += m.valency(v) == 2;
+  EXPECT_EQ(two, 6);
+  for (FaceID f : m.faces()) EXPECT_EQ(m.no_edges(f), 4);  // each triangle had one diagonal
+  EXPECT_EQ(refine_edges(m, 10.0), 0);
+  Manifold all = shapes::cube_triangles();
+  EXPECT_EQ(refine_edges(all, 0.0), 18);
+  EXPECT_TRUE(valid(all));
+  // Open mesh: boundary edges split too (they have a face on one side).
+  Manifold g = shapes::triangle_grid(2, 2);
+  const auto ne = g.no_edges();
+  EXPECT_EQ(refine_edges(g, 0.5), static_cast<int>(ne));
+  EXPECT_TRUE(valid(g));
+  EXPECT_NEAR(area(g), 4.0, 1e-12);
+}
