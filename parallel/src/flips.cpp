@@ -273,27 +273,45 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                     });
 }
 
-/// Mark the edges whose quads contain one of the vertices of the applied flips
-/// (claiming each once) and collect them.
+/// Mark (claiming each once) and collect the edges whose energy change may
+/// differ after the applied flips. Min angle: only the five edges of the two
+/// new triangles (the change depends on the quad alone). Dihedral and
+/// curvature: also the edges of the faces across the four quad edges (their
+/// quads contain a new triangle). Valency: every edge whose quad contains one
+/// of the four vertices.
 void collect_dirty(const State& s, const std::vector<Cand>& cands,
                    const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty,
                    std::vector<std::uint32_t>& out) {
   const Manifold& m = s.m;
   detail::ThreadLists<std::uint32_t> lists;
+  const Energy en = s.p.energy;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       auto& l = lists.local();
+                      auto mark = [&](HalfEdgeID h) {
+                        const std::uint32_t e = h.index() >> 1;
+                        if (detail::claim(dirty[e])) l.push_back(e);
+                      };
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
                         if (!applied[i]) continue;
-                        for (std::uint32_t v : cands[i].v)
-                          m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
-                            const std::uint32_t e0 = h.index() >> 1;
-                            if (detail::claim(dirty[e0])) l.push_back(e0);
-                            if (m.face(h).valid()) {
-                              const std::uint32_t e1 = m.next(h).index() >> 1;
-                              if (detail::claim(dirty[e1])) l.push_back(e1);
-                            }
-                          });
+                        if (en == Energy::Valency) {
+                          for (std::uint32_t v : cands[i].v)
+                            m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+                              mark(h);
+                              if (m.face(h).valid()) mark(m.next(h));
+                            });
+                          continue;
+                        }
+                        Quad q;
+                        get_quad(m, cands[i].e, q);  // the new quad of the flipped edge
+                        mark(q.h);
+                        for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
+                          mark(x);
+                          if (en == Energy::MinAngle) continue;
+                          const HalfEdgeID y = Manifold::opp(x);
+                          if (!m.face(y).valid()) continue;
+                          for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
+                        }
                       }
                     });
   out.clear();
@@ -347,8 +365,8 @@ void greedy(State& s) {
                           const std::uint32_t e = edge_at(i);
                           dirty[e] = 0;
                           Quad q;
-                          if (!m.edge_in_use(EdgeID{e}) || !get_quad(m, e, q) || !s.flippable(q))
-                            continue;
+                          // Flippability is checked when a candidate is taken.
+                          if (!m.edge_in_use(EdgeID{e}) || !get_quad(m, e, q)) continue;
                           const EvalResult ev = evaluate(s, q, false);
                           if (ev.ok && ev.delta < -ev.tol)
                             l.push_back(make_cand(q, e, detail::make_key(ev.delta, e)));
@@ -358,18 +376,25 @@ void greedy(State& s) {
   evaluate_edges([](std::size_t i) { return static_cast<std::uint32_t>(i); }, ne);
   found.flatten_into(cands);
 
+  std::vector<std::uint8_t> applied;
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
     select_independent(cands, vmin, selected);
+    applied.assign(cands.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
                           if (!selected[i]) continue;
                           Quad q;
                           get_quad(m, cands[i].e, q);
-                          apply_flip(s, q);
+                          // Taken flips have disjoint quads: the test reads
+                          // only the rings of this one's vertices.
+                          if (s.flippable(q)) {
+                            apply_flip(s, q);
+                            applied[i] = 1;
+                          }
                         }
                       });
-    collect_dirty(s, cands, selected, dirty, dirty_list);
+    collect_dirty(s, cands, applied, dirty, dirty_list);
     // Survivors: unselected candidates whose quad did not change.
     next.clear();
     for (std::size_t i = 0; i < cands.size(); ++i)
