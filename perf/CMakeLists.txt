@@ -9,3 +9,5 @@ target_link_libraries(hmesh_bench PRIVATE hmesh::kernel hmesh::parallel benchmar
                       $<BUILD_INTERFACE:hmesh_warnings>)
 # The real meshes; benchmarks on them skip with a message where it is absent.
 target_compile_definitions(hmesh_bench PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")
+# Edge flips, quadric simplification, edge refinement (issue 4, second half).
+target_sources(hmesh_bench PRIVATE bench_simplify.cpp)

@@ -4,6 +4,7 @@
 #include "hmesh/smooth.h"
 #include "hmesh/subdivide.h"
 #include "hmesh/flips.h"
+#include "hmesh/simplify.h"
 
 namespace hmesh {
 
@@ -63,6 +64,21 @@ void register_parallel_operations(OperationRegistry& registry) {
   registry.add({"randomize_mesh", "Random edge flips (reproducible: hash-based random numbers)",
                 {{"max_iter", T::Int, "1", "passes over the edges (>= 0)"}},
                 [](Manifold& m, const OpArgs& a) { randomize_mesh(m, a.get_int("max_iter")); }});
+  // Simplification and refinement (issue 4, second half).
+  registry.add({"quadric_simplify",
+                "Garland-Heckbert edge-collapse simplification to about keep_fraction of the vertices",
+                {{"keep_fraction", T::Double, "", "fraction of the vertices to keep, in [0, 1]"},
+                 {"singular_thresh", T::Double, "1e-4",
+                  "eigenvalues below this x the largest are ignored when placing vertices"},
+                 {"error_thresh", T::Double, "1",
+                  "stop when the RMS quadric error exceeds this x the bounding radius"}},
+                [](Manifold& m, const OpArgs& a) {
+                  quadric_simplify(m, a.get_double("keep_fraction"), a.get_double("singular_thresh"),
+                                   a.get_double("error_thresh"));
+                }});
+  registry.add({"refine_edges", "Split every edge at least threshold long at its midpoint",
+                {{"threshold", T::Double, "", "edge length"}},
+                [](Manifold& m, const OpArgs& a) { refine_edges(m, a.get_double("threshold")); }});
 }
 
 }  // namespace hmesh

@@ -22,6 +22,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -229,12 +231,12 @@ bool keeps_orientation(const Manifold& m, HalfEdgeID h, const Vec3& x) {
 /// Visit every vertex of the region of a collapse of v0-v1: both end points,
 /// their neighbours, and all corners of the faces around them (repeats allowed).
 template <class F>
-void for_region(const Manifold& m, VertexID v0, VertexID v1, F&& f) {
+void for_region(const Manifold& m, VertexID v0, VertexID v1, bool all_triangles, F&& f) {
   for (VertexID v : {v0, v1}) {
     f(v.index());
     m.for_each_outgoing(v, [&](HalfEdgeID h) {
       f(m.vert(h).index());
-      if (m.face(h).valid() && !is_triangle(m, h))
+      if (!all_triangles && m.face(h).valid() && !is_triangle(m, h))
         for (HalfEdgeID x = m.next(h); x != h; x = m.next(x)) f(m.vert(x).index());
     });
   }
@@ -309,8 +311,8 @@ struct Simplifier {
   double singular_thresh;
   double limit2;  // (error_thresh x radius)^2 on cost / weight
   std::vector<Quadric> q;
-  std::vector<std::uint64_t> ekey, best, vmin;
-  std::vector<std::uint8_t> blocked, edirty, vdirty;
+  std::vector<std::uint64_t> ekey, best, m1, vmin;
+  std::vector<std::uint8_t> blocked, mdirty, lead;
 
   std::uint64_t edge_key(std::uint32_t e) const {
     const HalfEdgeID h{2 * e};
@@ -369,16 +371,40 @@ struct Simplifier {
 
   /// Run until `work` collapses are done or nothing is left to do; returns
   /// the number done.
+  ///
+  /// Proposals are kept up to date incrementally: best[v] (v's cheapest
+  /// unblocked edge), m1[v] (the smallest best[] over v's closed ring) and
+  /// lead[v] (best[v] == m1[v]: no neighbour proposes anything cheaper) are
+  /// refreshed only where a collapse or a block changed something, so a round
+  /// costs O(#vertices / 8) bytes of scanning plus work near its collapses.
+  /// Only leaders take part in the region test; the cheapest proposal of all
+  /// always leads, so every round makes progress.
   std::size_t run(std::size_t work) {
     const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
     const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+    const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+    // Collapses keep triangles triangles, so one check up front suffices.
+    const bool all_tri = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, nf, 8192), true,
+        [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
+          for (std::uint32_t f = r.begin(); acc && f != r.end(); ++f)
+            if (m.face_in_use(FaceID{f})) acc = is_triangle(m, m.last(FaceID{f}));
+          return acc;
+        },
+        [](bool a, bool b) { return a && b; });
     init_quadrics();
     ekey.assign(ne, kNoKey);
     blocked.assign(ne, 0);
-    edirty.assign(ne, 0);
     best.assign(nv, kNoKey);
+    m1.assign(nv, kNoKey);
     vmin.assign(nv, kNoKey);
-    vdirty.assign(nv, 0);
+    mdirty.assign(nv, 0);
+    lead.assign(nv, 0);
+    auto m1_of = [&](std::uint32_t v) {
+      std::uint64_t b = best[v];
+      m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { b = std::min(b, best[m.vert(h).index()]); });
+      return b;
+    };
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 2048),
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
                         for (std::uint32_t e = r.begin(); e != r.end(); ++e)
@@ -389,13 +415,21 @@ struct Simplifier {
                         for (std::uint32_t v = r.begin(); v != r.end(); ++v)
                           if (m.vertex_in_use(VertexID{v})) best[v] = vertex_best(v);
                       });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t v = r.begin(); v != r.end(); ++v)
+                          if (m.vertex_in_use(VertexID{v})) {
+                            m1[v] = m1_of(v);
+                            lead[v] = best[v] != kNoKey && m1[v] == best[v];
+                          }
+                      });
 
-    std::vector<std::uint32_t> cands, survivors, chosen, dirty_e, dirty_v;
+    std::vector<std::uint32_t> cands, chosen, dirty_m;
     std::vector<std::uint8_t> win;
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> lists, elists, vlists;
+    detail::ThreadLists<std::uint32_t> lists, mlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -406,74 +440,63 @@ struct Simplifier {
       const HalfEdgeID h{2 * e};
       return std::pair{m.source(h), m.vert(h)};
     };
-    auto mark_v = [&](std::uint32_t v) {
-      if (detail::claim(vdirty[v])) vlists.local().push_back(v);
-    };
-    auto mark_e = [&](std::uint32_t e) {
-      if (detail::claim(edirty[e])) elists.local().push_back(e);
+    auto mark_m = [&](std::uint32_t v) {
+      if (detail::claim(mdirty[v])) mlists.local().push_back(v);
     };
 
     while (done < work) {
-      // 1. proposals, once per edge.
+      // 1. the leaders' proposals, once per edge.
       cands.clear();
-      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                         [&](const tbb::blocked_range<std::uint32_t>& r) {
                           auto& l = lists.local();
                           for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
-                            const std::uint64_t k = best[v];
-                            if (k == kNoKey) continue;
-                            const auto e = static_cast<std::uint32_t>(k);
+                            if (!lead[v]) continue;
+                            const auto e = static_cast<std::uint32_t>(best[v]);
                             const std::uint32_t w = other_end(e, v);
-                            if (best[w] != k || v < w) l.push_back(e);
+                            if (lead[w] && best[w] == best[v] && w < v) continue;
+                            // The other end's ring must not hold a cheaper
+                            // proposal either (that one would conflict).
+                            if (m1[w] < best[v]) continue;
+                            l.push_back(e);
                           }
                         });
       lists.flatten_into(cands);
       if (cands.empty()) break;
-      // 2. local minima.
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 1024),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          auto& l = lists.local();
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = cands[i];
-                            const std::uint64_t k = ekey[e];
-                            const auto [v0, v1] = ends(e);
-                            bool keep = true;
-                            for_region(m, v0, v1, [&](std::uint32_t v) { keep = keep && best[v] >= k; });
-                            if (keep) l.push_back(e);
-                          }
-                        });
-      survivors.clear();
-      lists.flatten_into(survivors);
-      const std::size_t ns = survivors.size();
+      // 2. keep the proposals that are the smallest over their whole region.
+      const std::size_t ns = cands.size();
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = survivors[i];
+                            const std::uint32_t e = cands[i];
                             const auto [v0, v1] = ends(e);
-                            for_region(m, v0, v1, [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
                           }
                         });
       win.assign(ns, 0);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = survivors[i];
+                            const std::uint32_t e = cands[i];
                             const auto [v0, v1] = ends(e);
                             bool w = true;
-                            for_region(m, v0, v1, [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
                             win[i] = w;
                           }
                         });
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const auto [v0, v1] = ends(survivors[i]);
-                            for_region(m, v0, v1, [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
+                            const auto [v0, v1] = ends(cands[i]);
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
                           }
                         });
       chosen.clear();
       for (std::size_t i = 0; i < ns; ++i)
-        if (win[i]) chosen.push_back(survivors[i]);
+        if (win[i]) chosen.push_back(cands[i]);
       // 3a. check the chosen collapses; failures are blocked.
       const std::size_t nc = chosen.size();
       target.resize(nc);
@@ -494,9 +517,14 @@ struct Simplifier {
                             if (ok) {
                               win[i] = 1;
                             } else {
+                              // Regions are disjoint: nobody else touches
+                              // these proposals or flags in this phase.
                               blocked[e] = 1;
-                              mark_v(v0.index());
-                              mark_v(v1.index());
+                              for (VertexID v : {v0, v1}) {
+                                best[v.index()] = vertex_best(v.index());
+                                mark_m(v.index());
+                                m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
+                              }
                             }
                           }
                         });
@@ -520,45 +548,48 @@ struct Simplifier {
                             collapse(m, h, target[i], kills[j]);
                             q[v1.index()] = merged[i];
                             best[kills[j].v] = kNoKey;
-                            // Costs change on the edges at v1; what is legal
-                            // may change on the edges at v1's neighbours.
-                            mark_v(v1.index());
+                            lead[kills[j].v] = 0;
+                            // While the region is hot: new costs on the edges
+                            // at v1, new proposals at v1 and its neighbours
+                            // (whose edges' legality may have changed: they
+                            // are unblocked). Everything read or written here
+                            // is in this collapse's region or on an edge with
+                            // an end in it that no other region reaches.
                             m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-                              mark_e(y.index() >> 1);
-                              const VertexID w = m.vert(y);
-                              mark_v(w.index());
-                              m.for_each_outgoing(w, [&](HalfEdgeID z) {
-                                std::atomic_ref<std::uint8_t>(blocked[z.index() >> 1])
-                                    .store(0, std::memory_order_relaxed);
-                              });
+                              ekey[y.index() >> 1] = edge_key(y.index() >> 1);
                             });
+                            auto refresh = [&](VertexID v) {
+                              std::uint64_t b = kNoKey;
+                              mark_m(v.index());
+                              m.for_each_outgoing(v, [&](HalfEdgeID y) {
+                                const std::uint32_t e = y.index() >> 1;
+                                std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
+                                b = std::min(b, ekey[e]);
+                                mark_m(m.vert(y).index());
+                              });
+                              best[v.index()] = b;
+                            };
+                            refresh(v1);
+                            m.for_each_outgoing(v1, [&](HalfEdgeID y) { refresh(m.vert(y)); });
                           }
                         });
-      // 4. kills, then refresh.
+      // 4. kills, then refresh costs, proposals, ring minima and leaders.
       for (const Kills& k : kills) {
         m.kill_vertex(VertexID{k.v});
         for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
         for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
       }
       done += kills.size();
-      dirty_e.clear();
-      elists.flatten_into(dirty_e);
-      dirty_v.clear();
-      vlists.flatten_into(dirty_v);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_e.size(), 512),
+      dirty_m.clear();
+      mlists.flatten_into(dirty_m);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = dirty_e[i];
-                            edirty[e] = 0;
-                            ekey[e] = m.edge_in_use(EdgeID{e}) ? edge_key(e) : kNoKey;
-                          }
-                        });
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_v.size(), 512),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t v = dirty_v[i];
-                            vdirty[v] = 0;
-                            best[v] = m.vertex_in_use(VertexID{v}) ? vertex_best(v) : kNoKey;
+                            const std::uint32_t v = dirty_m[i];
+                            mdirty[v] = 0;
+                            const bool alive = m.vertex_in_use(VertexID{v});
+                            m1[v] = alive ? m1_of(v) : kNoKey;
+                            lead[v] = alive && best[v] != kNoKey && m1[v] == best[v];
                           }
                         });
     }
@@ -600,7 +631,7 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
         return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
       });
   const double radius = 0.5 * (box.second - box.first).norm();
-  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}};
+  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}};
   s.run(work);
 }
 
