@@ -24,6 +24,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include "flip_rounds.h"
+#include "huge_pages.h"
 #include "hmesh/errors.h"
 
 namespace hmesh {
@@ -146,16 +147,19 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
     if (!want_min_cos) return r;
   }
   const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
-  const Vec3 g1 = tri_normal(pa, pc, pd), g2 = tri_normal(pb, pd, pc);
   if (p.energy == Energy::MinAngle) {
-    if (!(g1.dot(g2) > p.thresh)) return r;  // the new pair would fold: no flip
     const double before = std::max(max_corner_cos(pb, pa, pc), max_corner_cos(pa, pb, pd));
     const double after = std::max(max_corner_cos(pa, pc, pd), max_corner_cos(pb, pd, pc));
     r.delta = after - before;
     r.tol = 1e-12;
+    // No gain (the common case) needs no normals; otherwise the new pair
+    // must not fold.
+    if (!want_min_cos && !(r.delta < -r.tol)) return r;
+    if (!(tri_normal(pa, pc, pd).dot(tri_normal(pb, pd, pc)) > p.thresh)) return r;
     r.ok = true;
     if (!want_min_cos) return r;
   }
+  const Vec3 g1 = tri_normal(pa, pc, pd), g2 = tri_normal(pb, pd, pc);
   // Normals of the outer faces across the quad edges (zero across a boundary).
   auto outer = [&](HalfEdgeID x) {
     const FaceID f = m.face(Manifold::opp(x));
@@ -321,8 +325,8 @@ void collect_dirty(const State& s, const std::vector<Cand>& cands,
 void init_state(State& s) {
   Manifold& m = s.m;
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  s.val.assign(nv, 0);
-  s.bnd.assign(nv, 0);
+  detail::assign_huge(s.val, nv, 0);
+  detail::assign_huge(s.bnd, nv, std::uint8_t{0});
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
                       for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
@@ -337,11 +341,12 @@ void init_state(State& s) {
                     });
   if (s.need_normals) {
     const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
-    s.fn.assign(nf, Vec3::Zero());
+    detail::resize_huge(s.fn, nf);
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
                         for (std::uint32_t i = r.begin(); i != r.end(); ++i)
-                          if (m.face_in_use(FaceID{i})) s.fn[i] = face_unit_normal(m, FaceID{i});
+                          s.fn[i] = m.face_in_use(FaceID{i}) ? face_unit_normal(m, FaceID{i})
+                                                             : Vec3(Vec3::Zero());
                       });
   }
 }
@@ -350,8 +355,10 @@ void init_state(State& s) {
 void greedy(State& s) {
   Manifold& m = s.m;
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
-  std::vector<std::uint64_t> vmin(m.no_allocated_vertices(), kNoKey);
-  std::vector<std::uint8_t> dirty(ne, 0), selected;
+  std::vector<std::uint64_t> vmin;
+  detail::assign_huge(vmin, m.no_allocated_vertices(), kNoKey);
+  std::vector<std::uint8_t> dirty, selected;
+  detail::assign_huge(dirty, ne, std::uint8_t{0});
   std::vector<std::uint32_t> dirty_list;
   std::vector<Cand> cands, next;
   detail::ThreadLists<Cand> found;

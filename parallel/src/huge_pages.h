@@ -5,6 +5,7 @@
 #include <sys/mman.h>
 
 #include <cstddef>
+#include <algorithm>
 #include <cstdint>
 
 namespace hmesh::detail {
@@ -21,6 +22,18 @@ void resize_huge(V& v, std::size_t n) {
     if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
   }
   v.resize(n);
+}
+
+}  // namespace hmesh::detail
+
+namespace hmesh::detail {
+
+/// v = n copies of x, with the huge-page hint before the first touch.
+template <class V, class T>
+void assign_huge(V& v, std::size_t n, const T& x) {
+  v.clear();
+  resize_huge(v, n);
+  if (!(x == typename V::value_type{})) std::fill(v.begin(), v.end(), x);
 }
 
 }  // namespace hmesh::detail

@@ -36,6 +36,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include "flip_rounds.h"
+#include "huge_pages.h"
 #include "hmesh/errors.h"
 
 namespace hmesh {
@@ -333,7 +334,8 @@ struct Simplifier {
 
   void init_quadrics() {
     const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-    q.assign(nv, Quadric{});
+    q.clear();
+    detail::resize_huge(q, nv);
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
                         for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
@@ -393,13 +395,13 @@ struct Simplifier {
         },
         [](bool a, bool b) { return a && b; });
     init_quadrics();
-    ekey.assign(ne, kNoKey);
-    blocked.assign(ne, 0);
-    best.assign(nv, kNoKey);
-    m1.assign(nv, kNoKey);
-    vmin.assign(nv, kNoKey);
-    mdirty.assign(nv, 0);
-    lead.assign(nv, 0);
+    detail::assign_huge(ekey, ne, kNoKey);
+    detail::assign_huge(blocked, ne, std::uint8_t{0});
+    detail::assign_huge(best, nv, kNoKey);
+    detail::assign_huge(m1, nv, kNoKey);
+    detail::assign_huge(vmin, nv, kNoKey);
+    detail::assign_huge(mdirty, nv, std::uint8_t{0});
+    detail::assign_huge(lead, nv, std::uint8_t{0});
     auto m1_of = [&](std::uint32_t v) {
       std::uint64_t b = best[v];
       m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { b = std::min(b, best[m.vert(h).index()]); });
