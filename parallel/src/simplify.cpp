@@ -249,12 +249,12 @@ struct Kills {
   std::array<std::uint32_t, 3> e{kNone, kNone, kNone};
   std::array<std::uint32_t, 2> f{kNone, kNone};
   int ne = 0, nf = 0;
-  bool edge_killed(HalfEdgeID h) const {
-    const std::uint32_t e0 = h.index() >> 1;
+  bool has_edge(std::uint32_t e0) const {
     for (int i = 0; i < ne; ++i)
       if (e[i] == e0) return true;
     return false;
   }
+  bool edge_killed(HalfEdgeID h) const { return has_edge(h.index() >> 1); }
 };
 
 /// The kernel's replace_in_loop / remove_if_two_gon, with the kills recorded.
@@ -313,7 +313,7 @@ struct Simplifier {
   double limit2;  // (error_thresh x radius)^2 on cost / weight
   std::vector<Quadric> q;
   std::vector<std::uint64_t> ekey, best, m1, vmin;
-  std::vector<std::uint8_t> blocked, mdirty, lead;
+  std::vector<std::uint8_t> blocked, mdirty, lead, hasblk;  // hasblk: may have a blocked edge
 
   std::uint64_t edge_key(std::uint32_t e) const {
     const HalfEdgeID h{2 * e};
@@ -402,6 +402,7 @@ struct Simplifier {
     detail::assign_huge(vmin, nv, kNoKey);
     detail::assign_huge(mdirty, nv, std::uint8_t{0});
     detail::assign_huge(lead, nv, std::uint8_t{0});
+    detail::assign_huge(hasblk, nv, std::uint8_t{0});
     auto m1_of = [&](std::uint32_t v) {
       std::uint64_t b = best[v];
       m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { b = std::min(b, best[m.vert(h).index()]); });
@@ -523,6 +524,7 @@ struct Simplifier {
                               // these proposals or flags in this phase.
                               blocked[e] = 1;
                               for (VertexID v : {v0, v1}) {
+                                hasblk[v.index()] = 1;
                                 best[v.index()] = vertex_best(v.index());
                                 mark_m(v.index());
                                 m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
@@ -562,6 +564,7 @@ struct Simplifier {
                             });
                             auto refresh = [&](VertexID v) {
                               std::uint64_t b = kNoKey;
+                              hasblk[v.index()] = 0;
                               mark_m(v.index());
                               m.for_each_outgoing(v, [&](HalfEdgeID y) {
                                 const std::uint32_t e = y.index() >> 1;
@@ -572,7 +575,25 @@ struct Simplifier {
                               best[v.index()] = b;
                             };
                             refresh(v1);
-                            m.for_each_outgoing(v1, [&](HalfEdgeID y) { refresh(m.vert(y)); });
+                            // A neighbour w whose cheapest edge neither moved
+                            // nor died and that has no blocked edge only
+                            // compares it with its new edge to v1.
+                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+                              const VertexID w = m.vert(y);
+                              const std::uint32_t ey = y.index() >> 1;
+                              const std::uint64_t old = best[w.index()];
+                              const auto eo = static_cast<std::uint32_t>(old);
+                              if (hasblk[w.index()] || old == kNoKey || eo == ey || kills[j].has_edge(eo)) {
+                                refresh(w);
+                                return;
+                              }
+                              mark_m(w.index());
+                              const std::uint64_t b = std::min(old, ekey[ey]);
+                              if (b != old) {
+                                best[w.index()] = b;
+                                m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+                              }
+                            });
                           }
                         });
       // 4. kills, then refresh costs, proposals, ring minima and leaders.
@@ -633,7 +654,7 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
         return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
       });
   const double radius = 0.5 * (box.second - box.first).norm();
-  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}};
+  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}, {}};
   s.run(work);
 }
 
