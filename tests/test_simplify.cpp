@@ -18,6 +18,7 @@
 
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
+#include "hmesh/parallel_operations.h"
 #include "hmesh/simplify.h"
 #include "hmesh/threads.h"
 #include "support/shapes.h"
@@ -391,4 +392,26 @@ TEST(RefineEdges, SplitsLongEdgesOnce) {
   EXPECT_EQ(refine_edges(g, 0.5), static_cast<int>(ne));
   EXPECT_TRUE(valid(g));
   EXPECT_NEAR(area(g), 4.0, 1e-12);
+}
+
+TEST(Operations, FlipAndSimplifyOperationsAreRegistered) {
+  OperationRegistry reg;
+  register_parallel_operations(reg);
+  for (const char* name : {"minimize_curvature", "minimize_dihedral_angle", "maximize_min_angle",
+                           "optimize_valency", "randomize_mesh", "quadric_simplify",
+                           "refine_edges"})
+    EXPECT_NE(reg.find(name), nullptr) << name;
+  Manifold m = shapes::icosphere(3);
+  const auto nv = m.no_vertices();
+  reg.run(m, "randomize_mesh:max_iter=2");
+  reg.run(m, "maximize_min_angle:dihedral_thresh=0.9");
+  reg.run(m, "minimize_dihedral_angle:gamma=2.0,alpha=true");
+  reg.run(m, "optimize_valency");
+  reg.run(m, "minimize_curvature");
+  reg.run(m, "quadric_simplify:keep_fraction=0.5");
+  EXPECT_EQ(m.no_vertices(), expected_vertices(nv, 0.5));
+  reg.run(m, "refine_edges:threshold=10");
+  EXPECT_TRUE(valid(m));
+  EXPECT_THROW(reg.run(m, "quadric_simplify"), InvalidArgument);  // keep_fraction required
+  EXPECT_THROW(reg.run(m, "quadric_simplify:keep_fraction=2"), InvalidArgument);
 }
