@@ -2,18 +2,20 @@
 //
 // Round structure (see simplify.h for the contract):
 //  1. every live vertex v holds best[v], the smallest key (cost, edge id) of
-//     its incident edges that are not blocked; these are the proposals;
-//  2. a proposal e is dropped at once if some vertex of its region R(e) (the
-//     end points and every vertex of a face around them) proposes a smaller
-//     key; the rest write their key into a per-vertex minimum over R(e) and
-//     keep it only if they are the minimum everywhere in R(e);
+//     its incident edges that are not blocked: its proposal; m1[v] is the
+//     smallest proposal in v's closed ring, and v leads if best[v] == m1[v];
+//  2. a leader's proposal e = (v, w) goes on if m1[w] is not smaller either;
+//     these write their key into a per-vertex minimum over their region R(e)
+//     (the end points and every corner of a face around them) and are kept
+//     only if they are the minimum everywhere in R(e);
 //  3. the kept collapses have disjoint regions, so each can be checked (link
 //     condition, face turning) and applied by one thread without locks: every
 //     face a collapse rewrites has all its corners in its region, and every
-//     face it reads contains a vertex of its region;
+//     face it reads contains a vertex of its region. The costs and proposals
+//     next to a collapse are refreshed by the same thread right after it;
 //  4. elements are marked dead afterwards in one sequential sweep (the live
-//     counters are plain integers), then the costs of the edges at the moved
-//     vertices and the proposals of the vertices next to them are refreshed.
+//     counters are plain integers), then the ring minima and leaders around
+//     the changed proposals are refreshed.
 // A checked proposal that fails is blocked until a collapse next to one of
 // its end points changes the neighbourhood. Every step is a function of the
 // mesh alone, never of the schedule, hence bit-identical for any thread count.

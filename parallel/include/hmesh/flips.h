@@ -27,9 +27,10 @@
 /// flat grid GEL's randomize_mesh makes such slivers, which no later flip can
 /// always undo).
 ///
-/// Cost: O(#edges) per round for the bookkeeping plus the energy evaluations
-/// of the edges next to the previous round's flips; extra memory about 40 bytes
-/// per edge. Thread safety: the mesh is edited in place; no other access to it
+/// Cost: every edge is evaluated once, then each round evaluates only the
+/// edges next to the previous round's flips; extra memory about 15 bytes per
+/// vertex, 24 per face (dihedral, curvature and annealing: the face normals),
+/// 1 per edge and 32 per candidate flip. Thread safety: the mesh is edited in place; no other access to it
 /// may run meanwhile.
 #include "hmesh/manifold.h"
 

@@ -39,8 +39,9 @@ namespace hmesh {
 /// @param singular_thresh  finite, >= 0
 /// @param error_thresh     finite, >= 0
 /// @throws hmesh::InvalidArgument on arguments out of range or NaN
-/// Cost O(#edges) per round plus O(1) per collapse and per changed edge; extra
-/// memory about 120 bytes per vertex and 20 per edge.
+/// Cost O(#edges) once, then per round a scan of one byte per vertex plus work
+/// in the one- and two-rings of its collapses; extra memory about 110 bytes per
+/// vertex and 10 per edge.
 void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh = 1e-4,
                       double error_thresh = 1);
 
