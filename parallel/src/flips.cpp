@@ -108,18 +108,6 @@ Vec3 face_unit_normal(const Manifold& m, FaceID f) {
 
 double clamp_cos(double c) { return std::max(-1.0, std::min(1.0, c)); }
 
-/// max cosine of the corners of a triangle = cosine of its smallest angle
-/// (1 for a degenerate one).
-double max_corner_cos(const Vec3& p0, const Vec3& p1, const Vec3& p2) {
-  Vec3 e0 = p1 - p0, e1 = p2 - p1, e2 = p0 - p2;
-  const double l0 = e0.norm(), l1 = e1.norm(), l2 = e2.norm();
-  if (!(l0 > 0) || !(l1 > 0) || !(l2 > 0)) return 1.0;
-  e0 /= l0;
-  e1 /= l1;
-  e2 /= l2;
-  return std::max({-e0.dot(e2), -e1.dot(e0), -e2.dot(e1)});
-}
-
 struct EvalResult {
   double delta = 0;      // energy after - before
   double tol = 0;        // changes above -tol count as no improvement
@@ -148,8 +136,28 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   }
   const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
   if (p.energy == Energy::MinAngle) {
-    const double before = std::max(max_corner_cos(pb, pa, pc), max_corner_cos(pa, pb, pd));
-    const double after = std::max(max_corner_cos(pa, pc, pd), max_corner_cos(pb, pd, pc));
+    // The four triangles share six edges: one length each, twelve corners.
+    const Vec3 ab = pb - pa, ac = pc - pa, bc = pc - pb, bd = pd - pb, ad = pd - pa, cd = pd - pc;
+    const double lab = ab.norm(), lac = ac.norm(), lbc = bc.norm(), lbd = bd.norm(),
+                 lad = ad.norm(), lcd = cd.norm();
+    auto inv = [](double l) { return l > 0 ? 1.0 / l : 0.0; };
+    const double iab = inv(lab), iac = inv(lac), ibc = inv(lbc), ibd = inv(lbd), iad = inv(lad),
+                 icd = inv(lcd);
+    // Largest corner cosine of a triangle; 1 (angle 0) if an edge is zero.
+    auto tri = [](double i0, double i1, double i2, double c0, double c1, double c2) {
+      if (i0 == 0 || i1 == 0 || i2 == 0) return 1.0;
+      return std::max({c0, c1, c2});
+    };
+    const double before =
+        std::max(tri(iab, iac, ibc, ab.dot(ac) * iab * iac, -ab.dot(bc) * iab * ibc,
+                     ac.dot(bc) * iac * ibc),
+                 tri(iab, iad, ibd, ab.dot(ad) * iab * iad, -ab.dot(bd) * iab * ibd,
+                     ad.dot(bd) * iad * ibd));
+    const double after =
+        std::max(tri(iac, iad, icd, ac.dot(ad) * iac * iad, -ac.dot(cd) * iac * icd,
+                     ad.dot(cd) * iad * icd),
+                 tri(ibd, ibc, icd, bd.dot(bc) * ibd * ibc, bd.dot(cd) * ibd * icd,
+                     -bc.dot(cd) * ibc * icd));
     r.delta = after - before;
     r.tol = 1e-12;
     // No gain (the common case) needs no normals; otherwise the new pair
