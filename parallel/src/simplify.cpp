@@ -221,6 +221,20 @@ bool keeps_orientation(const Manifold& m, HalfEdgeID h, const Vec3& x) {
   auto check = [&](HalfEdgeID y) {
     const FaceID f = m.face(y);
     if (!ok || !f.valid() || f == fa || f == fb) return;
+    const HalfEdgeID yn = m.next(y), ynn = m.next(yn);
+    if (m.next(ynn) == y) {
+      // Triangle (source(y), vert(y), vert(yn)): straight from its corners.
+      const VertexID c[3] = {m.vert(ynn), m.vert(y), m.vert(yn)};
+      Vec3 p[3], q[3];
+      for (int i = 0; i < 3; ++i) {
+        p[i] = m.pos(c[i]);
+        q[i] = c[i] == v0 || c[i] == v1 ? x : p[i];
+      }
+      const Vec3 before = (p[1] - p[0]).cross(p[2] - p[0]);
+      if (before.squaredNorm() == 0) return;
+      if (!((q[1] - q[0]).cross(q[2] - q[0]).dot(before) > 0)) ok = false;
+      return;
+    }
     const Vec3 before = face_area_vector(m, f, v0, v1, x, false);
     if (before.squaredNorm() == 0) return;
     const Vec3 after = face_area_vector(m, f, v0, v1, x, true);
