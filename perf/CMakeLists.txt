@@ -39,3 +39,5 @@ list(APPEND CMAKE_MODULE_PATH "${HMESH_OPENVDB_MODULE_DIR}")
 find_package(OpenVDB REQUIRED)
 target_sources(hmesh_bench PRIVATE bench_volume.cpp)
 target_link_libraries(hmesh_bench PRIVATE hmesh::volume OpenVDB::openvdb)
+# Edge flips, quadric simplification, edge refinement (issue 4, second half).
+target_sources(hmesh_bench PRIVATE bench_simplify.cpp)

@@ -77,3 +77,6 @@ if(TARGET hmesh_accel)
     endforeach()
   endif()
 endif()
+# Edge flips, quadric simplification, edge refinement (issue 4, second half).
+hmesh_test(test_flips hmesh::parallel)
+hmesh_test(test_simplify hmesh::parallel nlohmann_json::nlohmann_json)

@@ -1,0 +1,694 @@
+// Quadric simplification in deterministic parallel rounds, and refine_edges.
+//
+// Round structure (see simplify.h for the contract):
+//  1. every live vertex v holds best[v], the smallest key (cost, edge id) of
+//     its incident edges that are not blocked: its proposal; m1[v] is the
+//     smallest proposal in v's closed ring, and v leads if best[v] == m1[v];
+//  2. a leader's proposal e = (v, w) goes on if m1[w] is not smaller either;
+//     these write their key into a per-vertex minimum over their region R(e)
+//     (the end points and every corner of a face around them) and are kept
+//     only if they are the minimum everywhere in R(e);
+//  3. the kept collapses have disjoint regions, so each can be checked (link
+//     condition, face turning) and applied by one thread without locks: every
+//     face a collapse rewrites has all its corners in its region, and every
+//     face it reads contains a vertex of its region. The costs and proposals
+//     next to a collapse are refreshed by the same thread right after it;
+//  4. elements are marked dead afterwards in one sequential sweep (the live
+//     counters are plain integers), then the ring minima and leaders around
+//     the changed proposals are refreshed.
+// A checked proposal that fails is blocked until a collapse next to one of
+// its end points changes the neighbourhood. Every step is a function of the
+// mesh alone, never of the schedule, hence bit-identical for any thread count.
+#include "hmesh/simplify.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "flip_rounds.h"
+#include "huge_pages.h"
+#include "hmesh/errors.h"
+
+namespace hmesh {
+namespace {
+
+using detail::kNoKey;
+constexpr std::uint32_t kNone = Manifold::kNone;
+constexpr double kBoundaryWeight = 10.0;
+
+/// Sum of w (n.x + d)^2 over planes: x^T A x + 2 b.x + c, A stored as its
+/// upper triangle (xx, xy, xz, yy, yz, zz).
+struct Quadric {
+  std::array<double, 6> a{};
+  std::array<double, 3> b{};
+  double c = 0;
+
+  void add_plane(const Vec3& n, double d, double w) {
+    a[0] += w * n[0] * n[0];
+    a[1] += w * n[0] * n[1];
+    a[2] += w * n[0] * n[2];
+    a[3] += w * n[1] * n[1];
+    a[4] += w * n[1] * n[2];
+    a[5] += w * n[2] * n[2];
+    b[0] += w * d * n[0];
+    b[1] += w * d * n[1];
+    b[2] += w * d * n[2];
+    c += w * d * d;
+  }
+  Quadric operator+(const Quadric& o) const {
+    Quadric r;
+    for (int i = 0; i < 6; ++i) r.a[i] = a[i] + o.a[i];
+    for (int i = 0; i < 3; ++i) r.b[i] = b[i] + o.b[i];
+    r.c = c + o.c;
+    return r;
+  }
+  Eigen::Matrix3d A() const {
+    Eigen::Matrix3d m;
+    m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
+    return m;
+  }
+  /// Sum of the plane weights (the normals are unit vectors).
+  double weight() const { return a[0] + a[3] + a[5]; }
+};
+
+struct Placement {
+  Vec3 x;
+  double err;
+};
+
+/// The minimiser of q near the midpoint of p0 and p1: directions with an
+/// eigenvalue below singular_thresh x the largest stay at the midpoint.
+Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
+  const Vec3 x0 = 0.5 * (p0 + p1);
+  const Eigen::Matrix3d A = q.A();
+  const Vec3 b(q.b[0], q.b[1], q.b[2]);
+  // In coordinates y = x - x0: y^T A y + 2 bb.y + c0.
+  const Vec3 bb = b + A * x0;
+  const double c0 = x0.dot(A * x0) + 2 * b.dot(x0) + q.c;
+  Vec3 y = Vec3::Zero();
+  if (q.weight() > 0) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    es.computeDirect(A);
+    const Vec3 lam = es.eigenvalues();
+    const double lmax = lam[2];
+    if (lmax > 0)
+      for (int i = 0; i < 3; ++i)
+        if (lam[i] > singular_thresh * lmax) {
+          const Vec3 u = es.eigenvectors().col(i);
+          y -= u * (u.dot(bb) / lam[i]);
+        }
+  }
+  const double err = std::max(0.0, c0 + bb.dot(y));
+  return {x0 + y, err};
+}
+
+/// 2 x the vector area of face f, with the corners v0 and v1 moved to x when
+/// `moved` (Newell's formula about the first corner).
+Vec3 face_area_vector(const Manifold& m, FaceID f, VertexID v0, VertexID v1, const Vec3& x,
+                      bool moved) {
+  auto p = [&](VertexID v) -> Vec3 { return moved && (v == v0 || v == v1) ? x : m.pos(v); };
+  const HalfEdgeID h0 = m.last(f);
+  const Vec3 o = p(m.vert(h0));
+  Vec3 s = Vec3::Zero();
+  HalfEdgeID h = m.next(h0);
+  Vec3 prev = p(m.vert(h)) - o;
+  for (h = m.next(h); h != h0; h = m.next(h)) {
+    const Vec3 cur = p(m.vert(h)) - o;
+    s += prev.cross(cur);
+    prev = cur;
+  }
+  return s;
+}
+
+bool is_triangle(const Manifold& m, HalfEdgeID h) { return m.next(m.next(m.next(h))) == h; }
+
+bool on_hole(const Manifold& m, VertexID v) {
+  const HalfEdgeID h = m.out(v);
+  return h.valid() && !m.face(h).valid();
+}
+
+int valency(const Manifold& m, VertexID v) {
+  int n = 0;
+  m.for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
+  return n;
+}
+
+/// The kernel's precond_collapse_edge (same seven tests, same answers) on
+/// small stack arrays; very high valencies go to the kernel's version.
+bool can_collapse(const Manifold& m, HalfEdgeID h) {
+  constexpr int K = 48;
+  const HalfEdgeID ho = Manifold::opp(h);
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  std::array<std::uint32_t, K> ring0, ring1, faces0, faces1;
+  int n0 = 0, n1 = 0, nf0 = 0, nf1 = 0;
+  bool overflow = false;
+  m.for_each_outgoing(v0, [&](HalfEdgeID x) {
+    if (n0 == K) {
+      overflow = true;
+      return;
+    }
+    ring0[n0++] = m.vert(x).index();
+    if (x != h) faces0[nf0++] = m.face(x).index();
+  });
+  m.for_each_outgoing(v1, [&](HalfEdgeID x) {
+    if (n1 == K) {
+      overflow = true;
+      return;
+    }
+    ring1[n1++] = m.vert(x).index();
+    if (x != ho) faces1[nf1++] = m.face(x).index();
+  });
+  if (overflow) return m.precond_collapse_edge(h);
+  // 7: a face (or hole) in both fans other than the edge's own.
+  for (int i = 0; i < nf0; ++i)
+    for (int j = 0; j < nf1; ++j)
+      if (faces0[i] == faces1[j]) return false;
+  // 2, 5: the apex of a triangle on the edge keeps at least two edges.
+  const bool tri0 = is_triangle(m, h), tri1 = is_triangle(m, ho);
+  std::uint32_t apex0 = kNone, apex1 = kNone;
+  if (tri0) {
+    apex0 = m.vert(m.next(h)).index();
+    if (valency(m, VertexID{apex0}) < 3) return false;
+  }
+  if (tri1) {
+    apex1 = m.vert(m.next(ho)).index();
+    if (valency(m, VertexID{apex1}) < 3) return false;
+  }
+  if (tri0 && tri1 && apex0 == apex1) return false;
+  // 3: no other common neighbour.
+  for (int i = 0; i < n0; ++i) {
+    const std::uint32_t r = ring0[i];
+    if ((tri0 && r == apex0) || (tri1 && r == apex1)) continue;
+    for (int j = 0; j < n1; ++j)
+      if (ring1[j] == r) return false;
+  }
+  // 4: tetrahedron.
+  if (tri0 && tri1 && n0 == 3 && n1 == 3) return false;
+  // 6: do not merge holes.
+  if (on_hole(m, v0) && on_hole(m, v1) && m.face(h).valid() && m.face(ho).valid()) return false;
+  return true;
+}
+
+/// can_collapse, and besides (a rule of ours, not the kernel's): a hole of
+/// three edges is not closed by collapsing one of them, so boundaries stay.
+bool can_simplify(const Manifold& m, HalfEdgeID h) {
+  const HalfEdgeID ho = Manifold::opp(h);
+  if (!m.face(h).valid() && is_triangle(m, h)) return false;
+  if (!m.face(ho).valid() && is_triangle(m, ho)) return false;
+  return can_collapse(m, h);
+}
+
+/// No face around v0 or v1 turns by 90 degrees or more, or loses its area,
+/// when both move to x (faces that vanish, the triangles on the edge, skipped;
+/// faces already without area are not judged).
+bool keeps_orientation(const Manifold& m, HalfEdgeID h, const Vec3& x) {
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  const FaceID fa = is_triangle(m, h) ? m.face(h) : InvalidFaceID;
+  const FaceID fb = is_triangle(m, Manifold::opp(h)) ? m.face(Manifold::opp(h)) : InvalidFaceID;
+  bool ok = true;
+  auto check = [&](HalfEdgeID y) {
+    const FaceID f = m.face(y);
+    if (!ok || !f.valid() || f == fa || f == fb) return;
+    const HalfEdgeID yn = m.next(y), ynn = m.next(yn);
+    if (m.next(ynn) == y) {
+      // Triangle (source(y), vert(y), vert(yn)): straight from its corners.
+      const VertexID c[3] = {m.vert(ynn), m.vert(y), m.vert(yn)};
+      Vec3 p[3], q[3];
+      for (int i = 0; i < 3; ++i) {
+        p[i] = m.pos(c[i]);
+        q[i] = c[i] == v0 || c[i] == v1 ? x : p[i];
+      }
+      const Vec3 before = (p[1] - p[0]).cross(p[2] - p[0]);
+      if (before.squaredNorm() == 0) return;
+      if (!((q[1] - q[0]).cross(q[2] - q[0]).dot(before) > 0)) ok = false;
+      return;
+    }
+    const Vec3 before = face_area_vector(m, f, v0, v1, x, false);
+    if (before.squaredNorm() == 0) return;
+    const Vec3 after = face_area_vector(m, f, v0, v1, x, true);
+    if (!(after.dot(before) > 0)) ok = false;
+  };
+  m.for_each_outgoing(v0, check);
+  m.for_each_outgoing(v1, check);
+  return ok;
+}
+
+/// Visit every vertex of the region of a collapse of v0-v1: both end points,
+/// their neighbours, and all corners of the faces around them (repeats allowed).
+template <class F>
+void for_region(const Manifold& m, VertexID v0, VertexID v1, bool all_triangles, F&& f) {
+  for (VertexID v : {v0, v1}) {
+    f(v.index());
+    m.for_each_outgoing(v, [&](HalfEdgeID h) {
+      f(m.vert(h).index());
+      if (!all_triangles && m.face(h).valid() && !is_triangle(m, h))
+        for (HalfEdgeID x = m.next(h); x != h; x = m.next(x)) f(m.vert(x).index());
+    });
+  }
+}
+
+/// What one collapse kills (applied in the sequential sweep).
+struct Kills {
+  std::uint32_t v = kNone;
+  std::array<std::uint32_t, 3> e{kNone, kNone, kNone};
+  std::array<std::uint32_t, 2> f{kNone, kNone};
+  int ne = 0, nf = 0;
+  bool has_edge(std::uint32_t e0) const {
+    for (int i = 0; i < ne; ++i)
+      if (e[i] == e0) return true;
+    return false;
+  }
+  bool edge_killed(HalfEdgeID h) const { return has_edge(h.index() >> 1); }
+};
+
+/// The kernel's replace_in_loop / remove_if_two_gon, with the kills recorded.
+void replace_in_loop(Manifold& m, HalfEdgeID keep, HalfEdgeID gone) {
+  const HalfEdgeID p = m.prev(gone), n = m.next(gone);
+  const FaceID f = m.face(gone);
+  m.link(p, keep);
+  m.link(keep, n);
+  m.set_face(keep, f);
+  if (f.valid() && m.last(f) == gone) m.set_last(f, keep);
+}
+
+void remove_if_two_gon(Manifold& m, HalfEdgeID h, Kills& k) {
+  const HalfEdgeID n = m.next(h);
+  if (m.next(n) != h) return;
+  const FaceID f = m.face(h);
+  const VertexID a = m.source(h), b = m.vert(h);
+  replace_in_loop(m, h, Manifold::opp(n));
+  if (f.valid()) k.f[k.nf++] = f.index();
+  k.e[k.ne++] = n.index() >> 1;
+  m.set_out(a, h);
+  m.set_out(b, Manifold::opp(h));
+}
+
+/// The kernel's collapse_edge (removes source(h), keeps vert(h) at x), with
+/// the element kills deferred into k.
+void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
+  const HalfEdgeID ho = Manifold::opp(h);
+  const VertexID v0 = m.source(h), v1 = m.vert(h);
+  const HalfEdgeID hn = m.next(h), hp = m.prev(h), hon = m.next(ho), hop = m.prev(ho);
+  const FaceID f = m.face(h), fo = m.face(ho);
+  m.pos(v1) = x;
+  // Every halfedge into v0 now goes into v1 (the walk uses prev and opp,
+  // which this does not change).
+  m.for_each_outgoing(v0, [&](HalfEdgeID y) { m.set_vert(Manifold::opp(y), v1); });
+  m.link(hp, hn);
+  if (f.valid() && m.last(f) == h) m.set_last(f, hn);
+  m.link(hop, hon);
+  if (fo.valid() && m.last(fo) == ho) m.set_last(fo, hon);
+  m.set_out(v0, HalfEdgeID{});
+  k.v = v0.index();
+  k.e[k.ne++] = h.index() >> 1;
+  m.set_out(v1, hn);
+  const VertexID a0 = m.vert(hn), a1 = m.vert(hon);
+  remove_if_two_gon(m, hn, k);
+  if (!k.edge_killed(hon)) remove_if_two_gon(m, hon, k);
+  m.set_out(v1, !k.edge_killed(hn) ? hn : hon);
+  m.fix_out(v1);
+  m.fix_out(a0);
+  m.fix_out(a1);
+}
+
+struct Simplifier {
+  Manifold& m;
+  double singular_thresh;
+  double limit2;  // (error_thresh x radius)^2 on cost / weight
+  std::vector<Quadric> q;
+  std::vector<std::uint64_t> ekey, best, m1, vmin;
+  std::vector<std::uint8_t> blocked, mdirty, lead, hasblk;  // hasblk: may have a blocked edge
+
+  std::uint64_t edge_key(std::uint32_t e) const {
+    const HalfEdgeID h{2 * e};
+    const VertexID v1 = m.vert(h), v0 = m.source(h);
+    const Quadric qq = q[v0.index()] + q[v1.index()];
+    const Placement p = place(qq, m.pos(v0), m.pos(v1), singular_thresh);
+    if (p.err > limit2 * qq.weight()) return kNoKey;
+    return detail::make_key(p.err, e);
+  }
+  std::uint64_t vertex_best(std::uint32_t v) const {
+    std::uint64_t b = kNoKey;
+    m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+      const std::uint32_t e = h.index() >> 1;
+      if (!blocked[e]) b = std::min(b, ekey[e]);
+    });
+    return b;
+  }
+
+  void init_quadrics() {
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    q.clear();
+    detail::resize_huge(q, nv);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+                          const VertexID v{i};
+                          if (!m.vertex_in_use(v)) continue;
+                          Quadric& qv = q[i];
+                          m.for_each_outgoing(v, [&](HalfEdgeID h) {
+                            const FaceID f = m.face(h);
+                            if (f.valid()) {
+                              const Vec3 s = face_area_vector(m, f, v, v, Vec3::Zero(), false);
+                              const double len = s.norm();
+                              if (len > 0) {
+                                const Vec3 n = s / len;
+                                qv.add_plane(n, -n.dot(m.pos(v)), 0.5 * len);
+                              }
+                            }
+                            // Boundary edges at v: a plane through the edge,
+                            // at right angles to its face.
+                            const HalfEdgeID hb = f.valid() ? Manifold::opp(h) : h;
+                            const FaceID fi = m.face(Manifold::opp(hb));
+                            if (!m.face(hb).valid() && fi.valid()) {
+                              const Vec3 d = m.pos(m.vert(hb)) - m.pos(m.source(hb));
+                              const Vec3 s = face_area_vector(m, fi, v, v, Vec3::Zero(), false);
+                              Vec3 nb = d.cross(s);
+                              const double l = nb.norm();
+                              if (l > 0) {
+                                nb /= l;
+                                qv.add_plane(nb, -nb.dot(m.pos(v)), kBoundaryWeight * d.squaredNorm());
+                              }
+                            }
+                          });
+                        }
+                      });
+  }
+
+  /// Run until `work` collapses are done or nothing is left to do; returns
+  /// the number done.
+  ///
+  /// Proposals are kept up to date incrementally: best[v] (v's cheapest
+  /// unblocked edge), m1[v] (the smallest best[] over v's closed ring) and
+  /// lead[v] (best[v] == m1[v]: no neighbour proposes anything cheaper) are
+  /// refreshed only where a collapse or a block changed something, so a round
+  /// costs O(#vertices / 8) bytes of scanning plus work near its collapses.
+  /// Only leaders take part in the region test; the cheapest proposal of all
+  /// always leads, so every round makes progress.
+  std::size_t run(std::size_t work) {
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+    const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+    // Collapses keep triangles triangles, so one check up front suffices.
+    const bool all_tri = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, nf, 8192), true,
+        [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
+          for (std::uint32_t f = r.begin(); acc && f != r.end(); ++f)
+            if (m.face_in_use(FaceID{f})) acc = is_triangle(m, m.last(FaceID{f}));
+          return acc;
+        },
+        [](bool a, bool b) { return a && b; });
+    init_quadrics();
+    detail::assign_huge(ekey, ne, kNoKey);
+    detail::assign_huge(blocked, ne, std::uint8_t{0});
+    detail::assign_huge(best, nv, kNoKey);
+    detail::assign_huge(m1, nv, kNoKey);
+    detail::assign_huge(vmin, nv, kNoKey);
+    detail::assign_huge(mdirty, nv, std::uint8_t{0});
+    detail::assign_huge(lead, nv, std::uint8_t{0});
+    detail::assign_huge(hasblk, nv, std::uint8_t{0});
+    auto m1_of = [&](std::uint32_t v) {
+      std::uint64_t b = best[v];
+      m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { b = std::min(b, best[m.vert(h).index()]); });
+      return b;
+    };
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t e = r.begin(); e != r.end(); ++e)
+                          if (m.edge_in_use(EdgeID{e})) ekey[e] = edge_key(e);
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t v = r.begin(); v != r.end(); ++v)
+                          if (m.vertex_in_use(VertexID{v})) best[v] = vertex_best(v);
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 2048),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+                        for (std::uint32_t v = r.begin(); v != r.end(); ++v)
+                          if (m.vertex_in_use(VertexID{v})) {
+                            m1[v] = m1_of(v);
+                            lead[v] = best[v] != kNoKey && m1[v] == best[v];
+                          }
+                      });
+
+    std::vector<std::uint32_t> cands, chosen, dirty_m;
+    std::vector<std::uint8_t> win;
+    std::vector<Vec3> target;
+    std::vector<Quadric> merged;
+    std::vector<Kills> kills;
+    detail::ThreadLists<std::uint32_t> lists, mlists;
+    std::size_t done = 0;
+
+    auto other_end = [&](std::uint32_t e, std::uint32_t v) {
+      const std::uint32_t a = m.vert(HalfEdgeID{2 * e}).index();
+      return a == v ? m.vert(HalfEdgeID{2 * e + 1}).index() : a;
+    };
+    auto ends = [&](std::uint32_t e) {
+      const HalfEdgeID h{2 * e};
+      return std::pair{m.source(h), m.vert(h)};
+    };
+    auto mark_m = [&](std::uint32_t v) {
+      if (detail::claim(mdirty[v])) mlists.local().push_back(v);
+    };
+
+    while (done < work) {
+      // 1. the leaders' proposals, once per edge.
+      cands.clear();
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+                        [&](const tbb::blocked_range<std::uint32_t>& r) {
+                          auto& l = lists.local();
+                          for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
+                            if (!lead[v]) continue;
+                            const auto e = static_cast<std::uint32_t>(best[v]);
+                            const std::uint32_t w = other_end(e, v);
+                            if (lead[w] && best[w] == best[v] && w < v) continue;
+                            // The other end's ring must not hold a cheaper
+                            // proposal either (that one would conflict).
+                            if (m1[w] < best[v]) continue;
+                            l.push_back(e);
+                          }
+                        });
+      lists.flatten_into(cands);
+      if (cands.empty()) break;
+      // 2. keep the proposals that are the smallest over their whole region.
+      const std::size_t ns = cands.size();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = cands[i];
+                            const auto [v0, v1] = ends(e);
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
+                          }
+                        });
+      win.assign(ns, 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = cands[i];
+                            const auto [v0, v1] = ends(e);
+                            bool w = true;
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
+                            win[i] = w;
+                          }
+                        });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const auto [v0, v1] = ends(cands[i]);
+                            for_region(m, v0, v1, all_tri,
+                                       [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
+                          }
+                        });
+      chosen.clear();
+      for (std::size_t i = 0; i < ns; ++i)
+        if (win[i]) chosen.push_back(cands[i]);
+      // 3a. check the chosen collapses; failures are blocked.
+      const std::size_t nc = chosen.size();
+      target.resize(nc);
+      merged.resize(nc);
+      win.assign(nc, 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t e = chosen[i];
+                            const HalfEdgeID h{2 * e};
+                            const auto [v0, v1] = ends(e);
+                            bool ok = can_simplify(m, h);
+                            if (ok) {
+                              merged[i] = q[v0.index()] + q[v1.index()];
+                              target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
+                              ok = keeps_orientation(m, h, target[i]);
+                            }
+                            if (ok) {
+                              win[i] = 1;
+                            } else {
+                              // Regions are disjoint: nobody else touches
+                              // these proposals or flags in this phase.
+                              blocked[e] = 1;
+                              for (VertexID v : {v0, v1}) {
+                                hasblk[v.index()] = 1;
+                                best[v.index()] = vertex_best(v.index());
+                                mark_m(v.index());
+                                m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
+                              }
+                            }
+                          }
+                        });
+      // The last round takes only the cheapest collapses still needed.
+      std::vector<std::size_t> order;
+      for (std::size_t i = 0; i < nc; ++i)
+        if (win[i]) order.push_back(i);
+      if (order.size() > work - done) {
+        std::sort(order.begin(), order.end(),
+                  [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
+        order.resize(work - done);
+      }
+      // 3b. apply.
+      kills.assign(order.size(), Kills{});
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t j = r.begin(); j != r.end(); ++j) {
+                            const std::size_t i = order[j];
+                            const HalfEdgeID h{2 * chosen[i]};
+                            const VertexID v1 = m.vert(h);
+                            collapse(m, h, target[i], kills[j]);
+                            q[v1.index()] = merged[i];
+                            best[kills[j].v] = kNoKey;
+                            lead[kills[j].v] = 0;
+                            // While the region is hot: new costs on the edges
+                            // at v1, new proposals at v1 and its neighbours
+                            // (whose edges' legality may have changed: they
+                            // are unblocked). Everything read or written here
+                            // is in this collapse's region or on an edge with
+                            // an end in it that no other region reaches.
+                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+                              ekey[y.index() >> 1] = edge_key(y.index() >> 1);
+                            });
+                            auto refresh = [&](VertexID v) {
+                              std::uint64_t b = kNoKey;
+                              hasblk[v.index()] = 0;
+                              mark_m(v.index());
+                              m.for_each_outgoing(v, [&](HalfEdgeID y) {
+                                const std::uint32_t e = y.index() >> 1;
+                                std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
+                                b = std::min(b, ekey[e]);
+                                mark_m(m.vert(y).index());
+                              });
+                              best[v.index()] = b;
+                            };
+                            refresh(v1);
+                            // A neighbour w whose cheapest edge neither moved
+                            // nor died and that has no blocked edge only
+                            // compares it with its new edge to v1.
+                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+                              const VertexID w = m.vert(y);
+                              const std::uint32_t ey = y.index() >> 1;
+                              const std::uint64_t old = best[w.index()];
+                              const auto eo = static_cast<std::uint32_t>(old);
+                              if (hasblk[w.index()] || old == kNoKey || eo == ey || kills[j].has_edge(eo)) {
+                                refresh(w);
+                                return;
+                              }
+                              mark_m(w.index());
+                              const std::uint64_t b = std::min(old, ekey[ey]);
+                              if (b != old) {
+                                best[w.index()] = b;
+                                m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+                              }
+                            });
+                          }
+                        });
+      // 4. kills, then refresh costs, proposals, ring minima and leaders.
+      for (const Kills& k : kills) {
+        m.kill_vertex(VertexID{k.v});
+        for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
+        for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
+      }
+      done += kills.size();
+      dirty_m.clear();
+      mlists.flatten_into(dirty_m);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 512),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t v = dirty_m[i];
+                            mdirty[v] = 0;
+                            const bool alive = m.vertex_in_use(VertexID{v});
+                            m1[v] = alive ? m1_of(v) : kNoKey;
+                            lead[v] = alive && best[v] != kNoKey && m1[v] == best[v];
+                          }
+                        });
+    }
+    return done;
+  }
+};
+
+}  // namespace
+
+void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
+                      double error_thresh) {
+  if (!(keep_fraction >= 0 && keep_fraction <= 1))
+    throw InvalidArgument("quadric_simplify: keep_fraction must be in [0, 1], got " +
+                          std::to_string(keep_fraction));
+  if (!std::isfinite(singular_thresh) || singular_thresh < 0)
+    throw InvalidArgument("quadric_simplify: singular_thresh must be finite and >= 0, got " +
+                          std::to_string(singular_thresh));
+  if (!std::isfinite(error_thresh) || error_thresh < 0)
+    throw InvalidArgument("quadric_simplify: error_thresh must be finite and >= 0, got " +
+                          std::to_string(error_thresh));
+  const double n = static_cast<double>(m.no_vertices());
+  const auto work = static_cast<std::size_t>(n - keep_fraction * n);
+  if (work == 0 || m.no_faces() == 0) return;
+  // Radius: half the bounding-box diagonal (min/max: exact in any order).
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  using Box = std::pair<Vec3, Vec3>;
+  const double inf = std::numeric_limits<double>::infinity();
+  const Box box = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, nv, 8192), Box{Vec3::Constant(inf), Vec3::Constant(-inf)},
+      [&](const tbb::blocked_range<std::uint32_t>& r, Box b) {
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i)
+          if (m.vertex_in_use(VertexID{i})) {
+            b.first = b.first.cwiseMin(m.pos(VertexID{i}));
+            b.second = b.second.cwiseMax(m.pos(VertexID{i}));
+          }
+        return b;
+      },
+      [](const Box& a, const Box& b) {
+        return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
+      });
+  const double radius = 0.5 * (box.second - box.first).norm();
+  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+  s.run(work);
+}
+
+int refine_edges(Manifold& m, double threshold) {
+  if (std::isnan(threshold)) throw InvalidArgument("refine_edges: threshold is NaN");
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  std::vector<HalfEdgeID> split;
+  for (std::uint32_t e = 0; e < ne; ++e) {
+    if (!m.edge_in_use(EdgeID{e})) continue;
+    // GEL visits halfedges in id order and splits the first with a face.
+    HalfEdgeID h{2 * e};
+    if (!m.face(h).valid()) h = Manifold::opp(h);
+    if (!m.face(h).valid()) continue;
+    const double len = (m.pos(m.vert(h)) - m.pos(m.source(h))).norm();
+    if (len >= threshold) split.push_back(h);
+  }
+  for (HalfEdgeID h : split) m.split_edge(h);
+  return static_cast<int>(split.size());
+}
+
+}  // namespace hmesh
