@@ -18,22 +18,14 @@
 #include "support/test_util.h"
 
 using namespace hmesh;
+using test::all_degree;
 using test::all_finite;
+using test::corners;
 using test::rel_err;
 using shapes::ShapeCase;
 namespace fs = std::filesystem;
 
 namespace {
-std::size_t corners(const Manifold& m) {
-  std::size_t c = 0;
-  for (FaceID f : m.faces()) c += static_cast<std::size_t>(m.no_edges(f));
-  return c;
-}
-bool all_triangles(const Manifold& m) {
-  for (FaceID f : m.faces())
-    if (m.no_edges(f) != 3) return false;
-  return true;
-}
 // (max - min) / mean distance of the vertices from their centroid.
 double radius_spread(const Manifold& m) {
   Vec3 c = Vec3::Zero();
@@ -47,12 +39,6 @@ double radius_spread(const Manifold& m) {
     sum += r;
   }
   return (hi - lo) / (sum / static_cast<double>(m.no_vertices()));
-}
-std::vector<ShapeCase> polygon_shapes() {
-  std::vector<ShapeCase> r;
-  for (const ShapeCase& s : shapes::all_shapes())
-    if (s.name != "empty") r.push_back(s);
-  return r;
 }
 std::vector<fs::path> closed_meshes() {
   std::vector<fs::path> r;
@@ -115,7 +101,7 @@ TEST_P(OnEveryMesh, CatmullClarkCountsAndValidity) {
   EXPECT_TRUE(all_finite(s));
   EXPECT_TRUE(valid(s));
 }
-INSTANTIATE_TEST_SUITE_P(Shapes, OnEveryMesh, ::testing::ValuesIn(polygon_shapes()),
+INSTANTIATE_TEST_SUITE_P(Shapes, OnEveryMesh, ::testing::ValuesIn(shapes::nonempty_shapes()),
                          [](const auto& i) { return i.param.name; });
 
 TEST(Subdivide, EmptyMesh) {
@@ -283,7 +269,7 @@ TEST(RealMeshes, EveryClosedMeshStaysValidAndClosed) {
     SCOPED_TRACE(f.string());
     const Manifold ref = load(f.string());
     const std::size_t v = ref.no_vertices(), e = ref.no_edges(), nf = ref.no_faces();
-    if (all_triangles(ref)) {
+    if (all_degree(ref, 3)) {
       Manifold l = ref;
       loop_subdivide(l);
       EXPECT_EQ(l.no_vertices(), v + e);

@@ -23,22 +23,14 @@
 
 using namespace hmesh;
 using shapes::ShapeCase;
+using test::all_degree;
 using test::all_finite;
+using test::corners;
 using test::rel_err;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::size_t corners(const Manifold& m) {
-  std::size_t c = 0;
-  for (FaceID f : m.faces()) c += static_cast<std::size_t>(m.no_edges(f));
-  return c;
-}
-bool all_degree(const Manifold& m, int d) {
-  for (FaceID f : m.faces())
-    if (m.no_edges(f) != d) return false;
-  return true;
-}
 int valence(const Manifold& m, VertexID v) {
   int n = 0;
   m.for_each_outgoing(v, [&](HalfEdgeID) { ++n; });
@@ -52,12 +44,6 @@ std::size_t interior_edges(const Manifold& m) {
         m.face(h) != m.face(m.opp(h)))
       ++n;
   return n;
-}
-std::vector<ShapeCase> polygon_shapes() {
-  std::vector<ShapeCase> r;
-  for (const ShapeCase& s : shapes::all_shapes())
-    if (s.name != "empty") r.push_back(s);
-  return r;
 }
 std::vector<fs::path> meshes_in(const char* dir) {
   std::vector<fs::path> r;
@@ -110,7 +96,7 @@ TEST_P(Root3OnEveryMesh, CountsValidityAndTriangles) {
   EXPECT_TRUE(all_degree(m, 3));
   EXPECT_TRUE(all_finite(m));
 }
-INSTANTIATE_TEST_SUITE_P(Shapes, Root3OnEveryMesh, ::testing::ValuesIn(polygon_shapes()),
+INSTANTIATE_TEST_SUITE_P(Shapes, Root3OnEveryMesh, ::testing::ValuesIn(shapes::nonempty_shapes()),
                          [](const auto& i) { return i.param.name; });
 
 TEST(Root3, OldEdgesAreFlippedOntoTheFacePoints) {
@@ -201,7 +187,7 @@ TEST_P(RootCCOnEveryMesh, CountsAndValidity) {
   }
   EXPECT_TRUE(all_finite(m));
 }
-INSTANTIATE_TEST_SUITE_P(Shapes, RootCCOnEveryMesh, ::testing::ValuesIn(polygon_shapes()),
+INSTANTIATE_TEST_SUITE_P(Shapes, RootCCOnEveryMesh, ::testing::ValuesIn(shapes::nonempty_shapes()),
                          [](const auto& i) { return i.param.name; });
 
 TEST(RootCC, TwoStepsOnACubeApproachASphere) {

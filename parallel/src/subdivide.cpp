@@ -39,6 +39,20 @@ using detail::resize_huge;
 inline std::uint32_t first_half(std::uint32_t h) { return (h & 1u) ? 2 * h + 1 : 2 * h; }
 inline std::uint32_t second_half(std::uint32_t h) { return (h & 1u) ? 2 * h - 1 : 2 * h + 2; }
 
+/// Arrays for a mesh of nh halfedges, nv vertices and nf faces (contents to
+/// be written), with the huge-page hint.
+MeshArrays new_arrays(std::size_t nh, std::size_t nv, std::size_t nf) {
+  MeshArrays a;
+  resize_huge(a.he_next, nh);
+  resize_huge(a.he_prev, nh);
+  resize_huge(a.he_vert, nh);
+  resize_huge(a.he_face, nh);
+  resize_huge(a.v_out, nv);
+  resize_huge(a.f_last, nf);
+  resize_huge(a.pos, nv);
+  return a;
+}
+
 template <class F>
 void par(std::size_t n, F&& f, std::size_t grain = 4096) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
@@ -172,14 +186,7 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
   const std::uint32_t base = 4 * ne;  // first inner halfedge
   const std::uint32_t fp0 = nv + ne;  // first face point (CC)
 
-  MeshArrays a;
-  resize_huge(a.he_next, nh_new);
-  resize_huge(a.he_prev, nh_new);
-  resize_huge(a.he_vert, nh_new);
-  resize_huge(a.he_face, nh_new);
-  resize_huge(a.v_out, nv_new);
-  resize_huge(a.f_last, nf_new);
-  resize_huge(a.pos, nv_new);
+  MeshArrays a = new_arrays(nh_new, nv_new, nf_new);
   std::uint32_t* nx = a.he_next.data();
   std::uint32_t* pv = a.he_prev.data();
   std::uint32_t* vt = a.he_vert.data();
@@ -467,14 +474,7 @@ Manifold face_point_refine(const Manifold& m, FacePointScheme scheme) {
     return root3 ? h.index() : 2 * kept[h.index() >> 1] + (h.index() & 1u);
   };
 
-  MeshArrays a;
-  resize_huge(a.he_next, nh_new);
-  resize_huge(a.he_prev, nh_new);
-  resize_huge(a.he_vert, nh_new);
-  resize_huge(a.he_face, nh_new);
-  resize_huge(a.v_out, nv_new);
-  resize_huge(a.f_last, nf_new);
-  resize_huge(a.pos, nv_new);
+  MeshArrays a = new_arrays(nh_new, nv_new, nf_new);
   std::uint32_t* nx = a.he_next.data();
   std::uint32_t* pv = a.he_prev.data();
   std::uint32_t* vt = a.he_vert.data();

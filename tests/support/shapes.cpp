@@ -183,4 +183,11 @@ std::vector<ShapeCase> triangle_shapes() {
   return r;
 }
 
+std::vector<ShapeCase> nonempty_shapes() {
+  std::vector<ShapeCase> r;
+  for (auto& s : all_shapes())
+    if (s.name != "empty") r.push_back(s);
+  return r;
+}
+
 }  // namespace hmesh::shapes

@@ -33,5 +33,6 @@ struct ShapeCase {
 /// Every shape above with its name, for parameterised tests.
 std::vector<ShapeCase> all_shapes();
 std::vector<ShapeCase> triangle_shapes();
+std::vector<ShapeCase> nonempty_shapes();  // all_shapes() without "empty"
 
 }  // namespace hmesh::shapes

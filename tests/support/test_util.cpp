@@ -64,4 +64,16 @@ bool same_arrays(const Manifold& a, const Manifold& b) {
          same_bytes(a.position_array(), b.position_array());
 }
 
+std::size_t corners(const Manifold& m) {
+  std::size_t c = 0;
+  for (FaceID f : m.faces()) c += static_cast<std::size_t>(m.no_edges(f));
+  return c;
+}
+
+bool all_degree(const Manifold& m, int d) {
+  for (FaceID f : m.faces())
+    if (m.no_edges(f) != d) return false;
+  return true;
+}
+
 }  // namespace hmesh::test

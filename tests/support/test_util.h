@@ -28,6 +28,11 @@ bool all_finite(const Manifold& m);
 /// Every raw array of a and b identical byte for byte.
 bool same_arrays(const Manifold& a, const Manifold& b);
 
+/// Number of face corners (sum of the face degrees).
+std::size_t corners(const Manifold& m);
+/// Every live face has d sides.
+bool all_degree(const Manifold& m, int d);
+
 }  // namespace hmesh::test
 
 #define HMESH_REQUIRE_DATA()                                           \
