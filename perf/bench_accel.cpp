@@ -11,9 +11,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <deque>
-#include <exception>
-#include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
@@ -26,7 +23,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include <hmesh/io.h>
 #include <hmesh/manifold.h>
 #include <hmesh/mesh_distance.h>
 #include <hmesh/subdivide.h>
@@ -43,26 +39,7 @@ namespace perf = hmesh::perf;
 
 constexpr int kArmadillo2 = 3;
 
-std::string armadillo_path() { return std::string(HMESH_DATA_DIR) + "/meshes/closed/gel-armadillo.obj"; }
-
-bool available(int id) {
-  if (id != kArmadillo2) return perf::available(id);
-  std::error_code ec;
-  return std::filesystem::is_regular_file(armadillo_path(), ec);
-}
-
-const Manifold& mesh(int id) {
-  if (id != kArmadillo2) return perf::mesh(id);
-  static std::unique_ptr<Manifold> m;
-  if (!m) {
-    Manifold a = hmesh::load(armadillo_path());
-    for (int i = 0; i < 2; ++i) hmesh::loop_subdivide(a);
-    m = std::make_unique<Manifold>(std::move(a));
-  }
-  return *m;
-}
-
-std::string name(int id) { return id == kArmadillo2 ? "armadillo-loop2-346k" : perf::name(id); }
+const Manifold& mesh(int id) { return id == kArmadillo2 ? perf::armadillo_loop(2) : perf::mesh(id); }
 
 const MeshDistance& distance(int id) {
   static std::map<int, std::unique_ptr<MeshDistance>> cache;
@@ -100,25 +77,7 @@ const std::vector<Vec3>& points(int id, std::size_t n, std::uint64_t seed) {
 }
 
 const Manifold* prepare(benchmark::State& st) {
-  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
-  hmesh::set_num_threads(static_cast<int>(st.range(0)));
-  const int id = static_cast<int>(st.range(1));
-  if (!available(id)) {
-    messages.push_back("mesh " + std::to_string(id) + " not available (set HMESH_DATA_DIR)");
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
-  try {
-    const Manifold* m = &mesh(id);
-    st.SetLabel(name(id));
-    st.counters["threads"] = hmesh::num_threads();
-    st.counters["vertices"] = static_cast<double>(m->no_vertices());
-    return m;
-  } catch (const std::exception& e) {
-    messages.push_back(std::string("setup failed: ") + e.what());
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
+  return perf::prepare(st, {{kArmadillo2, "armadillo-loop2-346k", []() -> const Manifold& { return perf::armadillo_loop(2); }}});
 }
 
 template <class F>

@@ -10,15 +10,11 @@
 // Catmull-Clark-subdivided once (2.77 M quads), for the quad-only operations. The copy of the input is not timed (manual wall time
 // around the operation alone, as BM_cleanup); items = input vertices.
 #include <chrono>
-#include <deque>
-#include <exception>
-#include <filesystem>
 #include <memory>
 #include <string>
 
 #include <benchmark/benchmark.h>
 
-#include <hmesh/io.h>
 #include <hmesh/manifold.h>
 #include <hmesh/smooth.h>
 #include <hmesh/subdivide.h>
@@ -34,82 +30,23 @@ namespace perf = hmesh::perf;
 constexpr int kArmadillo3 = 2;
 constexpr int kArmadilloQuads = 3;
 
-std::string armadillo_path() {
-  return std::string(HMESH_DATA_DIR) + "/meshes/closed/gel-armadillo.obj";
-}
-
-bool available(int id) {
-  if (id != kArmadillo3 && id != kArmadilloQuads) return perf::available(id);
-  std::error_code ec;
-  return std::filesystem::is_regular_file(armadillo_path(), ec);
-}
-
-const Manifold& mesh(int id) {
-  if (id != kArmadillo3 && id != kArmadilloQuads) return perf::mesh(id);
-  static std::unique_ptr<Manifold> m[2];
-  const int k = id == kArmadillo3 ? 0 : 1;
-  if (!m[k]) {
-    Manifold a = hmesh::load(armadillo_path());
-    for (int i = 0; i < (k == 0 ? 3 : 2); ++i) hmesh::loop_subdivide(a);
-    if (k == 1) hmesh::cc_subdivide(a);
-    m[k] = std::make_unique<Manifold>(std::move(a));
+const Manifold& armadillo_quads() {
+  static std::unique_ptr<Manifold> m;
+  if (!m) {
+    Manifold a = perf::armadillo_loop(2);
+    hmesh::cc_subdivide(a);
+    m = std::make_unique<Manifold>(std::move(a));
   }
-  return *m[k];
+  return *m;
 }
 
-std::string name(int id) {
-  if (id == kArmadillo3) return "armadillo-loop3-1.38M";
-  if (id == kArmadilloQuads) return "armadillo-loop2-cc1-2.77Mquads";
-  return perf::name(id);
-}
-
-/// Thread count from range(0), mesh from range(1); skip with a message where
-/// the mesh is missing or its setup throws.
-const Manifold* prepare(benchmark::State& st) {
-  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
-  hmesh::set_num_threads(static_cast<int>(st.range(0)));
-  const int id = static_cast<int>(st.range(1));
-  if (!available(id)) {
-    messages.push_back("mesh " + std::to_string(id) + " not available (set HMESH_DATA_DIR)");
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
-  try {
-    const Manifold* m = &mesh(id);
-    st.SetLabel(name(id));
-    st.counters["threads"] = hmesh::num_threads();
-    st.counters["vertices"] = static_cast<double>(m->no_vertices());
-    return m;
-  } catch (const std::exception& e) {
-    messages.push_back(std::string("setup failed: ") + e.what());
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
-}
-
-/// Copy the input (untimed), time op on the copy alone.
+/// Time op on copies of the mesh of range(1) (threads from range(0)).
 template <class Op>
 void run(benchmark::State& st, Op&& op) {
-  const Manifold* ref = prepare(st);
-  if (!ref) return;
-  std::size_t out_vertices = 0;
-  std::int64_t faults = 0;
-  for (auto _ : st) {
-    Manifold m = *ref;
-    const std::int64_t f0 = perf::minor_faults();
-    const auto t0 = std::chrono::steady_clock::now();
-    op(m);
-    const auto t1 = std::chrono::steady_clock::now();
-    faults += perf::minor_faults() - f0;
-    benchmark::DoNotOptimize(m.position_array().data());
-    benchmark::ClobberMemory();
-    out_vertices = m.no_vertices();
-    st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
-  }
-  if (st.iterations() > 0)
-    st.counters["faults_per_iter"] = static_cast<double>(faults) / static_cast<double>(st.iterations());
-  st.counters["out_vertices"] = static_cast<double>(out_vertices);
-  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(ref->no_vertices()));
+  const Manifold* ref = perf::prepare(
+      st, {{kArmadillo3, "armadillo-loop3-1.38M", []() -> const Manifold& { return perf::armadillo_loop(3); }},
+           {kArmadilloQuads, "armadillo-loop2-cc1-2.77Mquads", armadillo_quads}});
+  if (ref) perf::time_on_copies(st, *ref, op);
 }
 
 void BM_loop_subdivide(benchmark::State& st) { run(st, [](Manifold& m) { hmesh::loop_subdivide(m); }); }

@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <deque>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -13,6 +15,8 @@
 #include <stdexcept>
 
 #include <hmesh/io.h>
+#include <hmesh/subdivide.h>
+#include <hmesh/threads.h>
 
 #ifndef HMESH_DATA_DIR
 #define HMESH_DATA_DIR ""
@@ -244,6 +248,51 @@ std::int64_t minor_faults() {
   rusage u{};
   if (::getrusage(RUSAGE_SELF, &u) != 0) return 0;
   return u.ru_minflt;
+}
+
+namespace {
+std::string armadillo_path() { return std::string(HMESH_DATA_DIR) + "/meshes/closed/gel-armadillo.obj"; }
+}  // namespace
+
+bool armadillo_available() {
+  std::error_code ec;
+  return fs::is_regular_file(armadillo_path(), ec);
+}
+
+const Manifold& armadillo_loop(int loops) {
+  static std::map<int, std::unique_ptr<Manifold>> cache;
+  std::unique_ptr<Manifold>& m = cache[loops];
+  if (!m) {
+    Manifold a = loops > 0 ? armadillo_loop(loops - 1) : load(armadillo_path());
+    if (loops > 0) loop_subdivide(a);
+    m = std::make_unique<Manifold>(std::move(a));
+  }
+  return *m;
+}
+
+const Manifold* prepare(benchmark::State& st, std::initializer_list<ExtraMesh> extra) {
+  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
+  set_num_threads(static_cast<int>(st.range(0)));
+  const int id = static_cast<int>(st.range(1));
+  const ExtraMesh* x = nullptr;
+  for (const ExtraMesh& e : extra)
+    if (e.id == id) x = &e;
+  if (x ? !armadillo_available() : !available(id)) {
+    messages.push_back("mesh " + std::to_string(id) + " not available (set HMESH_DATA_DIR)");
+    st.SkipWithError(messages.back().c_str());
+    return nullptr;
+  }
+  try {
+    const Manifold* m = x ? &x->get() : &mesh(id);
+    st.SetLabel(x ? x->name : name(id));
+    st.counters["threads"] = num_threads();
+    st.counters["vertices"] = static_cast<double>(m->no_vertices());
+    return m;
+  } catch (const std::exception& e) {
+    messages.push_back(std::string("setup failed: ") + e.what());
+    st.SkipWithError(messages.back().c_str());
+    return nullptr;
+  }
 }
 
 }  // namespace hmesh::perf

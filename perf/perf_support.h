@@ -2,10 +2,15 @@
 /// Shared fixtures of the benchmark suite: the benchmark meshes (generated or
 /// real, built once and cached), their files in a private temporary folder,
 /// and memory measures. Everything here runs outside the timed regions.
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <initializer_list>
 #include <string>
 #include <vector>
+
+#include <benchmark/benchmark.h>
 
 #include <hmesh/manifold.h>
 
@@ -64,5 +69,50 @@ std::size_t peak_resident_bytes();
 /// fresh memory: on a virtual machine each can cost tens of microseconds, so
 /// the benchmarks report faults per iteration next to the time.
 std::int64_t minor_faults();
+
+/// The shared armadillo (HMESH_DATA_DIR/meshes/closed/gel-armadillo.obj)
+/// Loop-subdivided `loops` times by hmesh, built on first use and cached per
+/// loop count (so every benchmark file shares one copy of each).
+bool armadillo_available();
+const Manifold& armadillo_loop(int loops);
+
+/// A mesh id a benchmark file adds to kTorus and kReal.
+struct ExtraMesh {
+  int id;
+  std::string name;
+  std::function<const Manifold&()> get;  // cached; needs the armadillo
+};
+
+/// Set the thread count from range(0) and return the mesh of range(1) (one of
+/// kTorus, kReal or `extra`), with label and counters set; nullptr after
+/// SkipWithError where the mesh is missing or its setup throws.
+const Manifold* prepare(benchmark::State& st, std::initializer_list<ExtraMesh> extra = {});
+
+/// Copy ref (untimed) and time op on the copy alone, per iteration (manual
+/// time); counters: output vertices and faces, minor faults per iteration;
+/// items = input vertices.
+template <class Op>
+void time_on_copies(benchmark::State& st, const Manifold& ref, Op&& op) {
+  std::size_t out_vertices = 0, out_faces = 0;
+  std::int64_t faults = 0;
+  for (auto _ : st) {
+    Manifold m = ref;
+    const std::int64_t f0 = minor_faults();
+    const auto t0 = std::chrono::steady_clock::now();
+    op(m);
+    const auto t1 = std::chrono::steady_clock::now();
+    faults += minor_faults() - f0;
+    benchmark::DoNotOptimize(m.position_array().data());
+    benchmark::ClobberMemory();
+    out_vertices = m.no_vertices();
+    out_faces = m.no_faces();
+    st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+  }
+  if (st.iterations() > 0)
+    st.counters["faults_per_iter"] = static_cast<double>(faults) / static_cast<double>(st.iterations());
+  st.counters["out_vertices"] = static_cast<double>(out_vertices);
+  st.counters["out_faces"] = static_cast<double>(out_faces);
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(ref.no_vertices()));
+}
 
 }  // namespace hmesh::perf
