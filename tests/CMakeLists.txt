@@ -49,3 +49,6 @@ endif()
 
 # perf/compare and perf/dashboard (the perf tools, not the benchmarks).
 include(perf_tools.cmake)
+
+# issue 7 (batch speed): the measures' serial fast path and area_and_volume
+hmesh_test(test_measures_fast)

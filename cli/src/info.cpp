@@ -5,6 +5,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <vector>
 
 #include "commands.h"
 #include "common.h"
@@ -40,9 +41,10 @@ Summary summarize(const Manifold& m) {
   s.edges = m.no_edges();
   s.halfedges = m.no_halfedges();
   s.valid = valid(m);
-  s.closed = closed(m);
   s.components = connected_components(m);
   s.boundary_loops = count_boundary_curves(m);
+  // closed(m) is "no live halfedge without a face", i.e. no boundary loop.
+  s.closed = s.boundary_loops == 0;
   std::size_t used_vertices = 0;
   for (VertexID v : m.vertices())
     if (m.out(v).valid()) ++used_vertices;
@@ -51,16 +53,26 @@ Summary summarize(const Manifold& m) {
   const std::int64_t twice_genus = 2 * static_cast<std::int64_t>(s.components) - s.euler -
                                    static_cast<std::int64_t>(s.boundary_loops);
   if (s.valid && s.faces > 0 && twice_genus >= 0 && twice_genus % 2 == 0) s.genus = twice_genus / 2;
-  s.area = area(m);
-  if (s.closed && s.faces > 0) s.volume = volume(m);
+  if (s.closed && s.faces > 0) {
+    const auto [a, vol] = area_and_volume(m);  // one pass, the same bits as area() and volume()
+    s.area = a;
+    s.volume = vol;
+  } else {
+    s.area = area(m);
+  }
   const auto [lo, hi] = bbox(m);
   s.bbox_min = lo;
   s.bbox_max = hi;
+  // Counted in a flat array (a map lookup per face cost more than the walk).
+  std::vector<std::size_t> degrees;
   for (FaceID f : m.faces()) {
-    int n = 0;
+    std::size_t n = 0;
     m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++n; });
-    ++s.face_degrees[n];
+    if (n >= degrees.size()) degrees.resize(n + 1, 0);
+    ++degrees[n];
   }
+  for (std::size_t n = 0; n < degrees.size(); ++n)
+    if (degrees[n]) s.face_degrees[static_cast<int>(n)] = degrees[n];
   return s;
 }
 

@@ -3,6 +3,8 @@
 // the number of threads.
 #include "hmesh/measures.h"
 
+#include "hmesh/threads.h"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -21,15 +23,61 @@ using Range = tbb::blocked_range<std::size_t>;
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr std::size_t kGrain = 4096;
 
-template <class F>
-double det_sum(std::size_t n, F&& term) {
+// Below this many elements (or with one thread) the passes run serially: on
+// a mesh of a few thousand elements waking oneTBB's workers and spawning tasks
+// costs more than the work (hmesh batch runs two summaries per small item).
+constexpr std::size_t kSerialBelow = 32768;
+
+bool serial(std::size_t n) { return n < kSerialBelow || num_threads() <= 1; }
+
+// The value parallel_deterministic_reduce computes with a simple partitioner,
+// without tasks: it splits a range in halves (blocked_range's split) while it
+// is longer than the grain, sums each leaf from the identity and adds the two
+// halves' sums. Same tree, same additions, so bit-identical by construction.
+template <class T, class Leaf, class Join>
+T det_tree(std::size_t b, std::size_t e, std::size_t grain, const Leaf& leaf, const Join& join) {
+  if (e - b > grain) {
+    const std::size_t mid = b + (e - b) / 2;
+    const T left = det_tree<T>(b, mid, grain, leaf, join);
+    return join(left, det_tree<T>(mid, e, grain, leaf, join));
+  }
+  return leaf(b, e);
+}
+
+// Sum of term(i) over [0, n) in a fixed tree (see det_tree), so the result
+// does not depend on the thread count or on the serial fast path.
+template <class T, class F>
+T det_sum_of(std::size_t n, const F& term) {
+  auto leaf = [&](std::size_t b, std::size_t e) {
+    T s{};
+    for (std::size_t i = b; i != e; ++i) s += term(i);
+    return s;
+  };
+  auto join = [](T a, const T& b) {
+    a += b;
+    return a;
+  };
+  if (serial(n)) return n == 0 ? T{} : det_tree<T>(0, n, kGrain, leaf, join);
   return tbb::parallel_deterministic_reduce(
-      Range(0, n, kGrain), 0.0,
-      [&](const Range& r, double s) {
+      Range(0, n, kGrain), T{},
+      [&](const Range& r, T s) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) s += term(i);
         return s;
       },
-      [](double a, double b) { return a + b; });
+      join);
+}
+
+template <class F>
+double det_sum(std::size_t n, F&& term) {
+  return det_sum_of<double>(n, term);
+}
+
+// Order-independent reductions (integer counts, min/max): serially in one go
+// for small ranges, else tbb::parallel_reduce.
+template <class T, class Body, class Join>
+T reduce(std::size_t n, std::size_t grain, T identity, const Body& body, const Join& join) {
+  if (serial(n)) return body(Range(0, n, grain), identity);
+  return tbb::parallel_reduce(Range(0, n, grain), identity, body, join);
 }
 
 Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
@@ -62,8 +110,8 @@ bool valid(const Manifold& m) {
   auto plus = [](std::size_t a, std::size_t b) { return a == kFail || b == kFail ? kFail : a + b; };
 
   // Per halfedge; returns the number of live halfedges with a face.
-  const std::size_t with_face = tbb::parallel_reduce(
-      Range(0, nh, 8192), std::size_t{0},
+  const std::size_t with_face = reduce(
+      nh, 8192, std::size_t{0},
       [&](const Range& r, std::size_t acc) {
         if (acc == kFail) return acc;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -88,8 +136,8 @@ bool valid(const Manifold& m) {
   if (with_face == kFail) return false;
 
   // Per face: walk the loop from last(f); at least 3 halfedges.
-  const std::size_t loops = tbb::parallel_reduce(
-      Range(0, nf, 4096), std::size_t{0},
+  const std::size_t loops = reduce(
+      nf, 4096, std::size_t{0},
       [&](const Range& r, std::size_t acc) {
         if (acc == kFail) return acc;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -115,8 +163,8 @@ bool valid(const Manifold& m) {
   // is one; no neighbour twice. As in GEL, a vertex may touch several holes
   // (remove_face can leave one so); the builder never makes such vertices.
   const std::size_t live_h = m.no_halfedges();
-  const std::size_t cycles = tbb::parallel_reduce(
-      Range(0, nv, 4096), std::size_t{0},
+  const std::size_t cycles = reduce(
+      nv, 4096, std::size_t{0},
       [&](const Range& r, std::size_t acc) {
         if (acc == kFail) return acc;
         std::uint32_t small[32];
@@ -161,6 +209,13 @@ bool valid(const Manifold& m) {
 
 bool closed(const Manifold& m) {
   const std::size_t nh = m.no_allocated_halfedges();
+  if (serial(nh)) {
+    for (std::size_t i = 0; i < nh; ++i) {
+      const HalfEdgeID h{static_cast<std::uint32_t>(i)};
+      if (m.halfedge_in_use(h) && !m.face(h).valid()) return false;
+    }
+    return true;
+  }
   std::atomic<bool> ok{true};
   tbb::parallel_for(Range(0, nh, 16384), [&](const Range& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -196,13 +251,37 @@ double volume(const Manifold& m) {
          }) / 3.0;
 }
 
+std::pair<double, double> area_and_volume(const Manifold& m) {
+  // The terms of area() and volume() from one vector_area per face, summed
+  // component-wise in det_sum's tree: each component sees the same terms in
+  // the same order as the single-measure sum, so the results are the same bits.
+  struct Sums {
+    double area = 0, volume = 0;
+    Sums& operator+=(const Sums& o) {
+      area += o.area;
+      volume += o.volume;
+      return *this;
+    }
+  };
+  const auto [lo, hi] = bbox(m);
+  const Vec3 c = 0.5 * (lo + hi);
+  const Sums s = det_sum_of<Sums>(m.no_allocated_faces(), [&](std::size_t i) {
+    const FaceID f{static_cast<std::uint32_t>(i)};
+    if (!m.face_in_use(f)) return Sums{};
+    Vec3 centroid;
+    const Vec3 a = vector_area(m, f, &centroid);
+    return Sums{a.norm(), (centroid - c).dot(a)};
+  });
+  return {s.area, s.volume / 3.0};
+}
+
 std::pair<Vec3, Vec3> bbox(const Manifold& m) {
   struct Box {
     Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
     Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
   };
-  const Box b = tbb::parallel_reduce(
-      Range(0, m.no_allocated_vertices(), 8192), Box{},
+  const Box b = reduce(
+      m.no_allocated_vertices(), std::size_t{8192}, Box{},
       [&](const Range& r, Box x) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const VertexID v{static_cast<std::uint32_t>(i)};

@@ -11,7 +11,9 @@ namespace hmesh {
 /// Check every invariant of the halfedge structure: pairing, next/prev
 /// inverse, face loops, vertex fans, out() pointing at a boundary halfedge
 /// where there is one, no two edges between the same vertices. A vertex may
-/// touch several holes (GEL allows it; remove_face can leave one so). Parallel.
+/// touch several holes (GEL allows it; remove_face can leave one so). Parallel
+/// (serial for small meshes or one thread, where tasks would cost more than the
+/// work; every measure's result is the same either way).
 bool valid(const Manifold& m);
 /// True if no live halfedge lacks a face.
 bool closed(const Manifold& m);
@@ -21,6 +23,10 @@ double area(const Manifold& m);
 /// face; meaningful for closed meshes only (for open meshes the value depends
 /// on the reference point, the bounding-box centre here).
 double volume(const Manifold& m);
+/// area(m) and volume(m) together, from one pass over the faces (each face's
+/// vector area is computed once). Bit-identical to calling the two (same terms,
+/// same summation order), for any thread count. O(faces).
+std::pair<double, double> area_and_volume(const Manifold& m);
 /// Min and max corners of the live vertices (both zero for an empty mesh).
 std::pair<Vec3, Vec3> bbox(const Manifold& m);
 /// The minimal bounding sphere (centre, radius) of the live vertices (Welzl's
