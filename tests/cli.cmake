@@ -22,7 +22,8 @@ if(TARGET hmesh_cli)
   set_tests_properties(cli_bad_garbage cli_bad_corpus PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP: ")
 
   # hmesh batch (tests/batch_test.cmake).
-  foreach(case mixed all_ok text shard resume jobs timeout signal crash usage pool)
+  foreach(case mixed all_ok text shard resume jobs timeout signal crash usage pool
+               summary_threads)  # issue 7: the before-summary on a copy
     add_test(NAME cli_batch_${case}
              COMMAND ${CMAKE_COMMAND}
                      -DHMESH=$<TARGET_FILE:hmesh_cli>
