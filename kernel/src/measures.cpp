@@ -117,10 +117,14 @@ bool valid(const Manifold& m) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const HalfEdgeID h{static_cast<std::uint32_t>(i)};
           if (!m.halfedge_in_use(h)) continue;
-          const HalfEdgeID n = m.next(h), p = m.prev(h);
-          if (!h_ok(n.index()) || !h_ok(p.index()) || m.prev(n) != h || m.next(p) != h) return kFail;
-          const VertexID v = m.vert(h), s = m.source(h);
-          if (!m.vertex_in_use(v) || !m.vertex_in_use(s) || v == s || m.source(n) != v) return kFail;
+          // prev(next(h)) == h with next(h) live, for every live h, makes next
+          // injective on the finite live set, hence a permutation with prev its
+          // inverse there: next(prev(h)) == h and a live prev(h) need no check.
+          // source(h) is vert(opp(h)), checked in opp(h)'s own turn.
+          const HalfEdgeID n = m.next(h);
+          if (!h_ok(n.index()) || m.prev(n) != h) return kFail;
+          const VertexID v = m.vert(h);
+          if (!m.vertex_in_use(v) || v == m.source(h) || m.source(n) != v) return kFail;
           const FaceID f = m.face(h);
           if (m.face(n) != f) return kFail;
           if (f.valid()) {
