@@ -378,8 +378,8 @@ elseif(CASE STREQUAL "jobs")
   endif()
 
 elseif(CASE STREQUAL "summary_threads")
-  # A worker with two threads summarises a copy of the loaded mesh while the
-  # operations run; the log must hold exactly what a one-thread worker writes.
+  # A worker with two threads (parallel measures, summary beside the save) must
+  # log exactly what a one-thread worker (serial measures) writes.
   make_inputs(3)
   file(APPEND "${work}/manifest.jsonl"
        "{\"input\": \"in/m0.off\", \"ops\": [\"flip_orientation\", \"no_such_op\"]}\n"

@@ -23,7 +23,7 @@ if(TARGET hmesh_cli)
 
   # hmesh batch (tests/batch_test.cmake).
   foreach(case mixed all_ok text shard resume jobs timeout signal crash usage pool
-               summary_threads)  # issue 7: the before-summary on a copy
+               summary_threads)  # issue 7: summaries independent of --threads
     add_test(NAME cli_batch_${case}
              COMMAND ${CMAKE_COMMAND}
                      -DHMESH=$<TARGET_FILE:hmesh_cli>

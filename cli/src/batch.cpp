@@ -217,50 +217,19 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
     Manifold m = load_input(it.input_path, &report);
     const double load_s = since(t);
     seconds["load"] = load_s;
-    auto run_ops = [&] {
-      for (std::size_t i = 0; i < steps.size(); ++i) {
-        const auto& [op, args] = steps[i];
-        t = Clock::now();
-        try {
-          op->run(m, args);
-        } catch (const std::bad_alloc&) {
-          throw;
-        } catch (const std::exception& e) {
-          throw Failure("operation " + std::to_string(i + 1) + " (" + it.ops[i] +
-                        ") failed: " + e.what());
-        }
-        op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(t)}});
+    r["info_before"] = info_json(it.input, m, report, load_s);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const auto& [op, args] = steps[i];
+      t = Clock::now();
+      try {
+        op->run(m, args);
+      } catch (const std::bad_alloc&) {
+        throw;
+      } catch (const std::exception& e) {
+        throw Failure("operation " + std::to_string(i + 1) + " (" + it.ops[i] +
+                      ") failed: " + e.what());
       }
-    };
-    if (steps.empty() || num_threads() <= 1) {
-      r["info_before"] = info_json(it.input, m, report, load_s);
-      run_ops();
-    } else {
-      // A worker with spare threads (--jobs 1) summarises a copy of the loaded
-      // mesh while the operations change the original: the summary is mostly
-      // serial, so it fills a core the operations leave idle. The copy costs a
-      // few memcpy's; the summary is the same as of the original.
-      const Manifold before_copy = m;
-      Json before;
-      std::exception_ptr info_error, ops_error;
-      tbb::parallel_invoke(
-          [&] {
-            try {
-              before = info_json(it.input, before_copy, report, load_s);
-            } catch (...) {
-              info_error = std::current_exception();
-            }
-          },
-          [&] {
-            try {
-              run_ops();
-            } catch (...) {
-              ops_error = std::current_exception();
-            }
-          });
-      if (info_error) std::rethrow_exception(info_error);
-      r["info_before"] = std::move(before);
-      if (ops_error) std::rethrow_exception(ops_error);
+      op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(t)}});
     }
     const std::string after_name = it.output.empty() ? it.input : it.output;
     if (it.output.empty()) {
