@@ -80,3 +80,6 @@ endif()
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
 hmesh_test(test_flips hmesh::parallel)
 hmesh_test(test_simplify hmesh::parallel nlohmann_json::nlohmann_json)
+
+# issue 7 (batch speed): the measures' serial fast path and area_and_volume
+hmesh_test(test_measures_fast)
