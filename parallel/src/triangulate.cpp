@@ -24,11 +24,13 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_scan.h>
 
 #include "carry_attributes.h"
 #include "hmesh/errors.h"
 #include "huge_pages.h"
+#include "manifold_access.h"
 
 namespace hmesh {
 namespace {
@@ -36,14 +38,6 @@ namespace {
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr std::uint8_t kNoDiagonal = 0xff;
 using detail::resize_huge;
-
-template <class F>
-void par(std::size_t n, F&& f, std::size_t grain = 4096) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
-                    });
-}
 
 /// May face f insert the edge u-v? Not if u == v, not if u and v are already
 /// connected, and not if another face of lower id also has both as corners
@@ -340,6 +334,16 @@ void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
     shortest_edge(m, f, c);
 }
 
+/// What pass 2 needs of a cut larger face.
+struct Polygon {
+  std::uint32_t f;
+  std::vector<std::uint32_t> he, vtx, sides, piece_end, dfrom, dto;
+};
+
+Polygon polygon_of(std::uint32_t f, const Cut& c) {
+  return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
+}
+
 }  // namespace
 
 void triangulate(Manifold& m, bool clip_ear) {
@@ -352,14 +356,17 @@ void triangulate(Manifold& m, bool clip_ear) {
   if (nf == 0) return;
   const std::uint32_t nh = 2 * ne;
 
-  // Pass 1: per face the number of diagonals (and, for quads, which one).
+  // Pass 1: per face the number of diagonals; for quads which one, for larger
+  // faces the whole cut (kept per thread, then sorted by face).
   std::vector<std::uint32_t> off;
   std::vector<std::uint8_t> quad;
   resize_huge(off, std::size_t(nf) + 1);
   resize_huge(quad, nf);
+  tbb::enumerable_thread_specific<std::vector<Polygon>> polygons_tls;
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 2048),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
                       Cut c;
+                      std::vector<Polygon>* mine = nullptr;
                       for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
                         const HalfEdgeID h = m.last(FaceID{f});
                         quad[f] = kNoDiagonal;
@@ -374,6 +381,9 @@ void triangulate(Manifold& m, bool clip_ear) {
                         }
                         cut_face(m, f, clip_ear, c);
                         off[f] = static_cast<std::uint32_t>(c.diagonals());
+                        if (c.diagonals() == 0) continue;
+                        if (!mine) mine = &polygons_tls.local();
+                        mine->push_back(polygon_of(f, c));
                       }
                     });
   const std::uint64_t total = tbb::parallel_scan(
@@ -393,75 +403,63 @@ void triangulate(Manifold& m, bool clip_ear) {
   off[nf] = static_cast<std::uint32_t>(total);
   const std::uint32_t k_all = static_cast<std::uint32_t>(total);
   const std::uint32_t ne2 = ne + k_all, nf2 = nf + k_all;
+  std::vector<Polygon> polygons;
+  for (std::vector<Polygon>& v : polygons_tls)
+    for (Polygon& q : v) polygons.push_back(std::move(q));
+  polygons_tls.clear();
+  std::sort(polygons.begin(), polygons.end(),
+            [](const Polygon& x, const Polygon& y) { return x.f < y.f; });
 
-  MeshArrays a;
-  resize_huge(a.he_next, std::size_t(2) * ne2);
-  resize_huge(a.he_prev, std::size_t(2) * ne2);
-  resize_huge(a.he_vert, std::size_t(2) * ne2);
-  resize_huge(a.he_face, std::size_t(2) * ne2);
-  resize_huge(a.v_out, nv);
-  resize_huge(a.f_last, nf2);
-  resize_huge(a.pos, nv);
+  // The old arrays grow in place: old halfedges, edges and faces keep their
+  // slots (and targets), vertices their positions and outgoing halfedges; only
+  // the links of cut faces change.
+  MeshArrays a = detail_access::take_arrays(m);
+  detail::grow_huge(a.he_vert, std::size_t(2) * ne2);
+  detail::grow_huge(a.he_next, std::size_t(2) * ne2);
+  detail::grow_huge(a.he_prev, std::size_t(2) * ne2);
+  detail::grow_huge(a.he_face, std::size_t(2) * ne2);
+  detail::grow_huge(a.f_last, nf2);
   std::uint32_t* nx = a.he_next.data();
   std::uint32_t* pv = a.he_prev.data();
   std::uint32_t* vt = a.he_vert.data();
   std::uint32_t* fc = a.he_face.data();
-  const std::vector<Vec3>& P = m.position_array();
-  const std::vector<std::uint32_t>& V = m.vert_array();
-  const std::vector<std::uint32_t>& O = m.out_array();
-  par(nv, [&](std::uint32_t v) {
-    a.pos[v] = P[v];
-    a.v_out[v] = O[v];
-  }, 8192);
-  // Old halfedges: targets; boundary ones keep their links.
-  par(nh, [&](std::uint32_t h) {
-    vt[h] = V[h];
-    if (!m.face(HalfEdgeID{h}).valid()) {
-      nx[h] = m.next(HalfEdgeID{h}).index();
-      pv[h] = m.prev(HalfEdgeID{h}).index();
-      fc[h] = kNone;
-    }
-  }, 8192);
+  std::uint32_t* fl = a.f_last.data();
+  auto link = [&](std::uint32_t x, std::uint32_t y) { nx[x] = y; pv[y] = x; };
 
-  // Pass 2: the faces.
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 2048),
+  // Pass 2a: quads. Each task reads and writes only its face's halfedges and
+  // its own new slots.
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-    Cut c;
-    std::vector<std::uint32_t> g;
     for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
-      const std::uint32_t o = off[f], k = off[f + 1] - o;
-      const HalfEdgeID h0 = m.last(FaceID{f});
-      if (k == 0) {  // unchanged face
-        HalfEdgeID h = h0;
-        do {
-          nx[h.index()] = m.next(h).index();
-          pv[h.index()] = m.prev(h).index();
-          fc[h.index()] = f;
-          h = m.next(h);
-        } while (h != h0);
-        a.f_last[f] = h0.index();
-        continue;
-      }
-      auto link = [&](std::uint32_t x, std::uint32_t y) { nx[x] = y; pv[y] = x; };
-      if (quad[f] != kNoDiagonal) {
-        const std::uint32_t h[4] = {h0.index(), m.next(h0).index(), m.next(m.next(h0)).index(),
-                                    m.prev(h0).index()};
-        const std::uint32_t s = quad[f], t = s + 2;  // diagonal between corners s and t
-        const std::uint32_t D = 2 * (ne + o);        // runs s -> t
-        vt[D] = V[h[t - 1]];                         // corner t = target of side t - 1
-        vt[D ^ 1u] = V[h[(s + 3) & 3]];              // corner s
-        const std::uint32_t f1 = nf + o;
-        link(h[s], h[s + 1]); link(h[s + 1], D ^ 1u); link(D ^ 1u, h[s]);
-        fc[h[s]] = fc[h[s + 1]] = fc[D ^ 1u] = f;
-        a.f_last[f] = h[s];
-        link(h[t], h[(t + 1) & 3]); link(h[(t + 1) & 3], D); link(D, h[t]);
-        fc[h[t]] = fc[h[(t + 1) & 3]] = fc[D] = f1;
-        a.f_last[f1] = h[t];
-        continue;
-      }
-      cut_face(m, f, clip_ear, c);
-      HMESH_ASSERT(c.diagonals() == k);
-      const std::uint32_t d = static_cast<std::uint32_t>(c.degree());
+      if (quad[f] == kNoDiagonal) continue;
+      const std::uint32_t o = off[f];
+      const std::uint32_t h0 = fl[f], h1 = nx[h0], h2 = nx[h1], h3 = nx[h2];
+      const std::uint32_t h[4] = {h0, h1, h2, h3};
+      const std::uint32_t s = quad[f], t = s + 2;  // diagonal between corners s and t
+      const std::uint32_t D = 2 * (ne + o);        // runs s -> t
+      vt[D] = vt[h[t - 1]];                        // corner t = target of side t - 1
+      vt[D ^ 1u] = vt[h[(s + 3) & 3]];             // corner s
+      const std::uint32_t f1 = nf + o;
+      // Sides s, s + 1 stay linked and in f; sides t, t + 1 stay linked.
+      link(h[s + 1], D ^ 1u);
+      link(D ^ 1u, h[s]);
+      fc[D ^ 1u] = f;
+      fl[f] = h[s];
+      link(h[(t + 1) & 3], D);
+      link(D, h[t]);
+      fc[h[t]] = fc[h[(t + 1) & 3]] = fc[D] = f1;
+      fl[f1] = h[t];
+    }
+  });
+  // Pass 2b: larger faces, from the cuts of pass 1.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, polygons.size(), 64),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> g;
+    for (std::size_t q = r.begin(); q != r.end(); ++q) {
+      const Polygon& c = polygons[q];
+      const std::uint32_t f = c.f, o = off[f], k = off[f + 1] - o;
+      HMESH_ASSERT(c.dfrom.size() == k);
+      const std::uint32_t d = static_cast<std::uint32_t>(c.he.size());
       for (std::uint32_t j = 0; j < k; ++j) {
         const std::uint32_t D = 2 * (ne + o + j);
         vt[D] = c.vtx[c.dto[j]];
@@ -480,7 +478,7 @@ void triangulate(Manifold& m, bool clip_ear) {
           link(g[i], g[i + 1 == g.size() ? 0 : i + 1]);
           fc[g[i]] = face;
         }
-        a.f_last[face] = g[0];
+        fl[face] = g[0];
         begin = end;
       }
     }
