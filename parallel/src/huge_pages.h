@@ -4,6 +4,11 @@
 // tens of microseconds, more than filling the page.
 #include <sys/mman.h>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+
 #include <cstddef>
 #include <cstdint>
 
@@ -27,11 +32,9 @@ void resize_huge(V& v, std::size_t n) {
 
 namespace hmesh::detail {
 
-/// Grow v to n elements (n >= v.size()): the old values are copied into new
-/// storage with the huge-page hint, the old storage is freed before the new
-/// tail is zeroed, so the tail's first touch can reuse the pages just
-/// released (on virtual machines, pages the guest touched recently fault far
-/// faster than fresh ones).
+/// Grow v to n elements (n >= v.size()), new ones zero: new storage with the
+/// huge-page hint, faulted in by all threads, then the old values copied and
+/// the old storage freed.
 template <class V>
 void grow_huge(V& v, std::size_t n) {
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
@@ -43,6 +46,18 @@ void grow_huge(V& v, std::size_t n) {
     const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
     if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
   }
+  // First touch from all threads (a page fault costs far more than writing
+  // the page): one byte per 4 KiB of the reserved, not yet used storage.
+  // The values are overwritten below.
+  char* const base = reinterpret_cast<char*>(w.data());
+  constexpr std::size_t kPage = 4096, kChunk = std::size_t{2} << 20;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (bytes + kChunk - 1) / kChunk, 1),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+                        const std::size_t end = std::min(bytes, (c + 1) * kChunk);
+                        for (std::size_t b = c * kChunk; b < end; b += kPage) base[b] = 0;
+                      }
+                    });
   w.insert(w.end(), v.begin(), v.end());
   V().swap(v);
   w.resize(n);

@@ -334,36 +334,6 @@ void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
     shortest_edge(m, f, c);
 }
 
-/// Faces ahead of the one being cut whose data is requested early: the
-/// corners' positions and outgoing halfedges are scattered over the arrays, and
-/// waiting for them one face at a time dominates pass 1.
-constexpr std::uint32_t kAhead = 16;
-
-/// Prefetch for the first four corners of face f: their positions and
-/// outgoing halfedge ids, or (ring = true, a few faces later, when those ids
-/// are cached) the first halfedge of each corner's ring. A hint only.
-void prefetch_corners(const Manifold& m, std::uint32_t f, bool ring) {
-  const std::uint32_t* nx = m.next_array().data();
-  const std::uint32_t* vt = m.vert_array().data();
-  const std::uint32_t* out = m.out_array().data();
-  std::uint32_t h = m.last_array()[f];
-  for (int i = 0; i < 4; ++i) {
-    const std::uint32_t v = vt[h];
-    if (ring) {
-      const std::uint32_t o = out[v];
-      if (o != kNone) {
-        __builtin_prefetch(vt + o);
-        __builtin_prefetch(m.face_array().data() + o);
-        __builtin_prefetch(nx + (o ^ 1u));
-      }
-    } else {
-      __builtin_prefetch(m.position_array().data() + v);
-      __builtin_prefetch(out + v);
-    }
-    h = nx[h];
-  }
-}
-
 /// What pass 2 needs of a cut larger face.
 struct Polygon {
   std::uint32_t f;
@@ -398,8 +368,6 @@ void triangulate(Manifold& m, bool clip_ear) {
                       Cut c;
                       std::vector<Polygon>* mine = nullptr;
                       for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
-                        if (f + kAhead < nf) prefetch_corners(m, f + kAhead, false);
-                        if (f + kAhead / 2 < nf) prefetch_corners(m, f + kAhead / 2, true);
                         const HalfEdgeID h = m.last(FaceID{f});
                         quad[f] = kNoDiagonal;
                         if (m.next(m.next(m.next(h))) == h) {
