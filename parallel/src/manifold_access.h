@@ -12,29 +12,28 @@ namespace hmesh {
 
 struct detail_access {
   /// Move out the connectivity and positions of m (every element must be
-  /// alive) and free its alive flags. m is left with no elements but keeps its
-  /// attributes; the caller must assign a whole mesh to it afterwards.
+  /// alive). m keeps its alive flags, counts and attributes but no arrays
+  /// until restore_arrays() or a whole mesh is assigned to it.
   static MeshArrays take_arrays(Manifold& m) {
     MeshArrays a;
-    a.he_next = std::move(m.he_next_);
-    a.he_prev = std::move(m.he_prev_);
-    a.he_vert = std::move(m.he_vert_);
-    a.he_face = std::move(m.he_face_);
-    a.v_out = std::move(m.v_out_);
-    a.pos = std::move(m.pos_);
-    a.f_last = std::move(m.f_last_);
-    m.he_next_ = {};
-    m.he_prev_ = {};
-    m.he_vert_ = {};
-    m.he_face_ = {};
-    m.v_out_ = {};
-    m.pos_ = {};
-    m.f_last_ = {};
-    std::vector<std::uint8_t>().swap(m.e_alive_);
-    std::vector<std::uint8_t>().swap(m.v_alive_);
-    std::vector<std::uint8_t>().swap(m.f_alive_);
-    m.n_vertices_ = m.n_faces_ = m.n_edges_ = 0;
+    a.he_next = std::exchange(m.he_next_, {});
+    a.he_prev = std::exchange(m.he_prev_, {});
+    a.he_vert = std::exchange(m.he_vert_, {});
+    a.he_face = std::exchange(m.he_face_, {});
+    a.v_out = std::exchange(m.v_out_, {});
+    a.pos = std::exchange(m.pos_, {});
+    a.f_last = std::exchange(m.f_last_, {});
     return a;
+  }
+  /// Give back arrays taken by take_arrays(), with their original sizes.
+  static void restore_arrays(Manifold& m, MeshArrays&& a) noexcept {
+    m.he_next_ = std::move(a.he_next);
+    m.he_prev_ = std::move(a.he_prev);
+    m.he_vert_ = std::move(a.he_vert);
+    m.he_face_ = std::move(a.he_face);
+    m.v_out_ = std::move(a.v_out);
+    m.pos_ = std::move(a.pos);
+    m.f_last_ = std::move(a.f_last);
   }
 };
 

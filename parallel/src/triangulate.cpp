@@ -1,12 +1,14 @@
-// Triangulation built straight into new arrays.
+// Triangulation by growing the mesh's own arrays.
 //
 // Pass 1 (one task per face) decides how each face is cut and counts its
-// diagonals k_f; an exclusive scan gives offsets o_f. Pass 2 writes the new
-// arrays: diagonal j of face f is edge E + o_f + j, the first piece of f keeps
-// face id f and piece t >= 1 becomes face F + o_f + t - 1. Old halfedges keep
-// their ids (and targets), so vertices keep their outgoing halfedges. Each slot
-// is written by one task only: no locks, and a result independent of the
-// thread count.
+// diagonals k_f; an exclusive scan gives offsets o_f. The arrays are then
+// moved out of the mesh and grown: diagonal j of face f is edge E + o_f + j,
+// the first piece of f keeps face id f and piece t >= 1 becomes face
+// F + o_f + t - 1. Old halfedges keep their ids (and targets), so vertices
+// keep their outgoing halfedges and uncut faces need no writes. Pass 2 relinks
+// the cut faces (quads directly, larger faces from the cuts pass 1 kept, since
+// pass 2 edits the arrays pass 1 read). Each slot is written by one task only:
+// no locks, and a result independent of the thread count.
 //
 // A cut is described per face by local "sides": side s < d is the face's old
 // halfedge s (from corner s to corner s + 1); side d + 2j (+1) is diagonal j in
@@ -414,11 +416,18 @@ void triangulate(Manifold& m, bool clip_ear) {
   // slots (and targets), vertices their positions and outgoing halfedges; only
   // the links of cut faces change.
   MeshArrays a = detail_access::take_arrays(m);
-  detail::grow_huge(a.he_vert, std::size_t(2) * ne2);
-  detail::grow_huge(a.he_next, std::size_t(2) * ne2);
-  detail::grow_huge(a.he_prev, std::size_t(2) * ne2);
-  detail::grow_huge(a.he_face, std::size_t(2) * ne2);
-  detail::grow_huge(a.f_last, nf2);
+  try {
+    detail::grow_huge(a.he_vert, std::size_t(2) * ne2);
+    detail::grow_huge(a.he_next, std::size_t(2) * ne2);
+    detail::grow_huge(a.he_prev, std::size_t(2) * ne2);
+    detail::grow_huge(a.he_face, std::size_t(2) * ne2);
+    detail::grow_huge(a.f_last, nf2);
+  } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
+    for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
+    a.f_last.resize(nf);
+    detail_access::restore_arrays(m, std::move(a));
+    throw;
+  }
   std::uint32_t* nx = a.he_next.data();
   std::uint32_t* pv = a.he_prev.data();
   std::uint32_t* vt = a.he_vert.data();

@@ -23,9 +23,10 @@ namespace hmesh {
 /// these rules keeps its remaining polygon (as GEL, whose split_face_by_edge
 /// refuses there); on ordinary meshes every face becomes d - 2 triangles.
 ///
-/// The mesh is rebuilt straight into new arrays (one task per face, new ids by
-/// a prefix sum over the faces' diagonal counts), so the result is
-/// bit-identical for any thread count. A mesh with dead elements is compacted
+/// The mesh's arrays grow in place: one task per face decides its cut, a
+/// prefix sum over the faces' diagonal counts gives the new ids, and only the
+/// cut faces are relinked, so the result is bit-identical for any thread
+/// count. A mesh with dead elements is compacted
 /// with cleanup() first. Ids: vertices, old halfedges and edges keep theirs;
 /// each face keeps its id for its first triangle, the others follow all old
 /// faces, in face order. Attributes of the common types (float, double, Vec3,
@@ -35,9 +36,12 @@ namespace hmesh {
 /// Difference from GEL: GEL's ear clipping splits faces one at a time in place;
 /// the triangles chosen may differ, the counts and (for planar faces) areas
 /// agree.
-/// @throws hmesh::InvalidArgument if the result would exceed 32-bit ids
+/// @throws hmesh::InvalidArgument if the result would exceed 32-bit ids; on
+///         this or std::bad_alloc m is unchanged
 /// Cost O(#halfedges) for meshes of small faces; a d-gon costs O(d^2) (ear
-/// clipping) or O(d^3) (shortest diagonal). Extra memory: the new mesh.
+/// clipping) or O(d^3) (shortest diagonal). Extra memory: while growing, one
+/// connectivity array at a time exists twice; the cuts of faces with more
+/// than four corners are kept until they are applied.
 void triangulate(Manifold& m, bool clip_ear = true);
 
 }  // namespace hmesh
