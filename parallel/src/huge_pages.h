@@ -4,8 +4,11 @@
 // tens of microseconds, more than filling the page.
 #include <sys/mman.h>
 
-#include <cstddef>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 
 namespace hmesh::detail {
@@ -34,6 +37,38 @@ void assign_huge(V& v, std::size_t n, const T& x) {
   v.clear();
   resize_huge(v, n);
   if (!(x == typename V::value_type{})) std::fill(v.begin(), v.end(), x);
+}
+
+/// Grow v to n elements (n >= v.size()), new ones zero: new storage with the
+/// huge-page hint, faulted in by all threads, then the old values copied and
+/// the old storage freed.
+template <class V>
+void grow_huge(V& v, std::size_t n) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  V w;
+  w.reserve(n);
+  const std::size_t bytes = n * sizeof(typename V::value_type);
+  if (bytes >= 2 * kHuge) {
+    const auto p = reinterpret_cast<std::uintptr_t>(w.data());
+    const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
+    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+  }
+  // First touch from all threads (a page fault costs far more than writing
+  // the page): one byte per 4 KiB of the reserved, not yet used storage.
+  // The values are overwritten below.
+  char* const base = reinterpret_cast<char*>(w.data());
+  constexpr std::size_t kPage = 4096, kChunk = std::size_t{2} << 20;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (bytes + kChunk - 1) / kChunk, 1),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+                        const std::size_t end = std::min(bytes, (c + 1) * kChunk);
+                        for (std::size_t b = c * kChunk; b < end; b += kPage) base[b] = 0;
+                      }
+                    });
+  w.insert(w.end(), v.begin(), v.end());
+  V().swap(v);
+  w.resize(n);
+  v.swap(w);
 }
 
 }  // namespace hmesh::detail

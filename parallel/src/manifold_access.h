@@ -1,0 +1,40 @@
+#pragma once
+// Moving a mesh's raw arrays out, for algorithms that grow them in place.
+//
+// Manifold declares `friend struct detail_access;` for this kind of internal
+// use. Only this header defines it; keep every use inside the parallel
+// component's sources.
+#include <utility>
+
+#include "hmesh/manifold.h"
+
+namespace hmesh {
+
+struct detail_access {
+  /// Move out the connectivity and positions of m (every element must be
+  /// alive). m keeps its alive flags, counts and attributes but no arrays
+  /// until restore_arrays() or a whole mesh is assigned to it.
+  static MeshArrays take_arrays(Manifold& m) {
+    MeshArrays a;
+    a.he_next = std::exchange(m.he_next_, {});
+    a.he_prev = std::exchange(m.he_prev_, {});
+    a.he_vert = std::exchange(m.he_vert_, {});
+    a.he_face = std::exchange(m.he_face_, {});
+    a.v_out = std::exchange(m.v_out_, {});
+    a.pos = std::exchange(m.pos_, {});
+    a.f_last = std::exchange(m.f_last_, {});
+    return a;
+  }
+  /// Give back arrays taken by take_arrays(), with their original sizes.
+  static void restore_arrays(Manifold& m, MeshArrays&& a) noexcept {
+    m.he_next_ = std::move(a.he_next);
+    m.he_prev_ = std::move(a.he_prev);
+    m.he_vert_ = std::move(a.he_vert);
+    m.he_face_ = std::move(a.he_face);
+    m.v_out_ = std::move(a.v_out);
+    m.pos_ = std::move(a.pos);
+    m.f_last_ = std::move(a.f_last);
+  }
+};
+
+}  // namespace hmesh
