@@ -35,6 +35,13 @@ if(TARGET hmesh_cli)
     set_tests_properties(cli_batch_${case} PROPERTIES LABELS "cli;batch" TIMEOUT 120
                          SKIP_REGULAR_EXPRESSION "SKIP: ")
   endforeach()
+  # The crash case kills a worker with SIGSEGV on purpose: under
+  # AddressSanitizer the worker must die by that signal, not exit through
+  # ASan's own SEGV handler.
+  if(HMESH_SANITIZE)
+    set_tests_properties(cli_batch_crash PROPERTIES ENVIRONMENT
+                         "ASAN_OPTIONS=handle_segv=0:detect_leaks=1:abort_on_error=1")
+  endif()
 endif()
 
 include(${CMAKE_CURRENT_LIST_DIR}/install.cmake)
