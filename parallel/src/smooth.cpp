@@ -16,9 +16,12 @@
 
 #include "hmesh/errors.h"
 #include "huge_pages.h"
+#include "par.h"
 
 namespace hmesh {
 namespace {
+
+using detail::par;
 
 // Spread the low 21 bits of x to every third bit (Morton order).
 std::uint64_t spread3(std::uint64_t x) {
@@ -253,14 +256,6 @@ void smooth(Manifold& m, int count, Step&& step) {
 void check_iter(int iter, const char* fn) {
   if (iter < 0)
     throw InvalidArgument(std::string(fn) + ": iter must be >= 0, got " + std::to_string(iter));
-}
-
-template <class F>
-void par(std::size_t n, F&& f, std::size_t grain = 4096) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
-                    });
 }
 
 /// Rotate x by the smallest rotation taking unit vector n to unit vector t

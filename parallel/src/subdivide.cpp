@@ -27,6 +27,7 @@
 
 #include "hmesh/errors.h"
 #include "huge_pages.h"
+#include "par.h"
 
 namespace hmesh {
 namespace {
@@ -34,6 +35,7 @@ namespace {
 constexpr std::uint32_t kNone = Manifold::kNone;
 enum class Scheme { Loop, CC };
 
+using detail::par;
 using detail::resize_huge;
 
 inline std::uint32_t first_half(std::uint32_t h) { return (h & 1u) ? 2 * h + 1 : 2 * h; }
@@ -51,14 +53,6 @@ MeshArrays new_arrays(std::size_t nh, std::size_t nv, std::size_t nf) {
   resize_huge(a.f_last, nf);
   resize_huge(a.pos, nv);
   return a;
-}
-
-template <class F>
-void par(std::size_t n, F&& f, std::size_t grain = 4096) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
-                    });
 }
 
 void compact(Manifold& m) {
@@ -93,6 +87,15 @@ inline void boundary_neighbours(const Manifold& m, VertexID v, std::uint32_t& a,
 inline bool on_boundary(const Manifold& m, VertexID v) {
   const HalfEdgeID h = m.out(v);
   return h.valid() && !m.face(h).valid();
+}
+
+/// Sum of the positions of v's neighbours (in ring order from out(v)); n gets
+/// their number.
+inline Vec3 ring_sum(const Manifold& m, VertexID v, const std::vector<Vec3>& p, int& n) {
+  Vec3 sum = Vec3::Zero();
+  n = 0;
+  m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
+  return sum;
 }
 
 // Loop's original weight (GEL's choice; Warren's simpler 3/(8n) is not used).
@@ -292,9 +295,8 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
       boundary_neighbours(m, v, na, nb);
       P[i] = 0.75 * q + 0.125 * (p[na] + p[nb]);
     } else if (s == Scheme::Loop) {
-      Vec3 sum = Vec3::Zero();
       int n = 0;
-      m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
+      const Vec3 sum = ring_sum(m, v, p, n);
       const double b = loop_beta(n);
       P[i] = (1.0 - n * b) * q + b * sum;
     } else {
@@ -331,9 +333,8 @@ void smooth_sweep(const Manifold& m, Scheme s, std::vector<Vec3>& next) {
       boundary_neighbours(m, v, na, nb);
       next[i] = 0.5 * q + 0.25 * (p[na] + p[nb]);
     } else if (s == Scheme::Loop) {
-      Vec3 sum = Vec3::Zero();
       int n = 0;
-      m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
+      const Vec3 sum = ring_sum(m, v, p, n);
       const double b = loop_beta(n);
       next[i] = (1.0 - 2.0 * n * b) * q + 2.0 * b * sum;
     } else {
@@ -556,9 +557,8 @@ Manifold face_point_refine(const Manifold& m, FacePointScheme scheme) {
       return;
     }
     a.v_out[i] = s_out(ho);
-    Vec3 sum = Vec3::Zero();
     int n = 0;
-    m.for_each_outgoing(v, [&](HalfEdgeID h) { sum += p[m.vert(h).index()]; ++n; });
+    const Vec3 sum = ring_sum(m, v, p, n);
     const double b = root3_beta(n);
     P[i] = (1.0 - n * b) * p[i] + b * sum;
   });
