@@ -19,3 +19,11 @@ target_link_libraries(hmesh_parallel PUBLIC hmesh::kernel
 
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
 target_sources(hmesh_parallel PRIVATE src/flips.cpp src/simplify.cpp)
+
+# glibc's vector math library (libmvec, part of libc6-dev on x86-64): the
+# anisotropic filter evaluates its exp weights two at a time through it.
+find_library(HMESH_LIBMVEC mvec)
+if(HMESH_LIBMVEC AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_link_libraries(hmesh_parallel PRIVATE mvec)
+  target_compile_definitions(hmesh_parallel PRIVATE HMESH_HAVE_LIBMVEC=1)
+endif()

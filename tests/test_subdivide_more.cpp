@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <numbers>
 #include <random>
 
 #include <nlohmann/json.hpp>
@@ -314,6 +315,126 @@ TEST(Anisotropic, RejectsBadArgumentsAndHandlesOddInput) {
   d.pos(VertexID{4}) = 0.5 * (d.pos(VertexID{3}) + d.pos(VertexID{5}));
   anisotropic_smooth(d, 0.5, 2);
   EXPECT_TRUE(all_finite(d));
+}
+
+/// The filter written out directly: per face, every face sharing a vertex
+/// with it once (area * exp(-(k |n_f - n_g|)^2) weights); per vertex, the
+/// mean of its faces' corners rotated onto the filtered normals.
+std::vector<VertexID> face_corners(const Manifold& m, FaceID f) {
+  std::vector<VertexID> vs;
+  m.for_each_face_halfedge(f, [&](HalfEdgeID h) { vs.push_back(m.vert(h)); });
+  return vs;
+}
+
+void anisotropic_reference(Manifold& m, double sharpness) {
+  const double k2 = std::pow(sharpness / (std::numbers::pi / 8.0), 2);
+  std::vector<Vec3> an(m.no_allocated_faces(), Vec3::Zero()), un = an, c = an, t = an;
+  for (FaceID f : m.faces()) {
+    Vec3 s = Vec3::Zero(), cs = Vec3::Zero();
+    const std::vector<VertexID> vs = face_corners(m, f);
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+      s += (m.pos(vs[i]) - m.pos(vs[0])).cross(m.pos(vs[(i + 1) % vs.size()]) - m.pos(vs[0]));
+      cs += m.pos(vs[i]);
+    }
+    an[f.index()] = 0.5 * s;
+    un[f.index()] = s.norm() > 0 ? Vec3(s.normalized()) : Vec3::Zero();
+    c[f.index()] = cs / double(vs.size());
+  }
+  for (FaceID f : m.faces()) {
+    std::vector<FaceID> near;
+    for (VertexID v : face_corners(m, f))
+      m.for_each_outgoing(v, [&](HalfEdgeID h) {
+        const FaceID g = m.face(h);
+        if (g.valid() && g != f && std::find(near.begin(), near.end(), g) == near.end())
+          near.push_back(g);
+      });
+    Vec3 s = an[f.index()];
+    for (FaceID g : near)
+      s += std::exp(-k2 * (un[f.index()] - un[g.index()]).squaredNorm()) * an[g.index()];
+    t[f.index()] = s.norm() > 0 ? Vec3(s.normalized()) : un[f.index()];
+  }
+  std::vector<Vec3> next(m.no_allocated_vertices());
+  for (VertexID v : m.vertices()) {
+    const Vec3 q = m.pos(v);
+    Vec3 s = Vec3::Zero();
+    int n = 0;
+    m.for_each_outgoing(v, [&](HalfEdgeID h) {
+      const FaceID g = m.face(h);
+      if (!g.valid()) return;
+      ++n;
+      const Vec3 a = un[g.index()], b = t[g.index()];
+      if (a.isZero()) {
+        s += q;
+        return;
+      }
+      const Vec3 x = q - c[g.index()];
+      const double cs = a.dot(b);
+      const Vec3 u = a.cross(b);
+      s += c[g.index()] + (cs <= -1.0 + 1e-12 ? x : Vec3(cs * x + u.cross(x) + u * (u.dot(x) / (1 + cs))));
+    });
+    next[v.index()] = n > 0 ? Vec3(s / n) : q;
+  }
+  for (VertexID v : m.vertices()) m.pos(v) = next[v.index()];
+}
+
+TEST(Anisotropic, MatchesTheDirectDefinition) {
+  // High-valence vertices (an open cone of 12 triangles, a 13-triangle fan),
+  // faces with many corners (a prism with 12-gon caps), boundaries, a noisy
+  // sphere and quads.
+  const auto ring = [](double z, double wobble) {
+    std::vector<double> v;
+    for (int i = 0; i < 12; ++i) {
+      const double a = 2 * std::numbers::pi * i / 12;
+      v.insert(v.end(), {std::cos(a), std::sin(a), z + wobble * (i % 3)});
+    }
+    return v;
+  };
+  Manifold cone = [&] {
+    std::vector<double> v = ring(0, 0.1);
+    v.insert(v.end(), {0.0, 0.0, 1.0});
+    std::vector<int> sizes(12, 3), idx;
+    for (int i = 0; i < 12; ++i) idx.insert(idx.end(), {i, (i + 1) % 12, 12});
+    return Manifold::from_polygons(v, sizes, idx);
+  }();
+  Manifold prism = [&] {
+    std::vector<double> v = ring(0, 0.05), top = ring(1, 0.05);
+    v.insert(v.end(), top.begin(), top.end());
+    std::vector<int> sizes(12, 4), idx;
+    for (int i = 0; i < 12; ++i) idx.insert(idx.end(), {i, (i + 1) % 12, 12 + (i + 1) % 12, 12 + i});
+    sizes.push_back(12);
+    for (int i = 11; i >= 0; --i) idx.push_back(i);
+    sizes.push_back(12);
+    for (int i = 0; i < 12; ++i) idx.push_back(12 + i);
+    return Manifold::from_polygons(v, sizes, idx);
+  }();
+  ASSERT_TRUE(closed(prism));
+  Manifold polygon = [&] {  // a 12-gon with a triangle flap bent up on every other edge
+    std::vector<double> v = ring(0, 0.05);
+    std::vector<int> sizes{12}, idx;
+    for (int i = 0; i < 12; ++i) idx.push_back(i);
+    for (int j = 0; j < 6; ++j) {
+      const double a = 2 * std::numbers::pi * (2 * j + 0.5) / 12;
+      v.insert(v.end(), {1.5 * std::cos(a), 1.5 * std::sin(a), 0.8});
+      sizes.push_back(3);
+      idx.insert(idx.end(), {2 * j + 1, 2 * j, 12 + j});
+    }
+    return Manifold::from_polygons(v, sizes, idx);
+  }();
+  Manifold sphere = shapes::icosphere(3);
+  add_radial_noise(sphere, 0.02, 3);
+  Manifold torus = shapes::torus(12, 9);
+  add_radial_noise(torus, 0.01, 5);
+  for (const Manifold* ref : {&cone, &prism, &polygon, &sphere, &torus}) {
+    for (Manifold base : {*ref, shapes::fan(13)}) {
+      for (double sharpness : {0.0, 0.5, 2.0}) {
+        Manifold a = base, b = base;
+        anisotropic_smooth(a, sharpness, 1);
+        anisotropic_reference(b, sharpness);
+        for (VertexID v : a.vertices())
+          EXPECT_LT((a.pos(v) - b.pos(v)).norm(), 1e-12) << "sharpness " << sharpness << ", " << base.no_vertices() << " vertices, vertex " << v.index();
+      }
+    }
+  }
 }
 
 TEST(Anisotropic, PlanesAreFixedPoints) {

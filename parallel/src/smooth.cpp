@@ -18,6 +18,12 @@
 #include "huge_pages.h"
 #include "par.h"
 
+#if HMESH_HAVE_LIBMVEC
+#include <emmintrin.h>
+// glibc's libmvec: exp of two doubles (the x86-64 vector ABI name of exp).
+extern "C" __m128d _ZGVbN2v_exp(__m128d);
+#endif
+
 namespace hmesh {
 namespace {
 
@@ -258,6 +264,19 @@ void check_iter(int iter, const char* fn) {
     throw InvalidArgument(std::string(fn) + ": iter must be >= 0, got " + std::to_string(iter));
 }
 
+/// x[j] = exp(x[j]) for j < n; x has room for n + 1 values. Every value
+/// goes through the same routine wherever it sits (two at a time through
+/// libmvec where there is one, the tail padded), so each result depends on
+/// its argument alone.
+inline void exp_in_place(double* x, int n) {
+#if HMESH_HAVE_LIBMVEC
+  if (n % 2 != 0) x[n] = 0;
+  for (int j = 0; j < n; j += 2) _mm_storeu_pd(x + j, _ZGVbN2v_exp(_mm_loadu_pd(x + j)));
+#else
+  for (int j = 0; j < n; ++j) x[j] = std::exp(x[j]);
+#endif
+}
+
 /// Rotate x by the smallest rotation taking unit vector n to unit vector t
 /// (Rodrigues with u = n x t, c = n . t): c x + u x x + u (u . x) / (1 + c).
 /// Identity when the two are (nearly) opposite, where that rotation is not
@@ -268,6 +287,53 @@ inline Vec3 rotate_between(const Vec3& n, const Vec3& t, const Vec3& x) {
   const Vec3 u = n.cross(t);
   return c * x + u.cross(x) + u * (u.dot(x) / (1.0 + c));
 }
+
+/// Faces around every vertex, in the ring order of for_each_outgoing from
+/// out(v), boundary gaps left out. Up to kFanSlots faces are kept in a fixed
+/// row per vertex; the rare vertices with more are circulated again on use,
+/// which visits the same faces in the same order.
+struct Fans {
+  static constexpr std::uint32_t kSlots = 8;
+  std::vector<std::uint32_t> slot;  // vertex v's row: slot[v * kSlots ...]
+  std::vector<std::uint8_t> count;  // faces around v, saturated at 255
+
+  explicit Fans(const Manifold& m) {
+    const auto n = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    detail::resize_huge(slot, std::size_t(n) * kSlots);
+    detail::resize_huge(count, n);
+    par(n, [&](std::uint32_t i) {
+      std::uint32_t k = 0;
+      std::uint32_t* row = slot.data() + std::size_t(i) * kSlots;
+      if (m.vertex_in_use(VertexID{i}))
+        m.for_each_outgoing(VertexID{i}, [&](HalfEdgeID h) {
+          const FaceID f = m.face(h);
+          if (!f.valid()) return;
+          if (k < kSlots) row[k] = f.index();
+          ++k;
+        });
+      count[i] = static_cast<std::uint8_t>(std::min<std::uint32_t>(k, 255));
+    });
+  }
+
+  /// The first face of v's fan (kNone if it has none).
+  std::uint32_t first(std::uint32_t v) const {
+    return count[v] > 0 ? slot[std::size_t(v) * kSlots] : Manifold::kNone;
+  }
+
+  template <class F>
+  void for_each(const Manifold& m, std::uint32_t v, F&& f) const {
+    const std::uint32_t c = count[v];
+    if (c <= kSlots) {
+      const std::uint32_t* row = slot.data() + std::size_t(v) * kSlots;
+      for (std::uint32_t k = 0; k < c; ++k) f(row[k]);
+      return;
+    }
+    m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+      const FaceID g = m.face(h);
+      if (g.valid()) f(g.index());
+    });
+  }
+};
 
 }  // namespace
 
@@ -291,41 +357,56 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
                           std::to_string(sharpness));
   check_iter(iter, "anisotropic_smooth");
   if (iter == 0 || m.no_faces() == 0) return;
-  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
-  // Per face: area-weighted normal (|an| = area; zero for degenerate faces),
-  // unit normal, centroid, filtered normal.
-  std::vector<Vec3> an, un, centre, filtered;
-  detail::resize_huge(an, nf);
-  detail::resize_huge(un, nf);
-  detail::resize_huge(centre, nf);
-  detail::resize_huge(filtered, nf);
-  std::vector<Vec3> next;
-  detail::resize_huge(next, nv);
+  const Fans fans(m);
+  // Per face: unit normal and area (both zero for a degenerate face), read
+  // by the filter; and the rotation about the centroid onto the filtered
+  // normal, read by the final pass in one cache line: x -> cos x + u x x +
+  // k u (u . x) with u = n x t, cos = n . t, k = 1 / (1 + cos); k < 0 marks a
+  // degenerate face, whose corners stay where they are.
+  struct alignas(32) Normal {
+    Vec3 n;
+    double area;
+  };
+  struct alignas(64) Frame {
+    Vec3 centre, u;
+    double cos, k;
+  };
+  std::vector<Normal> nrm;
+  std::vector<Frame> frame;
+  std::vector<std::uint8_t> owns;  // bit i: f's i-th corner has f first in its fan
+  detail::resize_huge(nrm, nf);
+  detail::resize_huge(frame, nf);
+  detail::resize_huge(owns, nf);
   const double k = sharpness / (std::numbers::pi / 8.0);
   const double k2 = k * k;
+  PositionsView out = m.positions();
   for (int it = 0; it < iter; ++it) {
     const std::vector<Vec3>& p = m.position_array();
     par(nf, [&](std::uint32_t i) {
       const FaceID f{i};
       if (!m.face_in_use(f)) return;
       Vec3 sum = Vec3::Zero(), c = Vec3::Zero();
-      int d = 0;
       const HalfEdgeID h0 = m.last(f);
-      const Vec3& o = p[m.vert(h0).index()];
+      const std::uint32_t v0 = m.vert(h0).index();
+      const Vec3& o = p[v0];
+      std::uint32_t bits = 0, d = 0;
       HalfEdgeID h = h0;
+      std::uint32_t v = v0;
       do {
-        const Vec3& a = p[m.vert(h).index()];
-        const Vec3& b = p[m.vert(m.next(h)).index()];
-        sum += (a - o).cross(b - o);
-        c += a;
+        const HalfEdgeID g = m.next(h);
+        const std::uint32_t w = m.vert(g).index();
+        sum += (p[v] - o).cross(p[w] - o);
+        c += p[v];
+        if (d < 7 && fans.first(v) == i) bits |= 1u << d;
         ++d;
-        h = m.next(h);
+        h = g;
+        v = w;
       } while (h != h0);
-      an[i] = 0.5 * sum;
       const double len = sum.norm();
-      un[i] = len > 0 ? Vec3(sum / len) : Vec3::Zero();
-      centre[i] = c / d;
+      nrm[i] = len > 0 ? Normal{sum / len, 0.5 * len} : Normal{Vec3::Zero(), 0.0};
+      frame[i].centre = c / d;
+      owns[i] = static_cast<std::uint8_t>(bits | (d > 7 ? 0x80u : 0u));
     });
     // Filtered normal: f itself and every face sharing a vertex with it, once
     // each (a face across edge h is taken at h's source, not at its target),
@@ -333,45 +414,89 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
     par(nf, [&](std::uint32_t i) {
       const FaceID f{i};
       if (!m.face_in_use(f)) return;
-      const Vec3 n0 = un[i];
-      Vec3 sum = an[i];
+      const Vec3 n0 = nrm[i].n;
+      Vec3 sum = nrm[i].area * n0;
+      // The weights are evaluated in batches, then added in visiting order.
+      constexpr int kBatch = 32;
+      double arg[kBatch + 1];
+      std::uint32_t id[kBatch];
+      int count = 0;
+      const auto flush = [&] {
+        exp_in_place(arg, count);
+        for (int j = 0; j < count; ++j) {
+          const Normal& ng = nrm[id[j]];
+          sum += (arg[j] * ng.area) * ng.n;
+        }
+        count = 0;
+      };
       const HalfEdgeID h0 = m.last(f);
       HalfEdgeID h = h0;
       do {
-        const VertexID v = m.vert(h);
-        const FaceID skip = m.face(m.opp(h));
-        m.for_each_outgoing(v, [&](HalfEdgeID g) {
-          const FaceID fg = m.face(g);
-          if (!fg.valid() || fg == f || fg == skip) return;
-          const Vec3& ng = un[fg.index()];
-          const double w = k2 == 0 ? 1.0 : std::exp(-k2 * (n0 - ng).squaredNorm());
-          sum += w * an[fg.index()];
+        const std::uint32_t v = m.vert(h).index();
+        const FaceID across = m.face(m.opp(h));
+        const std::uint32_t skip = across.valid() ? across.index() : Manifold::kNone;
+        fans.for_each(m, v, [&](std::uint32_t g) {
+          if (g == i || g == skip) return;
+          if (k2 == 0) {
+            sum += nrm[g].area * nrm[g].n;
+            return;
+          }
+          arg[count] = -k2 * (n0 - nrm[g].n).squaredNorm();
+          id[count] = g;
+          if (++count == kBatch) flush();
         });
         h = m.next(h);
       } while (h != h0);
+      flush();
+      Frame& fr = frame[i];
       const double len = sum.norm();
-      filtered[i] = len > 0 ? Vec3(sum / len) : n0;
+      if (nrm[i].area == 0) {
+        fr.k = -1;
+        return;
+      }
+      const Vec3 t = len > 0 ? Vec3(sum / len) : n0;
+      fr.cos = n0.dot(t);
+      if (fr.cos <= -1.0 + 1e-12) {  // opposite: no unique rotation, keep x
+        fr.u = Vec3::Zero();
+        fr.cos = 1;
+        fr.k = 0;
+      } else {
+        fr.u = n0.cross(t);
+        fr.k = 1.0 / (1.0 + fr.cos);
+      }
     }, 1024);
     // Each face rotated about its centroid onto its filtered normal; a vertex
-    // goes to the mean of its rotated corners.
-    par(nv, [&](std::uint32_t i) {
-      const VertexID v{i};
-      const Vec3& q = p[i];
-      next[i] = q;
-      if (!m.vertex_in_use(v) || !m.out(v).valid()) return;
-      Vec3 sum = Vec3::Zero();
-      int n = 0;
-      m.for_each_outgoing(v, [&](HalfEdgeID g) {
-        const FaceID fg = m.face(g);
-        if (!fg.valid()) return;
-        const std::uint32_t j = fg.index();
-        const Vec3& c = centre[j];
-        sum += un[j].isZero() ? q : Vec3(c + rotate_between(un[j], filtered[j], q - c));
-        ++n;
-      });
-      if (n > 0) next[i] = sum / n;
-    }, 2048);
-    m.swap_positions(next);
+    // goes to the mean of its rotated corners. Vertices are visited from the
+    // first face of their fan, so the frames they read are near in memory;
+    // each is written by one task and reads only its own old position.
+    par(nf, [&](std::uint32_t i) {
+      const std::uint32_t bits = owns[i];
+      if (bits == 0 || !m.face_in_use(FaceID{i})) return;
+      const HalfEdgeID h0 = m.last(FaceID{i});
+      HalfEdgeID h = h0;
+      std::uint32_t d = 0;
+      do {
+        const std::uint32_t v = m.vert(h).index();
+        h = m.next(h);
+        const bool owned = d < 7 ? ((bits >> d) & 1u) != 0 : (bits & 0x80u) && fans.first(v) == i;
+        ++d;
+        if (!owned) continue;
+        const Vec3 q = p[v];
+        Vec3 sum = Vec3::Zero();
+        int n = 0;
+        fans.for_each(m, v, [&](std::uint32_t g) {
+          const Frame& fr = frame[g];
+          ++n;
+          if (fr.k < 0) {
+            sum += q;
+            return;
+          }
+          const Vec3 x = q - fr.centre;
+          sum += fr.centre + (fr.cos * x + fr.u.cross(x) + fr.u * (fr.k * fr.u.dot(x)));
+        });
+        out.row(v) = (sum / n).transpose();
+      } while (h != h0);
+    }, 1024);
   }
 }
 
