@@ -19,9 +19,22 @@
 #include "par.h"
 
 #if HMESH_HAVE_LIBMVEC
-#include <emmintrin.h>
-// glibc's libmvec: exp of two doubles (the x86-64 vector ABI name of exp).
+#include <immintrin.h>
+// glibc's libmvec: exp of two (SSE2) or four (AVX2) doubles, by their x86-64
+// vector ABI names.
 extern "C" __m128d _ZGVbN2v_exp(__m128d);
+#pragma GCC push_options
+#pragma GCC target("avx2")
+extern "C" __m256d _ZGVdN4v_exp(__m256d);
+namespace hmesh {
+namespace {
+void exp4_in_place(double* x, int n) {
+  for (int j = n; j % 4 != 0; ++j) x[j] = 0;
+  for (int j = 0; j < n; j += 4) _mm256_storeu_pd(x + j, _ZGVdN4v_exp(_mm256_loadu_pd(x + j)));
+}
+}  // namespace
+}  // namespace hmesh
+#pragma GCC pop_options
 #endif
 
 namespace hmesh {
@@ -264,12 +277,14 @@ void check_iter(int iter, const char* fn) {
     throw InvalidArgument(std::string(fn) + ": iter must be >= 0, got " + std::to_string(iter));
 }
 
-/// x[j] = exp(x[j]) for j < n; x has room for n + 1 values. Every value
-/// goes through the same routine wherever it sits (two at a time through
-/// libmvec where there is one, the tail padded), so each result depends on
-/// its argument alone.
+/// x[j] = exp(x[j]) for j < n; x has room for n + 3 values. On one machine
+/// every value goes through the same routine wherever it sits (four or two
+/// at a time through libmvec where there is one, the tail padded), so each
+/// result depends on its argument alone, never on the thread count.
 inline void exp_in_place(double* x, int n) {
 #if HMESH_HAVE_LIBMVEC
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return exp4_in_place(x, n);
   if (n % 2 != 0) x[n] = 0;
   for (int j = 0; j < n; j += 2) _mm_storeu_pd(x + j, _ZGVbN2v_exp(_mm_loadu_pd(x + j)));
 #else
@@ -418,7 +433,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
       Vec3 sum = nrm[i].area * n0;
       // The weights are evaluated in batches, then added in visiting order.
       constexpr int kBatch = 32;
-      double arg[kBatch + 1];
+      double arg[kBatch + 3];
       std::uint32_t id[kBatch];
       int count = 0;
       const auto flush = [&] {
