@@ -425,50 +425,16 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
     });
     // Filtered normal: f itself and every face sharing a vertex with it, once
     // each (a face across edge h is taken at h's source, not at its target),
-    // weighted by area * exp(-(k |n_f - n_g|)^2).
-    par(nf, [&](std::uint32_t i) {
-      const FaceID f{i};
-      if (!m.face_in_use(f)) return;
+    // weighted by area * exp(-(k |n_f - n_g|)^2), added in visiting order.
+    // (w = exp(arg) through exp_in_place; arg has room for 3 more values.)
+    const auto finish = [&](std::uint32_t i, const Vec3& sum) {
       const Vec3 n0 = nrm[i].n;
-      Vec3 sum = nrm[i].area * n0;
-      // The weights are evaluated in batches, then added in visiting order.
-      constexpr int kBatch = 32;
-      double arg[kBatch + 3];
-      std::uint32_t id[kBatch];
-      int count = 0;
-      const auto flush = [&] {
-        exp_in_place(arg, count);
-        for (int j = 0; j < count; ++j) {
-          const Normal& ng = nrm[id[j]];
-          sum += (arg[j] * ng.area) * ng.n;
-        }
-        count = 0;
-      };
-      const HalfEdgeID h0 = m.last(f);
-      HalfEdgeID h = h0;
-      do {
-        const std::uint32_t v = m.vert(h).index();
-        const FaceID across = m.face(m.opp(h));
-        const std::uint32_t skip = across.valid() ? across.index() : Manifold::kNone;
-        fans.for_each(m, v, [&](std::uint32_t g) {
-          if (g == i || g == skip) return;
-          if (k2 == 0) {
-            sum += nrm[g].area * nrm[g].n;
-            return;
-          }
-          arg[count] = -k2 * (n0 - nrm[g].n).squaredNorm();
-          id[count] = g;
-          if (++count == kBatch) flush();
-        });
-        h = m.next(h);
-      } while (h != h0);
-      flush();
       Frame& fr = frame[i];
-      const double len = sum.norm();
       if (nrm[i].area == 0) {
         fr.k = -1;
         return;
       }
+      const double len = sum.norm();
       const Vec3 t = len > 0 ? Vec3(sum / len) : n0;
       fr.cos = n0.dot(t);
       if (fr.cos <= -1.0 + 1e-12) {  // opposite: no unique rotation, keep x
@@ -479,7 +445,108 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
         fr.u = n0.cross(t);
         fr.k = 1.0 / (1.0 + fr.cos);
       }
-    }, 1024);
+    };
+    // Adds the weighted area vectors of faces id[0, count) to sum.
+    const auto add = [&](const Vec3& n0, const std::uint32_t* id, int count, double* arg,
+                         Vec3& sum) {
+      if (k2 == 0) {
+        for (int j = 0; j < count; ++j) sum += nrm[id[j]].area * nrm[id[j]].n;
+        return;
+      }
+      for (int j = 0; j < count; ++j) arg[j] = -k2 * (n0 - nrm[id[j]].n).squaredNorm();
+      exp_in_place(arg, count);
+      for (int j = 0; j < count; ++j) sum += (arg[j] * nrm[id[j]].area) * nrm[id[j]].n;
+    };
+    // Any face: its corners' fans walked one after the other.
+    const auto filter_face = [&](std::uint32_t i) {
+      constexpr int kBatch = 32;
+      std::uint32_t id[kBatch];
+      double arg[kBatch + 3];
+      int count = 0;
+      const Vec3 n0 = nrm[i].n;
+      Vec3 sum = nrm[i].area * n0;
+      const HalfEdgeID h0 = m.last(FaceID{i});
+      HalfEdgeID h = h0;
+      do {
+        const std::uint32_t v = m.vert(h).index();
+        const FaceID across = m.face(m.opp(h));
+        const std::uint32_t skip = across.valid() ? across.index() : Manifold::kNone;
+        fans.for_each(m, v, [&](std::uint32_t g) {
+          if (g == i || g == skip) return;
+          id[count] = g;
+          if (++count == kBatch) {
+            add(n0, id, count, arg, sum);
+            count = 0;
+          }
+        });
+        h = m.next(h);
+      } while (h != h0);
+      add(n0, id, count, arg, sum);
+      finish(i, sum);
+    };
+    // Triangles whose corners have at most Fans::kSlots faces go in groups of
+    // kGroup, in three sweeps over the group, so that the cache misses of one
+    // sweep (halfedges, then fan rows, then neighbour normals, each
+    // prefetched by the sweep before) overlap instead of following one
+    // another; any other face goes through filter_face. Same sums either way.
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 1024),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+      constexpr std::uint32_t kGroup = 16, kMax = 3 * Fans::kSlots;
+      std::uint32_t vs[kGroup][3], skips[kGroup][3];
+      std::uint8_t kind[kGroup];  // 0 dead, 1 grouped triangle, 2 filter_face
+      std::uint32_t id[kGroup][kMax];
+      int count[kGroup];
+      double arg[kMax + 3];
+      for (std::uint32_t b = r.begin(); b < r.end(); b += kGroup) {
+        const std::uint32_t e = std::min<std::uint32_t>(r.end(), b + kGroup);
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t j = i - b;
+          kind[j] = 0;
+          if (!m.face_in_use(FaceID{i})) continue;
+          const HalfEdgeID h0 = m.last(FaceID{i}), h1 = m.next(h0), h2 = m.next(h1);
+          kind[j] = m.next(h2) == h0 ? 1 : 2;
+          if (kind[j] != 1) continue;
+          const HalfEdgeID hs[3] = {h0, h1, h2};
+          for (int k = 0; k < 3; ++k) {
+            const std::uint32_t v = m.vert(hs[k]).index();
+            const FaceID across = m.face(m.opp(hs[k]));
+            vs[j][k] = v;
+            skips[j][k] = across.valid() ? across.index() : Manifold::kNone;
+            __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+            __builtin_prefetch(fans.count.data() + v);
+          }
+        }
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t j = i - b;
+          if (kind[j] != 1) continue;
+          int c = 0;
+          for (int k = 0; k < 3 && kind[j] == 1; ++k) {
+            const std::uint32_t v = vs[j][k], d = fans.count[v];
+            if (d > Fans::kSlots) {
+              kind[j] = 2;
+              break;
+            }
+            const std::uint32_t* row = fans.slot.data() + std::size_t(v) * Fans::kSlots;
+            for (std::uint32_t t = 0; t < d; ++t) {
+              const std::uint32_t g = row[t];
+              if (g == i || g == skips[j][k]) continue;
+              id[j][c++] = g;
+              __builtin_prefetch(nrm.data() + g);
+            }
+          }
+          count[j] = c;
+        }
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t j = i - b;
+          if (kind[j] == 2) filter_face(i);
+          if (kind[j] != 1) continue;
+          const Vec3 n0 = nrm[i].n;
+          Vec3 sum = nrm[i].area * n0;
+          add(n0, id[j], count[j], arg, sum);
+          finish(i, sum);
+        }
+      }
+    });
     // Each face rotated about its centroid onto its filtered normal; a vertex
     // goes to the mean of its rotated corners. Vertices are visited from the
     // first face of their fan, so the frames they read are near in memory;
