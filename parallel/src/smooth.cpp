@@ -551,34 +551,65 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
     // goes to the mean of its rotated corners. Vertices are visited from the
     // first face of their fan, so the frames they read are near in memory;
     // each is written by one task and reads only its own old position.
-    par(nf, [&](std::uint32_t i) {
-      const std::uint32_t bits = owns[i];
-      if (bits == 0 || !m.face_in_use(FaceID{i})) return;
-      const HalfEdgeID h0 = m.last(FaceID{i});
-      HalfEdgeID h = h0;
-      std::uint32_t d = 0;
-      do {
-        const std::uint32_t v = m.vert(h).index();
-        h = m.next(h);
-        const bool owned = d < 7 ? ((bits >> d) & 1u) != 0 : (bits & 0x80u) && fans.first(v) == i;
-        ++d;
-        if (!owned) continue;
-        const Vec3 q = p[v];
-        Vec3 sum = Vec3::Zero();
-        int n = 0;
-        fans.for_each(m, v, [&](std::uint32_t g) {
-          const Frame& fr = frame[g];
-          ++n;
-          if (fr.k < 0) {
-            sum += q;
-            return;
+    const auto move = [&](std::uint32_t v) {
+      const Vec3 q = p[v];
+      Vec3 sum = Vec3::Zero();
+      int n = 0;
+      fans.for_each(m, v, [&](std::uint32_t g) {
+        const Frame& fr = frame[g];
+        ++n;
+        if (fr.k < 0) {
+          sum += q;
+          return;
+        }
+        const Vec3 x = q - fr.centre;
+        sum += fr.centre + (fr.cos * x + fr.u.cross(x) + fr.u * (fr.k * fr.u.dot(x)));
+      });
+      out.row(v) = (sum / n).transpose();
+    };
+    // In groups of faces: their owned corners are collected (prefetching the
+    // positions and fan rows), then the rows read (prefetching the frames),
+    // then the vertices moved.
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 1024),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+      constexpr std::uint32_t kGroup = 16;
+      std::uint32_t vl[kGroup * 3];
+      for (std::uint32_t b = r.begin(); b < r.end(); b += kGroup) {
+        const std::uint32_t e = std::min<std::uint32_t>(r.end(), b + kGroup);
+        std::uint32_t nl = 0;
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t bits = owns[i];
+          if (bits == 0 || !m.face_in_use(FaceID{i})) continue;
+          const HalfEdgeID h0 = m.last(FaceID{i}), h1 = m.next(h0), h2 = m.next(h1);
+          if (m.next(h2) == h0) {
+            const HalfEdgeID hs[3] = {h0, h1, h2};
+            for (int d = 0; d < 3; ++d) {
+              if (!((bits >> d) & 1u)) continue;
+              const std::uint32_t v = m.vert(hs[d]).index();
+              vl[nl++] = v;
+              __builtin_prefetch(p.data() + v);
+              __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+              __builtin_prefetch(fans.count.data() + v);
+            }
+            continue;
           }
-          const Vec3 x = q - fr.centre;
-          sum += fr.centre + (fr.cos * x + fr.u.cross(x) + fr.u * (fr.k * fr.u.dot(x)));
-        });
-        out.row(v) = (sum / n).transpose();
-      } while (h != h0);
-    }, 1024);
+          HalfEdgeID h = h0;  // any other face: its owned corners right away
+          std::uint32_t d = 0;
+          do {
+            const std::uint32_t v = m.vert(h).index();
+            h = m.next(h);
+            if (d < 7 ? ((bits >> d) & 1u) != 0 : (bits & 0x80u) && fans.first(v) == i) move(v);
+            ++d;
+          } while (h != h0);
+        }
+        for (std::uint32_t j = 0; j < nl; ++j) {
+          const std::uint32_t v = vl[j], c = std::min<std::uint32_t>(fans.count[v], Fans::kSlots);
+          const std::uint32_t* row = fans.slot.data() + std::size_t(v) * Fans::kSlots;
+          for (std::uint32_t t = 0; t < c; ++t) __builtin_prefetch(frame.data() + row[t]);
+        }
+        for (std::uint32_t j = 0; j < nl; ++j) move(vl[j]);
+      }
+    });
   }
 }
 
