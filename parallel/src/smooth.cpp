@@ -398,11 +398,16 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
   PositionsView out = m.positions();
   for (int it = 0; it < iter; ++it) {
     const std::vector<Vec3>& p = m.position_array();
-    par(nf, [&](std::uint32_t i) {
-      const FaceID f{i};
-      if (!m.face_in_use(f)) return;
+    // Normal, area and centroid of a face; on the first iteration also which
+    // of its corners have it first in their fan (topology does not change).
+    const auto store = [&](std::uint32_t i, const Vec3& sum, const Vec3& c, std::uint32_t d) {
+      const double len = sum.norm();
+      nrm[i] = len > 0 ? Normal{sum / len, 0.5 * len} : Normal{Vec3::Zero(), 0.0};
+      frame[i].centre = c / d;
+    };
+    const auto normal_of = [&](std::uint32_t i) {
       Vec3 sum = Vec3::Zero(), c = Vec3::Zero();
-      const HalfEdgeID h0 = m.last(f);
+      const HalfEdgeID h0 = m.last(FaceID{i});
       const std::uint32_t v0 = m.vert(h0).index();
       const Vec3& o = p[v0];
       std::uint32_t bits = 0, d = 0;
@@ -413,15 +418,54 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
         const std::uint32_t w = m.vert(g).index();
         sum += (p[v] - o).cross(p[w] - o);
         c += p[v];
-        if (d < 7 && fans.first(v) == i) bits |= 1u << d;
+        if (it == 0 && d < 7 && fans.first(v) == i) bits |= 1u << d;
         ++d;
         h = g;
         v = w;
       } while (h != h0);
-      const double len = sum.norm();
-      nrm[i] = len > 0 ? Normal{sum / len, 0.5 * len} : Normal{Vec3::Zero(), 0.0};
-      frame[i].centre = c / d;
-      owns[i] = static_cast<std::uint8_t>(bits | (d > 7 ? 0x80u : 0u));
+      store(i, sum, c, d);
+      if (it == 0) owns[i] = static_cast<std::uint8_t>(bits | (d > 7 ? 0x80u : 0u));
+    };
+    // Triangles in groups: corners found (prefetching positions and fan
+    // rows) before any is read.
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+      constexpr std::uint32_t kGroup = 16;
+      std::uint32_t vs[kGroup][3];
+      bool tri[kGroup];
+      for (std::uint32_t b = r.begin(); b < r.end(); b += kGroup) {
+        const std::uint32_t e = std::min<std::uint32_t>(r.end(), b + kGroup);
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t j = i - b;
+          tri[j] = false;
+          if (!m.face_in_use(FaceID{i})) continue;
+          const HalfEdgeID h0 = m.last(FaceID{i}), h1 = m.next(h0), h2 = m.next(h1);
+          if (m.next(h2) != h0) {
+            normal_of(i);
+            continue;
+          }
+          tri[j] = true;
+          vs[j][0] = m.vert(h0).index();
+          vs[j][1] = m.vert(h1).index();
+          vs[j][2] = m.vert(h2).index();
+          for (std::uint32_t v : vs[j]) {
+            __builtin_prefetch(p.data() + v);
+            if (it == 0) __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+          }
+        }
+        for (std::uint32_t i = b; i < e; ++i) {
+          const std::uint32_t j = i - b;
+          if (!tri[j]) continue;
+          const Vec3 &a = p[vs[j][0]], &b1 = p[vs[j][1]], &b2 = p[vs[j][2]];
+          store(i, (b1 - a).cross(b2 - a), a + b1 + b2, 3);
+          if (it == 0) {
+            std::uint32_t bits = 0;
+            for (std::uint32_t d = 0; d < 3; ++d)
+              if (fans.first(vs[j][d]) == i) bits |= 1u << d;
+            owns[i] = static_cast<std::uint8_t>(bits);
+          }
+        }
+      }
     });
     // Filtered normal: f itself and every face sharing a vertex with it, once
     // each (a face across edge h is taken at h's source, not at its target),
