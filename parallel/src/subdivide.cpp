@@ -104,6 +104,25 @@ inline double loop_beta(int n) {
   return (0.625 - c * c) / n;
 }
 
+/// The Loop vertex rule moved t times as far (t = 1: a refinement step's old
+/// vertex; t = 2: the averaging sweep of loop_smooth and cc_smooth): a boundary
+/// vertex goes to (1 - 2w) q + w (a + b) over its two boundary neighbours with
+/// w = t / 8 (also Catmull-Clark's boundary rule), an interior one to
+/// (1 - t n beta) q + t beta (sum of its ring).
+inline Vec3 loop_vertex(const Manifold& m, VertexID v, const std::vector<Vec3>& p, double t) {
+  const Vec3& q = p[v.index()];
+  if (!m.face(m.out(v)).valid()) {
+    std::uint32_t na, nb;
+    boundary_neighbours(m, v, na, nb);
+    const double w = 0.125 * t;
+    return (1.0 - 2.0 * w) * q + w * (p[na] + p[nb]);
+  }
+  int n = 0;
+  const Vec3 sum = ring_sum(m, v, p, n);
+  const double b = loop_beta(n);
+  return (1.0 - t * n * b) * q + t * b * sum;
+}
+
 /// Where a refinement puts its new vertices: edge points at V + e (if any),
 /// face points at face_base + f (kNone: none).
 struct NewPoints {
@@ -290,15 +309,8 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
     const Vec3& q = p[i];
     if (!smooth || !ho.valid()) {
       P[i] = q;
-    } else if (!m.face(ho).valid()) {
-      std::uint32_t na, nb;
-      boundary_neighbours(m, v, na, nb);
-      P[i] = 0.75 * q + 0.125 * (p[na] + p[nb]);
-    } else if (s == Scheme::Loop) {
-      int n = 0;
-      const Vec3 sum = ring_sum(m, v, p, n);
-      const double b = loop_beta(n);
-      P[i] = (1.0 - n * b) * q + b * sum;
+    } else if (!m.face(ho).valid() || s == Scheme::Loop) {
+      P[i] = loop_vertex(m, v, p, 1.0);
     } else {
       // (Q + 2R + (n - 3) P) / n with R the mean of the edge midpoints.
       Vec3 usum = Vec3::Zero(), csum = Vec3::Zero();
@@ -328,15 +340,8 @@ void smooth_sweep(const Manifold& m, Scheme s, std::vector<Vec3>& next) {
     const Vec3& q = p[i];
     if (!m.vertex_in_use(v) || !ho.valid()) {
       next[i] = q;
-    } else if (!m.face(ho).valid()) {
-      std::uint32_t na, nb;
-      boundary_neighbours(m, v, na, nb);
-      next[i] = 0.5 * q + 0.25 * (p[na] + p[nb]);
-    } else if (s == Scheme::Loop) {
-      int n = 0;
-      const Vec3 sum = ring_sum(m, v, p, n);
-      const double b = loop_beta(n);
-      next[i] = (1.0 - 2.0 * n * b) * q + 2.0 * b * sum;
+    } else if (!m.face(ho).valid() || s == Scheme::Loop) {
+      next[i] = loop_vertex(m, v, p, 2.0);
     } else {
       // GEL's Catmull-Clark mask, per incident face: A p + B * (its other
       // corners), A = (1 - 3/n) / n, B = 1/n^2. Around a vertex of quads this is
