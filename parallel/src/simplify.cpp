@@ -90,17 +90,39 @@ struct Placement {
 
 /// The minimiser of q near the midpoint of p0 and p1: directions with an
 /// eigenvalue below singular_thresh x the largest stay at the midpoint.
+///
+/// Fast path: for a symmetric positive semi-definite A with trace t and
+/// determinant d, the largest eigenvalue is at most t and the smallest at
+/// least d / t^2, so d > singular_thresh x t^3 proves that every eigenvalue
+/// passes the threshold; then the full solve A y = -bb by the adjugate gives
+/// the same point as the eigen-decomposition (up to rounding) for a fraction
+/// of the cost. Otherwise (flat or creased neighbourhoods) the eigenvectors
+/// decide which directions to solve in.
 Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
   const Vec3 x0 = 0.5 * (p0 + p1);
-  const Eigen::Matrix3d A = q.A();
+  const auto& a = q.a;
+  // A x0, and bb = b + A x0: in coordinates y = x - x0 the quadric is
+  // y^T A y + 2 bb.y + c0.
+  const Vec3 ax(a[0] * x0[0] + a[1] * x0[1] + a[2] * x0[2], a[1] * x0[0] + a[3] * x0[1] + a[4] * x0[2],
+                a[2] * x0[0] + a[4] * x0[1] + a[5] * x0[2]);
   const Vec3 b(q.b[0], q.b[1], q.b[2]);
-  // In coordinates y = x - x0: y^T A y + 2 bb.y + c0.
-  const Vec3 bb = b + A * x0;
-  const double c0 = x0.dot(A * x0) + 2 * b.dot(x0) + q.c;
+  const Vec3 bb = b + ax;
+  const double c0 = x0.dot(ax) + 2 * b.dot(x0) + q.c;
+  const double t = a[0] + a[3] + a[5];
+  if (!(t > 0)) return {x0, std::max(0.0, c0)};
+  const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5],
+               c02 = a[1] * a[4] - a[2] * a[3], c11 = a[0] * a[5] - a[2] * a[2],
+               c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
+  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
   Vec3 y = Vec3::Zero();
-  if (q.weight() > 0) {
+  if (det > singular_thresh * t * t * t) {
+    const double s = -1.0 / det;
+    y = Vec3(c00 * bb[0] + c01 * bb[1] + c02 * bb[2], c01 * bb[0] + c11 * bb[1] + c12 * bb[2],
+             c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
+        s;
+  } else {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(A);
+    es.computeDirect(q.A());
     const Vec3 lam = es.eigenvalues();
     const double lmax = lam[2];
     if (lmax > 0)
@@ -443,12 +465,12 @@ struct Simplifier {
                           }
                       });
 
-    std::vector<std::uint32_t> cands, chosen, dirty_m;
+    std::vector<std::uint32_t> cands, chosen, dirty_m, touched;
     std::vector<std::uint8_t> win;
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> lists, mlists;
+    detail::ThreadLists<std::uint32_t> lists, mlists, tlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -462,13 +484,97 @@ struct Simplifier {
     auto mark_m = [&](std::uint32_t v) {
       if (detail::claim(mdirty[v])) mlists.local().push_back(v);
     };
+    // Lower vmin[v] to k; the one writer that replaces kNoKey lists v, so the
+    // reset visits each touched slot once without walking regions again.
+    auto lower = [&](std::uint32_t v, std::uint64_t k, std::vector<std::uint32_t>& t) {
+      std::atomic_ref<std::uint64_t> r(vmin[v]);
+      std::uint64_t cur = r.load(std::memory_order_relaxed);
+      while (k < cur)
+        if (r.compare_exchange_weak(cur, k, std::memory_order_relaxed)) {
+          if (cur == kNoKey) t.push_back(v);
+          return;
+        }
+    };
+
+    // Check chosen[i] (link condition, placement, face turning); a failure
+    // blocks the edge and refreshes the proposals next to it. Regions are
+    // disjoint: nobody else touches these proposals or flags meanwhile.
+    auto check = [&](std::size_t i) {
+      const std::uint32_t e = chosen[i];
+      const HalfEdgeID h{2 * e};
+      const auto [v0, v1] = ends(e);
+      bool ok = can_simplify(m, h);
+      if (ok) {
+        merged[i] = q[v0.index()] + q[v1.index()];
+        target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
+        ok = keeps_orientation(m, h, target[i]);
+      }
+      if (!ok) {
+        blocked[e] = 1;
+        for (VertexID v : {v0, v1}) {
+          hasblk[v.index()] = 1;
+          best[v.index()] = vertex_best(v.index());
+          mark_m(v.index());
+          m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
+        }
+      }
+      return ok;
+    };
+    // Apply the checked chosen[i], recording its kills in k.
+    auto apply = [&](std::size_t i, Kills& k) {
+      const HalfEdgeID h{2 * chosen[i]};
+      const VertexID v1 = m.vert(h);
+      collapse(m, h, target[i], k);
+      q[v1.index()] = merged[i];
+      best[k.v] = kNoKey;
+      lead[k.v] = 0;
+      // While the region is hot: new costs on the edges at v1, new proposals
+      // at v1 and its neighbours (whose edges' legality may have changed:
+      // they are unblocked). Everything read or written here is in this
+      // collapse's region or on an edge with an end in it that no other
+      // region reaches.
+      m.for_each_outgoing(v1, [&](HalfEdgeID y) { ekey[y.index() >> 1] = edge_key(y.index() >> 1); });
+      auto refresh = [&](VertexID v) {
+        std::uint64_t b = kNoKey;
+        hasblk[v.index()] = 0;
+        mark_m(v.index());
+        m.for_each_outgoing(v, [&](HalfEdgeID y) {
+          const std::uint32_t e = y.index() >> 1;
+          std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
+          b = std::min(b, ekey[e]);
+          mark_m(m.vert(y).index());
+        });
+        best[v.index()] = b;
+      };
+      refresh(v1);
+      // A neighbour w whose cheapest edge neither moved nor died and that
+      // has no blocked edge only compares it with its new edge to v1.
+      m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+        const VertexID w = m.vert(y);
+        const std::uint32_t ey = y.index() >> 1;
+        const std::uint64_t old = best[w.index()];
+        const auto eo = static_cast<std::uint32_t>(old);
+        if (hasblk[w.index()] || old == kNoKey || eo == ey || k.has_edge(eo)) {
+          refresh(w);
+          return;
+        }
+        mark_m(w.index());
+        const std::uint64_t b = std::min(old, ekey[ey]);
+        if (b != old) {
+          best[w.index()] = b;
+          m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+        }
+      });
+    };
 
     while (done < work) {
-      // 1. the leaders' proposals, once per edge.
+      // 1. the leaders' proposals, once per edge; each lowers the per-vertex
+      // minimum over its region R(e) right away.
       cands.clear();
       tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                         [&](const tbb::blocked_range<std::uint32_t>& r) {
                           auto& l = lists.local();
+                          auto& t = tlists.local();
                           for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
                             if (!lead[v]) continue;
                             const auto e = static_cast<std::uint32_t>(best[v]);
@@ -478,21 +584,18 @@ struct Simplifier {
                             // proposal either (that one would conflict).
                             if (m1[w] < best[v]) continue;
                             l.push_back(e);
+                            const std::uint64_t k = best[v];
+                            for_region(m, VertexID{v}, VertexID{w}, all_tri,
+                                       [&](std::uint32_t u) { lower(u, k, t); });
                           }
                         });
       lists.flatten_into(cands);
+      touched.clear();
+      tlists.flatten_into(touched);
       if (cands.empty()) break;
-      // 2. keep the proposals that are the smallest over their whole region.
+      // 2. keep the proposals that are the smallest over their whole region,
+      // then clear the minima.
       const std::size_t ns = cands.size();
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = cands[i];
-                            const auto [v0, v1] = ends(e);
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
-                          }
-                        });
       win.assign(ns, 0);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
@@ -505,120 +608,56 @@ struct Simplifier {
                             win[i] = w;
                           }
                         });
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
                         [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const auto [v0, v1] = ends(cands[i]);
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
-                          }
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
                         });
       chosen.clear();
       for (std::size_t i = 0; i < ns; ++i)
         if (win[i]) chosen.push_back(cands[i]);
-      // 3a. check the chosen collapses; failures are blocked.
+      // 3. check and apply. Every round but the last checks and applies each
+      // collapse in one go (its region is still in cache); the last one
+      // checks all first and applies only the cheapest still needed.
       const std::size_t nc = chosen.size();
       target.resize(nc);
       merged.resize(nc);
-      win.assign(nc, 0);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = chosen[i];
-                            const HalfEdgeID h{2 * e};
-                            const auto [v0, v1] = ends(e);
-                            bool ok = can_simplify(m, h);
-                            if (ok) {
-                              merged[i] = q[v0.index()] + q[v1.index()];
-                              target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
-                              ok = keeps_orientation(m, h, target[i]);
-                            }
-                            if (ok) {
-                              win[i] = 1;
-                            } else {
-                              // Regions are disjoint: nobody else touches
-                              // these proposals or flags in this phase.
-                              blocked[e] = 1;
-                              for (VertexID v : {v0, v1}) {
-                                hasblk[v.index()] = 1;
-                                best[v.index()] = vertex_best(v.index());
-                                mark_m(v.index());
-                                m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
-                              }
-                            }
-                          }
-                        });
-      // The last round takes only the cheapest collapses still needed.
-      std::vector<std::size_t> order;
-      for (std::size_t i = 0; i < nc; ++i)
-        if (win[i]) order.push_back(i);
-      if (order.size() > work - done) {
-        std::sort(order.begin(), order.end(),
-                  [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
-        order.resize(work - done);
+      kills.assign(nc, Kills{});
+      if (nc <= work - done) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                              if (check(i)) apply(i, kills[i]);
+                          });
+      } else {
+        win.assign(nc, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) win[i] = check(i);
+                          });
+        std::vector<std::size_t> order;
+        for (std::size_t i = 0; i < nc; ++i)
+          if (win[i]) order.push_back(i);
+        if (order.size() > work - done) {
+          std::sort(order.begin(), order.end(),
+                    [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
+          order.resize(work - done);
+        }
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t j = r.begin(); j != r.end(); ++j)
+                              apply(order[j], kills[order[j]]);
+                          });
       }
-      // 3b. apply.
-      kills.assign(order.size(), Kills{});
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t j = r.begin(); j != r.end(); ++j) {
-                            const std::size_t i = order[j];
-                            const HalfEdgeID h{2 * chosen[i]};
-                            const VertexID v1 = m.vert(h);
-                            collapse(m, h, target[i], kills[j]);
-                            q[v1.index()] = merged[i];
-                            best[kills[j].v] = kNoKey;
-                            lead[kills[j].v] = 0;
-                            // While the region is hot: new costs on the edges
-                            // at v1, new proposals at v1 and its neighbours
-                            // (whose edges' legality may have changed: they
-                            // are unblocked). Everything read or written here
-                            // is in this collapse's region or on an edge with
-                            // an end in it that no other region reaches.
-                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-                              ekey[y.index() >> 1] = edge_key(y.index() >> 1);
-                            });
-                            auto refresh = [&](VertexID v) {
-                              std::uint64_t b = kNoKey;
-                              hasblk[v.index()] = 0;
-                              mark_m(v.index());
-                              m.for_each_outgoing(v, [&](HalfEdgeID y) {
-                                const std::uint32_t e = y.index() >> 1;
-                                std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
-                                b = std::min(b, ekey[e]);
-                                mark_m(m.vert(y).index());
-                              });
-                              best[v.index()] = b;
-                            };
-                            refresh(v1);
-                            // A neighbour w whose cheapest edge neither moved
-                            // nor died and that has no blocked edge only
-                            // compares it with its new edge to v1.
-                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-                              const VertexID w = m.vert(y);
-                              const std::uint32_t ey = y.index() >> 1;
-                              const std::uint64_t old = best[w.index()];
-                              const auto eo = static_cast<std::uint32_t>(old);
-                              if (hasblk[w.index()] || old == kNoKey || eo == ey || kills[j].has_edge(eo)) {
-                                refresh(w);
-                                return;
-                              }
-                              mark_m(w.index());
-                              const std::uint64_t b = std::min(old, ekey[ey]);
-                              if (b != old) {
-                                best[w.index()] = b;
-                                m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
-                              }
-                            });
-                          }
-                        });
       // 4. kills, then refresh costs, proposals, ring minima and leaders.
+      std::size_t applied = 0;
       for (const Kills& k : kills) {
+        if (k.v == kNone) continue;
+        ++applied;
         m.kill_vertex(VertexID{k.v});
         for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
         for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
       }
-      done += kills.size();
+      done += applied;
       dirty_m.clear();
       mlists.flatten_into(dirty_m);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 512),
