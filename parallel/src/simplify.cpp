@@ -36,8 +36,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include "flip_rounds.h"
+#include "manifold_access.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
 
@@ -675,6 +677,234 @@ struct Simplifier {
   }
 };
 
+/// Spread the low 21 bits of x to every third bit (Morton interleave).
+std::uint64_t spread3(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffull;
+  x = (x | x << 16) & 0x1f0000ff0000ffull;
+  x = (x | x << 8) & 0x100f00f00f00f00full;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+  x = (x | x << 2) & 0x1249249249249249ull;
+  return x;
+}
+
+/// A renumbering of all elements of a mesh (old -> new and new -> old), in
+/// which the live vertices follow a Morton curve through the bounding box and
+/// edges and faces follow their smallest vertex: the elements of a
+/// neighbourhood sit close together in memory.
+struct Renumbering {
+  std::vector<std::uint32_t> vnew, vold, enew, eold, fnew, fold;
+};
+
+/// Count (count(u)) and fill (fill(u, slot)) items per new vertex in new
+/// vertex order: a parallel count, a scan, a parallel fill. Returns the total.
+template <class Count, class Fill>
+std::size_t per_vertex(std::uint32_t nlive, Count&& count, Fill&& fill) {
+  std::vector<std::uint32_t> off(std::size_t(nlive) + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) off[u + 1] = count(u);
+                    });
+  for (std::uint32_t u = 0; u < nlive; ++u) off[u + 1] += off[u];
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) fill(u, off[u]);
+                    });
+  return off[nlive];
+}
+
+/// The renumbering, or false if the mesh's counts do not add up (then the
+/// caller works on the mesh as it is). Deterministic: Morton keys tie-broken
+/// by id, rings visited in their fixed order.
+bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  // Vertices: live ones by Morton key, then the dead ones in id order.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
+  keys.reserve(m.no_vertices());
+  const Vec3 ext = hi - lo;
+  Vec3 scale;
+  for (int i = 0; i < 3; ++i) scale[i] = ext[i] > 0 ? 2097151.0 / ext[i] : 0.0;
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (m.vertex_in_use(VertexID{v})) keys.emplace_back(0, v);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, keys.size(), 8192),
+                    [&](const tbb::blocked_range<std::size_t>& br) {
+                      for (std::size_t i = br.begin(); i != br.end(); ++i) {
+                        const Vec3 t = (m.pos(VertexID{keys[i].second}) - lo).cwiseProduct(scale);
+                        std::uint64_t k = 0;
+                        for (int c = 0; c < 3; ++c) {
+                          const double x = std::clamp(t[c], 0.0, 2097151.0);  // NaN -> 0 below
+                          k |= spread3(x == x ? static_cast<std::uint64_t>(x) : 0) << c;
+                        }
+                        keys[i].first = k;
+                      }
+                    });
+  tbb::parallel_sort(keys.begin(), keys.end());
+  const auto nlive = static_cast<std::uint32_t>(keys.size());
+  r.vold.resize(nv);
+  r.vnew.resize(nv);
+  for (std::uint32_t u = 0; u < nlive; ++u) r.vold[u] = keys[u].second;
+  keys = {};
+  std::uint32_t u = nlive;
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (!m.vertex_in_use(VertexID{v})) r.vold[u++] = v;
+  for (std::uint32_t i = 0; i < nv; ++i) r.vnew[r.vold[i]] = i;
+  // Edges: each at its end with the smaller new id, in ring order.
+  r.eold.resize(ne);
+  r.enew.resize(ne);
+  auto smaller_end = [&](std::uint32_t w, HalfEdgeID h) { return r.vnew[m.vert(h).index()] > w; };
+  const std::size_t nle = per_vertex(
+      nlive,
+      [&](std::uint32_t w) {
+        std::uint32_t c = 0;
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += smaller_end(w, h); });
+        return c;
+      },
+      [&](std::uint32_t w, std::uint32_t k) {
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
+          if (smaller_end(w, h)) r.eold[k++] = h.index() >> 1;
+        });
+      });
+  if (nle != m.no_edges()) return false;
+  // Faces: each at its corner with the smallest new id.
+  auto min_corner = [&](std::uint32_t w, HalfEdgeID h) {
+    if (!m.face(h).valid()) return false;
+    for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
+      if (r.vnew[m.source(x).index()] < w) return false;
+    return true;
+  };
+  r.fold.resize(nf);
+  r.fnew.resize(nf);
+  const std::size_t nlf = per_vertex(
+      nlive,
+      [&](std::uint32_t w) {
+        std::uint32_t c = 0;
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += min_corner(w, h); });
+        return c;
+      },
+      [&](std::uint32_t w, std::uint32_t k) {
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
+          if (min_corner(w, h)) r.fold[k++] = m.face(h).index();
+        });
+      });
+  if (nlf != m.no_faces()) return false;
+  std::uint32_t k = static_cast<std::uint32_t>(nle);
+  for (std::uint32_t e = 0; e < ne; ++e)
+    if (!m.edge_in_use(EdgeID{e})) r.eold[k++] = e;
+  k = static_cast<std::uint32_t>(nlf);
+  for (std::uint32_t f = 0; f < nf; ++f)
+    if (!m.face_in_use(FaceID{f})) r.fold[k++] = f;
+  // Every edge and face exactly once: the inverse maps, checked.
+  std::fill(r.enew.begin(), r.enew.end(), kNone);
+  std::fill(r.fnew.begin(), r.fnew.end(), kNone);
+  for (std::uint32_t i = 0; i < ne; ++i) {
+    if (r.enew[r.eold[i]] != kNone) return false;
+    r.enew[r.eold[i]] = i;
+  }
+  for (std::uint32_t i = 0; i < nf; ++i) {
+    if (r.fnew[r.fold[i]] != kNone) return false;
+    r.fnew[r.fold[i]] = i;
+  }
+  return true;
+}
+
+/// Map an id through `map` (halfedges: through the edge map, keeping the
+/// side); values out of range (the invalid id, stale values of dead slots)
+/// stay as they are, so mapping there and back restores every array.
+inline std::uint32_t map_id(const std::vector<std::uint32_t>& map, std::uint32_t x) {
+  return x < map.size() ? map[x] : x;
+}
+inline std::uint32_t map_he(const std::vector<std::uint32_t>& emap, std::uint32_t h) {
+  return (h >> 1) < emap.size() ? 2 * emap[h >> 1] + (h & 1) : h;
+}
+
+/// The mesh with every element renumbered by r: the same alive flags and
+/// arrays, ids mapped through r's old -> new maps.
+Manifold renumbered(const Manifold& m, const Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  MeshArrays a;
+  for (auto* x : {&a.he_next, &a.he_prev, &a.he_vert, &a.he_face}) detail::resize_huge(*x, 2 * std::size_t(ne));
+  detail::resize_huge(a.v_out, nv);
+  detail::resize_huge(a.pos, nv);
+  detail::resize_huge(a.f_last, nf);
+  const auto& nx = m.next_array();
+  const auto& pv = m.prev_array();
+  const auto& vt = m.vert_array();
+  const auto& fc = m.face_array();
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        for (std::uint32_t s = 0; s < 2; ++s) {
+                          const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                          a.he_next[H] = map_he(r.enew, nx[h]);
+                          a.he_prev[H] = map_he(r.enew, pv[h]);
+                          a.he_vert[H] = map_id(r.vnew, vt[h]);
+                          a.he_face[H] = map_id(r.fnew, fc[h]);
+                        }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        const VertexID v{r.vold[i]};
+                        a.v_out[i] = map_he(r.enew, m.out(v).index());
+                        a.pos[i] = m.pos(v);
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        a.f_last[i] = map_he(r.enew, m.last(FaceID{r.fold[i]}).index());
+                    });
+  Manifold w = Manifold::from_arrays(std::move(a));
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_vertices()); i < nv; ++i) w.kill_vertex(VertexID{i});
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_edges()); i < ne; ++i) w.kill_edge(EdgeID{i});
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_faces()); i < nf; ++i) w.kill_face(FaceID{i});
+  return w;
+}
+
+/// Write w (renumbered by r) back into m: every array entry mapped through
+/// the new -> old maps, and m's elements that died in w killed.
+void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  const MeshArrays b = detail_access::take_arrays(w);
+  MeshArrays a = detail_access::take_arrays(m);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        for (std::uint32_t s = 0; s < 2; ++s) {
+                          const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                          a.he_next[h] = map_he(r.eold, b.he_next[H]);
+                          a.he_prev[h] = map_he(r.eold, b.he_prev[H]);
+                          a.he_vert[h] = map_id(r.vold, b.he_vert[H]);
+                          a.he_face[h] = map_id(r.fold, b.he_face[H]);
+                        }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        a.v_out[r.vold[i]] = map_he(r.eold, b.v_out[i]);
+                        a.pos[r.vold[i]] = b.pos[i];
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        a.f_last[r.fold[i]] = map_he(r.eold, b.f_last[i]);
+                    });
+  detail_access::restore_arrays(m, std::move(a));
+  for (std::uint32_t i = 0; i < nv; ++i)
+    if (!w.vertex_in_use(VertexID{i})) m.kill_vertex(VertexID{r.vold[i]});
+  for (std::uint32_t i = 0; i < ne; ++i)
+    if (!w.edge_in_use(EdgeID{i})) m.kill_edge(EdgeID{r.eold[i]});
+  for (std::uint32_t i = 0; i < nf; ++i)
+    if (!w.face_in_use(FaceID{i})) m.kill_face(FaceID{r.fold[i]});
+}
+
 }  // namespace
 
 void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
@@ -709,8 +939,24 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
         return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
       });
   const double radius = 0.5 * (box.second - box.first).norm();
-  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}, {}};
-  s.run(work);
+  const double limit2 = error_thresh * radius * error_thresh * radius;
+  // The rounds touch every neighbourhood several times and are bound by
+  // memory latency, so they run on a copy whose elements are ordered along a
+  // space-filling curve (about a third less time on the 1.4 M-vertex
+  // armadillo), written back afterwards. The copy, and with it the result,
+  // does not depend on the thread count.
+  Renumbering r;
+  if (!renumber(m, box.first, box.second, r)) {
+    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.run(work);
+    return;
+  }
+  Manifold w = renumbered(m, r);
+  {
+    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.run(work);
+  }
+  write_back(m, w, r);
 }
 
 int refine_edges(Manifold& m, double threshold) {
