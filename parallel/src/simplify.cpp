@@ -93,10 +93,12 @@ struct Placement {
 /// The minimiser of q near the midpoint of p0 and p1: directions with an
 /// eigenvalue below singular_thresh x the largest stay at the midpoint.
 ///
-/// Fast path: for a symmetric positive semi-definite A with trace t and
-/// determinant d, the largest eigenvalue is at most t and the smallest at
-/// least d / t^2, so d > singular_thresh x t^3 proves that every eigenvalue
-/// passes the threshold; then the full solve A y = -bb by the adjugate gives
+/// Fast path: for a symmetric positive semi-definite A with trace t,
+/// determinant d and sum of principal 2 x 2 minors s2 (= l0 l1 + l0 l2 +
+/// l1 l2 >= the product of the two largest eigenvalues), the largest
+/// eigenvalue is at most t and the smallest at least d / s2, so
+/// d > singular_thresh x t x s2 proves that every eigenvalue passes the
+/// threshold; then the full solve A y = -bb by the adjugate gives
 /// the same point as the eigen-decomposition (up to rounding) for a fraction
 /// of the cost. Otherwise (flat or creased neighbourhoods) the eigenvectors
 /// decide which directions to solve in.
@@ -117,7 +119,7 @@ Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singula
                c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
   const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
   Vec3 y = Vec3::Zero();
-  if (det > singular_thresh * t * t * t) {
+  if (det > singular_thresh * t * (c00 + c11 + c22)) {
     const double s = -1.0 / det;
     y = Vec3(c00 * bb[0] + c01 * bb[1] + c02 * bb[2], c01 * bb[0] + c11 * bb[1] + c12 * bb[2],
              c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
