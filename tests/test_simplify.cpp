@@ -268,6 +268,49 @@ TEST(Simplify, DeadElementsAreLeftForCleanup) {
   EXPECT_EQ(m.no_vertices(), m.no_allocated_vertices());
 }
 
+// quadric_simplify works on a renumbered copy of the mesh and writes it back:
+// dead elements already present, attributes and the ids of survivors must
+// come through unchanged.
+TEST(Simplify, MeshWithDeadElementsKeepsIdsAndAttributes) {
+  Manifold base = shapes::icosphere(4);
+  for (FaceID f : base.faces().to_vector())
+    if (base.centre(f).z() > 0.5) base.remove_face(f);
+  ASSERT_TRUE(valid(base));
+  ASSERT_LT(base.no_vertices(), base.no_allocated_vertices());
+  auto tag = base.add_vertex_attribute<std::uint32_t>("tag");
+  auto ftag = base.add_face_attribute<std::uint32_t>("ftag");
+  for (VertexID v : base.vertices()) tag[v] = 3 * v.index() + 1;
+  for (FaceID f : base.faces()) ftag[f] = 5 * f.index() + 2;
+  Manifold a = base, b = base;
+  with_threads(1, [&] { quadric_simplify(a, 0.5); });
+  with_threads(2, [&] { quadric_simplify(b, 0.5); });
+  ASSERT_TRUE(valid(a));
+  EXPECT_TRUE(test::same_arrays(a, b));
+  EXPECT_EQ(a.no_vertices(), expected_vertices(base.no_vertices(), 0.5));
+  EXPECT_EQ(count_boundary_curves(a), 1u);
+  const auto at = a.vertex_attribute<std::uint32_t>("tag");
+  const auto aft = a.face_attribute<std::uint32_t>("ftag");
+  for (VertexID v : a.vertices()) {
+    EXPECT_TRUE(base.vertex_in_use(v)) << v.index();
+    EXPECT_EQ(at[v], 3 * v.index() + 1);
+  }
+  for (FaceID f : a.faces()) {
+    EXPECT_TRUE(base.face_in_use(f)) << f.index();
+    EXPECT_EQ(aft[f], 5 * f.index() + 2);
+  }
+  // Survivors that did not move keep their positions exactly.
+  std::size_t same = 0;
+  for (VertexID v : a.vertices()) same += a.pos(v) == base.pos(v);
+  EXPECT_GT(same, 0u);
+  // Again, on the result with its dead elements.
+  const std::size_t n1 = a.no_vertices();
+  quadric_simplify(a, 0.5);
+  ASSERT_TRUE(valid(a));
+  EXPECT_EQ(a.no_vertices(), expected_vertices(n1, 0.5));
+  a.cleanup();
+  EXPECT_TRUE(valid(a));
+}
+
 TEST(Determinism, SimplifyIsIdenticalForOneAndTwoThreads) {
   Manifold base = shapes::icosphere(5);
   Manifold a = base, b = base;
