@@ -40,8 +40,10 @@ namespace hmesh {
 /// @param error_thresh     finite, >= 0
 /// @throws hmesh::InvalidArgument on arguments out of range or NaN
 /// Cost O(#edges) once, then per round a scan of one byte per vertex plus work
-/// in the one- and two-rings of its collapses; extra memory about 110 bytes per
-/// vertex and 10 per edge.
+/// in the one- and two-rings of its collapses. The rounds run on a copy of the
+/// mesh renumbered along a space-filling curve (for memory locality), written
+/// back at the end: extra memory about 170 bytes per vertex and 50 per edge
+/// while it runs. Attributes and the ids of surviving elements are untouched.
 void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh = 1e-4,
                       double error_thresh = 1);
 
