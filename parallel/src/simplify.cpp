@@ -19,6 +19,14 @@
 // A checked proposal that fails is blocked until a collapse next to one of
 // its end points changes the neighbourhood. Every step is a function of the
 // mesh alone, never of the schedule, hence bit-identical for any thread count.
+// Steps 1 and 2 share the leader scan (the region minimum is lowered there),
+// and a collapse is checked and applied in one go except in the last round,
+// which applies only the cheapest still needed.
+//
+// The rounds are bound by the latency of dependent loads (ring walks), so
+// they run on a copy of the mesh whose vertices follow a Morton curve and
+// whose edges and faces follow their smallest vertex; the copy is written
+// back through the inverse maps at the end (Renumbering, write_back).
 #include "hmesh/simplify.h"
 
 #include <algorithm>
