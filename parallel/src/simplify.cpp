@@ -19,6 +19,14 @@
 // A checked proposal that fails is blocked until a collapse next to one of
 // its end points changes the neighbourhood. Every step is a function of the
 // mesh alone, never of the schedule, hence bit-identical for any thread count.
+// Steps 1 and 2 share the leader scan (the region minimum is lowered there),
+// and a collapse is checked and applied in one go except in the last round,
+// which applies only the cheapest still needed.
+//
+// The rounds are bound by the latency of dependent loads (ring walks), so
+// they run on a copy of the mesh whose vertices follow a Morton curve and
+// whose edges and faces follow their smallest vertex; the copy is written
+// back through the inverse maps at the end (Renumbering, write_back).
 #include "hmesh/simplify.h"
 
 #include <algorithm>
@@ -36,8 +44,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 #include "flip_rounds.h"
+#include "manifold_access.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
 
@@ -90,17 +100,41 @@ struct Placement {
 
 /// The minimiser of q near the midpoint of p0 and p1: directions with an
 /// eigenvalue below singular_thresh x the largest stay at the midpoint.
+///
+/// Fast path: for a symmetric positive semi-definite A with trace t,
+/// determinant d and sum of principal 2 x 2 minors s2 (= l0 l1 + l0 l2 +
+/// l1 l2 >= the product of the two largest eigenvalues), the largest
+/// eigenvalue is at most t and the smallest at least d / s2, so
+/// d > singular_thresh x t x s2 proves that every eigenvalue passes the
+/// threshold; then the full solve A y = -bb by the adjugate gives
+/// the same point as the eigen-decomposition (up to rounding) for a fraction
+/// of the cost. Otherwise (flat or creased neighbourhoods) the eigenvectors
+/// decide which directions to solve in.
 Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
   const Vec3 x0 = 0.5 * (p0 + p1);
-  const Eigen::Matrix3d A = q.A();
+  const auto& a = q.a;
+  // A x0, and bb = b + A x0: in coordinates y = x - x0 the quadric is
+  // y^T A y + 2 bb.y + c0.
+  const Vec3 ax(a[0] * x0[0] + a[1] * x0[1] + a[2] * x0[2], a[1] * x0[0] + a[3] * x0[1] + a[4] * x0[2],
+                a[2] * x0[0] + a[4] * x0[1] + a[5] * x0[2]);
   const Vec3 b(q.b[0], q.b[1], q.b[2]);
-  // In coordinates y = x - x0: y^T A y + 2 bb.y + c0.
-  const Vec3 bb = b + A * x0;
-  const double c0 = x0.dot(A * x0) + 2 * b.dot(x0) + q.c;
+  const Vec3 bb = b + ax;
+  const double c0 = x0.dot(ax) + 2 * b.dot(x0) + q.c;
+  const double t = a[0] + a[3] + a[5];
+  if (!(t > 0)) return {x0, std::max(0.0, c0)};
+  const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5],
+               c02 = a[1] * a[4] - a[2] * a[3], c11 = a[0] * a[5] - a[2] * a[2],
+               c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
+  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
   Vec3 y = Vec3::Zero();
-  if (q.weight() > 0) {
+  if (det > singular_thresh * t * (c00 + c11 + c22)) {
+    const double s = -1.0 / det;
+    y = Vec3(c00 * bb[0] + c01 * bb[1] + c02 * bb[2], c01 * bb[0] + c11 * bb[1] + c12 * bb[2],
+             c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
+        s;
+  } else {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(A);
+    es.computeDirect(q.A());
     const Vec3 lam = es.eigenvalues();
     const double lmax = lam[2];
     if (lmax > 0)
@@ -443,12 +477,12 @@ struct Simplifier {
                           }
                       });
 
-    std::vector<std::uint32_t> cands, chosen, dirty_m;
+    std::vector<std::uint32_t> cands, chosen, dirty_m, touched;
     std::vector<std::uint8_t> win;
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> lists, mlists;
+    detail::ThreadLists<std::uint32_t> lists, mlists, tlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -462,13 +496,97 @@ struct Simplifier {
     auto mark_m = [&](std::uint32_t v) {
       if (detail::claim(mdirty[v])) mlists.local().push_back(v);
     };
+    // Lower vmin[v] to k; the one writer that replaces kNoKey lists v, so the
+    // reset visits each touched slot once without walking regions again.
+    auto lower = [&](std::uint32_t v, std::uint64_t k, std::vector<std::uint32_t>& t) {
+      std::atomic_ref<std::uint64_t> r(vmin[v]);
+      std::uint64_t cur = r.load(std::memory_order_relaxed);
+      while (k < cur)
+        if (r.compare_exchange_weak(cur, k, std::memory_order_relaxed)) {
+          if (cur == kNoKey) t.push_back(v);
+          return;
+        }
+    };
+
+    // Check chosen[i] (link condition, placement, face turning); a failure
+    // blocks the edge and refreshes the proposals next to it. Regions are
+    // disjoint: nobody else touches these proposals or flags meanwhile.
+    auto check = [&](std::size_t i) {
+      const std::uint32_t e = chosen[i];
+      const HalfEdgeID h{2 * e};
+      const auto [v0, v1] = ends(e);
+      bool ok = can_simplify(m, h);
+      if (ok) {
+        merged[i] = q[v0.index()] + q[v1.index()];
+        target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
+        ok = keeps_orientation(m, h, target[i]);
+      }
+      if (!ok) {
+        blocked[e] = 1;
+        for (VertexID v : {v0, v1}) {
+          hasblk[v.index()] = 1;
+          best[v.index()] = vertex_best(v.index());
+          mark_m(v.index());
+          m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
+        }
+      }
+      return ok;
+    };
+    // Apply the checked chosen[i], recording its kills in k.
+    auto apply = [&](std::size_t i, Kills& k) {
+      const HalfEdgeID h{2 * chosen[i]};
+      const VertexID v1 = m.vert(h);
+      collapse(m, h, target[i], k);
+      q[v1.index()] = merged[i];
+      best[k.v] = kNoKey;
+      lead[k.v] = 0;
+      // While the region is hot: new costs on the edges at v1, new proposals
+      // at v1 and its neighbours (whose edges' legality may have changed:
+      // they are unblocked). Everything read or written here is in this
+      // collapse's region or on an edge with an end in it that no other
+      // region reaches.
+      m.for_each_outgoing(v1, [&](HalfEdgeID y) { ekey[y.index() >> 1] = edge_key(y.index() >> 1); });
+      auto refresh = [&](VertexID v) {
+        std::uint64_t b = kNoKey;
+        hasblk[v.index()] = 0;
+        mark_m(v.index());
+        m.for_each_outgoing(v, [&](HalfEdgeID y) {
+          const std::uint32_t e = y.index() >> 1;
+          std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
+          b = std::min(b, ekey[e]);
+          mark_m(m.vert(y).index());
+        });
+        best[v.index()] = b;
+      };
+      refresh(v1);
+      // A neighbour w whose cheapest edge neither moved nor died and that
+      // has no blocked edge only compares it with its new edge to v1.
+      m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+        const VertexID w = m.vert(y);
+        const std::uint32_t ey = y.index() >> 1;
+        const std::uint64_t old = best[w.index()];
+        const auto eo = static_cast<std::uint32_t>(old);
+        if (hasblk[w.index()] || old == kNoKey || eo == ey || k.has_edge(eo)) {
+          refresh(w);
+          return;
+        }
+        mark_m(w.index());
+        const std::uint64_t b = std::min(old, ekey[ey]);
+        if (b != old) {
+          best[w.index()] = b;
+          m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+        }
+      });
+    };
 
     while (done < work) {
-      // 1. the leaders' proposals, once per edge.
+      // 1. the leaders' proposals, once per edge; each lowers the per-vertex
+      // minimum over its region R(e) right away.
       cands.clear();
       tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                         [&](const tbb::blocked_range<std::uint32_t>& r) {
                           auto& l = lists.local();
+                          auto& t = tlists.local();
                           for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
                             if (!lead[v]) continue;
                             const auto e = static_cast<std::uint32_t>(best[v]);
@@ -478,21 +596,18 @@ struct Simplifier {
                             // proposal either (that one would conflict).
                             if (m1[w] < best[v]) continue;
                             l.push_back(e);
+                            const std::uint64_t k = best[v];
+                            for_region(m, VertexID{v}, VertexID{w}, all_tri,
+                                       [&](std::uint32_t u) { lower(u, k, t); });
                           }
                         });
       lists.flatten_into(cands);
+      touched.clear();
+      tlists.flatten_into(touched);
       if (cands.empty()) break;
-      // 2. keep the proposals that are the smallest over their whole region.
+      // 2. keep the proposals that are the smallest over their whole region,
+      // then clear the minima.
       const std::size_t ns = cands.size();
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = cands[i];
-                            const auto [v0, v1] = ends(e);
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { detail::atomic_min(vmin[v], ekey[e]); });
-                          }
-                        });
       win.assign(ns, 0);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
                         [&](const tbb::blocked_range<std::size_t>& r) {
@@ -505,120 +620,56 @@ struct Simplifier {
                             win[i] = w;
                           }
                         });
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
                         [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const auto [v0, v1] = ends(cands[i]);
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { detail::atomic_store(vmin[v], kNoKey); });
-                          }
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
                         });
       chosen.clear();
       for (std::size_t i = 0; i < ns; ++i)
         if (win[i]) chosen.push_back(cands[i]);
-      // 3a. check the chosen collapses; failures are blocked.
+      // 3. check and apply. Every round but the last checks and applies each
+      // collapse in one go (its region is still in cache); the last one
+      // checks all first and applies only the cheapest still needed.
       const std::size_t nc = chosen.size();
       target.resize(nc);
       merged.resize(nc);
-      win.assign(nc, 0);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = chosen[i];
-                            const HalfEdgeID h{2 * e};
-                            const auto [v0, v1] = ends(e);
-                            bool ok = can_simplify(m, h);
-                            if (ok) {
-                              merged[i] = q[v0.index()] + q[v1.index()];
-                              target[i] = place(merged[i], m.pos(v0), m.pos(v1), singular_thresh).x;
-                              ok = keeps_orientation(m, h, target[i]);
-                            }
-                            if (ok) {
-                              win[i] = 1;
-                            } else {
-                              // Regions are disjoint: nobody else touches
-                              // these proposals or flags in this phase.
-                              blocked[e] = 1;
-                              for (VertexID v : {v0, v1}) {
-                                hasblk[v.index()] = 1;
-                                best[v.index()] = vertex_best(v.index());
-                                mark_m(v.index());
-                                m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
-                              }
-                            }
-                          }
-                        });
-      // The last round takes only the cheapest collapses still needed.
-      std::vector<std::size_t> order;
-      for (std::size_t i = 0; i < nc; ++i)
-        if (win[i]) order.push_back(i);
-      if (order.size() > work - done) {
-        std::sort(order.begin(), order.end(),
-                  [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
-        order.resize(work - done);
+      kills.assign(nc, Kills{});
+      if (nc <= work - done) {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                              if (check(i)) apply(i, kills[i]);
+                          });
+      } else {
+        win.assign(nc, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) win[i] = check(i);
+                          });
+        std::vector<std::size_t> order;
+        for (std::size_t i = 0; i < nc; ++i)
+          if (win[i]) order.push_back(i);
+        if (order.size() > work - done) {
+          std::sort(order.begin(), order.end(),
+                    [&](std::size_t a, std::size_t b) { return ekey[chosen[a]] < ekey[chosen[b]]; });
+          order.resize(work - done);
+        }
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t j = r.begin(); j != r.end(); ++j)
+                              apply(order[j], kills[order[j]]);
+                          });
       }
-      // 3b. apply.
-      kills.assign(order.size(), Kills{});
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 256),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t j = r.begin(); j != r.end(); ++j) {
-                            const std::size_t i = order[j];
-                            const HalfEdgeID h{2 * chosen[i]};
-                            const VertexID v1 = m.vert(h);
-                            collapse(m, h, target[i], kills[j]);
-                            q[v1.index()] = merged[i];
-                            best[kills[j].v] = kNoKey;
-                            lead[kills[j].v] = 0;
-                            // While the region is hot: new costs on the edges
-                            // at v1, new proposals at v1 and its neighbours
-                            // (whose edges' legality may have changed: they
-                            // are unblocked). Everything read or written here
-                            // is in this collapse's region or on an edge with
-                            // an end in it that no other region reaches.
-                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-                              ekey[y.index() >> 1] = edge_key(y.index() >> 1);
-                            });
-                            auto refresh = [&](VertexID v) {
-                              std::uint64_t b = kNoKey;
-                              hasblk[v.index()] = 0;
-                              mark_m(v.index());
-                              m.for_each_outgoing(v, [&](HalfEdgeID y) {
-                                const std::uint32_t e = y.index() >> 1;
-                                std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
-                                b = std::min(b, ekey[e]);
-                                mark_m(m.vert(y).index());
-                              });
-                              best[v.index()] = b;
-                            };
-                            refresh(v1);
-                            // A neighbour w whose cheapest edge neither moved
-                            // nor died and that has no blocked edge only
-                            // compares it with its new edge to v1.
-                            m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-                              const VertexID w = m.vert(y);
-                              const std::uint32_t ey = y.index() >> 1;
-                              const std::uint64_t old = best[w.index()];
-                              const auto eo = static_cast<std::uint32_t>(old);
-                              if (hasblk[w.index()] || old == kNoKey || eo == ey || kills[j].has_edge(eo)) {
-                                refresh(w);
-                                return;
-                              }
-                              mark_m(w.index());
-                              const std::uint64_t b = std::min(old, ekey[ey]);
-                              if (b != old) {
-                                best[w.index()] = b;
-                                m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
-                              }
-                            });
-                          }
-                        });
       // 4. kills, then refresh costs, proposals, ring minima and leaders.
+      std::size_t applied = 0;
       for (const Kills& k : kills) {
+        if (k.v == kNone) continue;
+        ++applied;
         m.kill_vertex(VertexID{k.v});
         for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
         for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
       }
-      done += kills.size();
+      done += applied;
       dirty_m.clear();
       mlists.flatten_into(dirty_m);
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 512),
@@ -635,6 +686,234 @@ struct Simplifier {
     return done;
   }
 };
+
+/// Spread the low 21 bits of x to every third bit (Morton interleave).
+std::uint64_t spread3(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffull;
+  x = (x | x << 16) & 0x1f0000ff0000ffull;
+  x = (x | x << 8) & 0x100f00f00f00f00full;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+  x = (x | x << 2) & 0x1249249249249249ull;
+  return x;
+}
+
+/// A renumbering of all elements of a mesh (old -> new and new -> old), in
+/// which the live vertices follow a Morton curve through the bounding box and
+/// edges and faces follow their smallest vertex: the elements of a
+/// neighbourhood sit close together in memory.
+struct Renumbering {
+  std::vector<std::uint32_t> vnew, vold, enew, eold, fnew, fold;
+};
+
+/// Count (count(u)) and fill (fill(u, slot)) items per new vertex in new
+/// vertex order: a parallel count, a scan, a parallel fill. Returns the total.
+template <class Count, class Fill>
+std::size_t per_vertex(std::uint32_t nlive, Count&& count, Fill&& fill) {
+  std::vector<std::uint32_t> off(std::size_t(nlive) + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) off[u + 1] = count(u);
+                    });
+  for (std::uint32_t u = 0; u < nlive; ++u) off[u + 1] += off[u];
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) fill(u, off[u]);
+                    });
+  return off[nlive];
+}
+
+/// The renumbering, or false if the mesh's counts do not add up (then the
+/// caller works on the mesh as it is). Deterministic: Morton keys tie-broken
+/// by id, rings visited in their fixed order.
+bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  // Vertices: live ones by Morton key, then the dead ones in id order.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
+  keys.reserve(m.no_vertices());
+  const Vec3 ext = hi - lo;
+  Vec3 scale;
+  for (int i = 0; i < 3; ++i) scale[i] = ext[i] > 0 ? 2097151.0 / ext[i] : 0.0;
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (m.vertex_in_use(VertexID{v})) keys.emplace_back(0, v);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, keys.size(), 8192),
+                    [&](const tbb::blocked_range<std::size_t>& br) {
+                      for (std::size_t i = br.begin(); i != br.end(); ++i) {
+                        const Vec3 t = (m.pos(VertexID{keys[i].second}) - lo).cwiseProduct(scale);
+                        std::uint64_t k = 0;
+                        for (int c = 0; c < 3; ++c) {
+                          const double x = std::clamp(t[c], 0.0, 2097151.0);  // NaN -> 0 below
+                          k |= spread3(x == x ? static_cast<std::uint64_t>(x) : 0) << c;
+                        }
+                        keys[i].first = k;
+                      }
+                    });
+  tbb::parallel_sort(keys.begin(), keys.end());
+  const auto nlive = static_cast<std::uint32_t>(keys.size());
+  r.vold.resize(nv);
+  r.vnew.resize(nv);
+  for (std::uint32_t u = 0; u < nlive; ++u) r.vold[u] = keys[u].second;
+  keys = {};
+  std::uint32_t u = nlive;
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (!m.vertex_in_use(VertexID{v})) r.vold[u++] = v;
+  for (std::uint32_t i = 0; i < nv; ++i) r.vnew[r.vold[i]] = i;
+  // Edges: each at its end with the smaller new id, in ring order.
+  r.eold.resize(ne);
+  r.enew.resize(ne);
+  auto smaller_end = [&](std::uint32_t w, HalfEdgeID h) { return r.vnew[m.vert(h).index()] > w; };
+  const std::size_t nle = per_vertex(
+      nlive,
+      [&](std::uint32_t w) {
+        std::uint32_t c = 0;
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += smaller_end(w, h); });
+        return c;
+      },
+      [&](std::uint32_t w, std::uint32_t k) {
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
+          if (smaller_end(w, h)) r.eold[k++] = h.index() >> 1;
+        });
+      });
+  if (nle != m.no_edges()) return false;
+  // Faces: each at its corner with the smallest new id.
+  auto min_corner = [&](std::uint32_t w, HalfEdgeID h) {
+    if (!m.face(h).valid()) return false;
+    for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
+      if (r.vnew[m.source(x).index()] < w) return false;
+    return true;
+  };
+  r.fold.resize(nf);
+  r.fnew.resize(nf);
+  const std::size_t nlf = per_vertex(
+      nlive,
+      [&](std::uint32_t w) {
+        std::uint32_t c = 0;
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += min_corner(w, h); });
+        return c;
+      },
+      [&](std::uint32_t w, std::uint32_t k) {
+        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
+          if (min_corner(w, h)) r.fold[k++] = m.face(h).index();
+        });
+      });
+  if (nlf != m.no_faces()) return false;
+  std::uint32_t k = static_cast<std::uint32_t>(nle);
+  for (std::uint32_t e = 0; e < ne; ++e)
+    if (!m.edge_in_use(EdgeID{e})) r.eold[k++] = e;
+  k = static_cast<std::uint32_t>(nlf);
+  for (std::uint32_t f = 0; f < nf; ++f)
+    if (!m.face_in_use(FaceID{f})) r.fold[k++] = f;
+  // Every edge and face exactly once: the inverse maps, checked.
+  std::fill(r.enew.begin(), r.enew.end(), kNone);
+  std::fill(r.fnew.begin(), r.fnew.end(), kNone);
+  for (std::uint32_t i = 0; i < ne; ++i) {
+    if (r.enew[r.eold[i]] != kNone) return false;
+    r.enew[r.eold[i]] = i;
+  }
+  for (std::uint32_t i = 0; i < nf; ++i) {
+    if (r.fnew[r.fold[i]] != kNone) return false;
+    r.fnew[r.fold[i]] = i;
+  }
+  return true;
+}
+
+/// Map an id through `map` (halfedges: through the edge map, keeping the
+/// side); values out of range (the invalid id, stale values of dead slots)
+/// stay as they are, so mapping there and back restores every array.
+inline std::uint32_t map_id(const std::vector<std::uint32_t>& map, std::uint32_t x) {
+  return x < map.size() ? map[x] : x;
+}
+inline std::uint32_t map_he(const std::vector<std::uint32_t>& emap, std::uint32_t h) {
+  return (h >> 1) < emap.size() ? 2 * emap[h >> 1] + (h & 1) : h;
+}
+
+/// The mesh with every element renumbered by r: the same alive flags and
+/// arrays, ids mapped through r's old -> new maps.
+Manifold renumbered(const Manifold& m, const Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  MeshArrays a;
+  for (auto* x : {&a.he_next, &a.he_prev, &a.he_vert, &a.he_face}) detail::resize_huge(*x, 2 * std::size_t(ne));
+  detail::resize_huge(a.v_out, nv);
+  detail::resize_huge(a.pos, nv);
+  detail::resize_huge(a.f_last, nf);
+  const auto& nx = m.next_array();
+  const auto& pv = m.prev_array();
+  const auto& vt = m.vert_array();
+  const auto& fc = m.face_array();
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        for (std::uint32_t s = 0; s < 2; ++s) {
+                          const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                          a.he_next[H] = map_he(r.enew, nx[h]);
+                          a.he_prev[H] = map_he(r.enew, pv[h]);
+                          a.he_vert[H] = map_id(r.vnew, vt[h]);
+                          a.he_face[H] = map_id(r.fnew, fc[h]);
+                        }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        const VertexID v{r.vold[i]};
+                        a.v_out[i] = map_he(r.enew, m.out(v).index());
+                        a.pos[i] = m.pos(v);
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        a.f_last[i] = map_he(r.enew, m.last(FaceID{r.fold[i]}).index());
+                    });
+  Manifold w = Manifold::from_arrays(std::move(a));
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_vertices()); i < nv; ++i) w.kill_vertex(VertexID{i});
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_edges()); i < ne; ++i) w.kill_edge(EdgeID{i});
+  for (std::uint32_t i = static_cast<std::uint32_t>(m.no_faces()); i < nf; ++i) w.kill_face(FaceID{i});
+  return w;
+}
+
+/// Write w (renumbered by r) back into m: every array entry mapped through
+/// the new -> old maps, and m's elements that died in w killed.
+void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  const MeshArrays b = detail_access::take_arrays(w);
+  MeshArrays a = detail_access::take_arrays(m);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        for (std::uint32_t s = 0; s < 2; ++s) {
+                          const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                          a.he_next[h] = map_he(r.eold, b.he_next[H]);
+                          a.he_prev[h] = map_he(r.eold, b.he_prev[H]);
+                          a.he_vert[h] = map_id(r.vold, b.he_vert[H]);
+                          a.he_face[h] = map_id(r.fold, b.he_face[H]);
+                        }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        a.v_out[r.vold[i]] = map_he(r.eold, b.v_out[i]);
+                        a.pos[r.vold[i]] = b.pos[i];
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                        a.f_last[r.fold[i]] = map_he(r.eold, b.f_last[i]);
+                    });
+  detail_access::restore_arrays(m, std::move(a));
+  for (std::uint32_t i = 0; i < nv; ++i)
+    if (!w.vertex_in_use(VertexID{i})) m.kill_vertex(VertexID{r.vold[i]});
+  for (std::uint32_t i = 0; i < ne; ++i)
+    if (!w.edge_in_use(EdgeID{i})) m.kill_edge(EdgeID{r.eold[i]});
+  for (std::uint32_t i = 0; i < nf; ++i)
+    if (!w.face_in_use(FaceID{i})) m.kill_face(FaceID{r.fold[i]});
+}
 
 }  // namespace
 
@@ -670,8 +949,24 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
         return Box{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
       });
   const double radius = 0.5 * (box.second - box.first).norm();
-  Simplifier s{m, singular_thresh, error_thresh * radius * error_thresh * radius, {}, {}, {}, {}, {}, {}, {}, {}, {}};
-  s.run(work);
+  const double limit2 = error_thresh * radius * error_thresh * radius;
+  // The rounds touch every neighbourhood several times and are bound by
+  // memory latency, so they run on a copy whose elements are ordered along a
+  // space-filling curve (about a third less time on the 1.4 M-vertex
+  // armadillo), written back afterwards. The copy, and with it the result,
+  // does not depend on the thread count.
+  Renumbering r;
+  if (!renumber(m, box.first, box.second, r)) {
+    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.run(work);
+    return;
+  }
+  Manifold w = renumbered(m, r);
+  {
+    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.run(work);
+  }
+  write_back(m, w, r);
 }
 
 int refine_edges(Manifold& m, double threshold) {
