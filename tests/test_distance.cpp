@@ -455,6 +455,73 @@ TEST(MeshDistance, MeshEditsAfterConstructionDoNotMatter) {
   EXPECT_DOUBLE_EQ(moved.signed_distance(Vec3(0.5, 0.5, 3.0)), 2.0);
 }
 
+// ------------------------------------------------------------ inside grid
+// Two overlapping closed cubes in one mesh: a closed, self-intersecting
+// surface. The parity of a ray's crossings is the winding number mod 2 for
+// every ray, so the overlap counts as outside (two crossings); the grid of
+// labelled cells that ray_inside_test uses on closed meshes must give the
+// same answers as the rays.
+TEST(InsideGrid, OverlappingCubesFollowCrossingParity) {
+  Manifold m = hmesh::shapes::cube_triangles();
+  Manifold b = hmesh::shapes::cube_triangles();
+  for (hmesh::VertexID v : b.vertices()) b.pos(v) += Vec3(0.5, 0.5, 0.5);
+  m.merge_with(b);
+  const MeshDistance md(m);
+  EXPECT_EQ(md.ray_inside_test(Vec3(0.25, 0.25, 0.25)), 1);
+  EXPECT_EQ(md.ray_inside_test(Vec3(0.75, 0.75, 0.75)), 0);
+  EXPECT_EQ(md.ray_inside_test(Vec3(1.25, 1.25, 1.25)), 1);
+  EXPECT_EQ(md.ray_inside_test(Vec3(1.25, 0.25, 0.25)), 0);
+  const auto ts = triangles(m);
+  std::vector<Vec3> pts;
+  for (std::uint64_t i = 0; i < 3000; ++i)
+    pts.emplace_back(1.5 * hash01(3 * i, 21), 1.5 * hash01(3 * i + 1, 21), 1.5 * hash01(3 * i + 2, 21));
+  const std::vector<int> in = md.ray_inside_test(pts);
+  const std::vector<int> in5 = md.ray_inside_test(pts, 5);
+  int checked = 0, odd = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double w = winding(ts, pts[i]);
+    const double k = std::round(w);
+    if (std::fabs(w - k) > 1e-3) continue;  // too close to a face for the reference
+    const int parity = static_cast<int>(std::fabs(k)) % 2;
+    ++checked;
+    odd += parity;
+    EXPECT_EQ(in[i], parity) << "point " << i << " winding " << w;
+    EXPECT_EQ(in5[i], parity) << "point " << i;
+    if (i % 50 == 0) { EXPECT_EQ(md.ray_inside_test(pts[i]), in[i]) << i; }
+  }
+  EXPECT_GT(checked, 2900);
+  EXPECT_GT(odd, 0);
+  EXPECT_LT(odd, checked);
+}
+
+// An open mesh gets no grid: the crossing counts of parallel rays from
+// nearby points differ (here: rays through the hole), and so may the votes.
+TEST(InsideGrid, OpenMeshStillCastsRays) {
+  Manifold m = hmesh::shapes::cube_triangles();
+  Manifold closed = m;
+  // remove the two triangles of the bottom side (z = 0): two of the first
+  // three fixed directions point downwards
+  std::vector<hmesh::FaceID> bottom;
+  for (hmesh::FaceID f : m.faces()) {
+    bool low = true;
+    m.for_each_face_halfedge(f, [&](hmesh::HalfEdgeID h) { low = low && m.pos(m.source(h)).z() == 0.0; });
+    if (low) bottom.push_back(f);
+  }
+  ASSERT_EQ(bottom.size(), 2u);
+  for (hmesh::FaceID f : bottom) m.remove_face(f);
+  const MeshDistance open(m), whole(closed);
+  std::vector<Vec3> pts;
+  for (std::uint64_t i = 0; i < 500; ++i)
+    pts.emplace_back(0.1 + 0.8 * hash01(3 * i, 22), 0.1 + 0.8 * hash01(3 * i + 1, 22), 0.1 + 0.8 * hash01(3 * i + 2, 22));
+  const std::vector<int> a = open.ray_inside_test(pts), c = whole.ray_inside_test(pts);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(c[i], 1) << i;
+    if (i % 25 == 0) { EXPECT_EQ(open.ray_inside_test(pts[i]), a[i]) << i; }
+  }
+  // rays escaping through the open bottom make some points "outside"
+  EXPECT_LT(std::count(a.begin(), a.end(), 1), static_cast<long>(pts.size()));
+}
+
 // ------------------------------------------------------------ determinism
 TEST(Determinism, OneAndTwoThreadsGiveTheSameBits) {
   const Manifold m = hmesh::shapes::torus(300, 150);

@@ -667,7 +667,113 @@ struct MeshDistance::Impl {
     return 2 * inside > no_rays ? 1 : 0;
   }
 
+  // ---- the inside grid (closed meshes only)
+  // On a closed mesh (every edge has two triangles) the triangles form a
+  // cycle mod 2, so the parity of a ray's crossings is the same for every
+  // ray from p: it only depends on which region of the complement of the
+  // surface p is in. A grid over the bounding box whose cells no
+  // triangle's box touches is split into 6-connected components, each
+  // inside one such region; one ray vote at a cell centre labels the whole
+  // component. A point in a labelled cell takes that label, which is what
+  // its own unambiguous rays would say; points in cells near the surface
+  // still cast rays. Built on first use.
+  bool closed_ = false;
+  mutable std::once_flag grid_once_;
+  mutable Buffer<std::int8_t> grid_;  // -1: near the surface, else 0 / 1
+  mutable std::array<std::size_t, 3> gdim_{};
+  mutable double ginv_ = 0;  // cells per unit length
+
+  void build_grid() const {
+    const Vec3 ext = hi_ - lo_;
+    const double side = ext.maxCoeff();
+    if (!(side > 0)) return;
+    constexpr double kCells = 96;  // along the longest side
+    ginv_ = kCells / side;
+    for (int k = 0; k < 3; ++k)
+      gdim_[static_cast<std::size_t>(k)] =
+          std::clamp<std::size_t>(static_cast<std::size_t>(std::ceil(ext[k] * ginv_)), 1, 96);
+    const std::size_t nx = gdim_[0], ny = gdim_[1], nz = gdim_[2], ncell = nx * ny * nz;
+    Buffer<std::uint8_t> near;
+    resize_hinted(near, ncell);
+    fill_parallel(near, std::uint8_t{0});
+    // every cell a triangle's box (padded) touches is near the surface
+    const double eps = 1e-6 * diag_;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt_, 8192), [&](const auto& r) {
+      for (std::size_t t = r.begin(); t != r.end(); ++t) {
+        Vec3 a = pos_[tri_[3 * t]], b = a;
+        for (int k = 1; k < 3; ++k) {
+          a = a.cwiseMin(pos_[tri_[3 * t + static_cast<std::size_t>(k)]]);
+          b = b.cwiseMax(pos_[tri_[3 * t + static_cast<std::size_t>(k)]]);
+        }
+        std::size_t c0[3], c1[3];
+        for (int k = 0; k < 3; ++k) {
+          const auto K = static_cast<std::size_t>(k);
+          c0[k] = cell_of((a[k] - eps - lo_[k]) * ginv_, gdim_[K]);
+          c1[k] = cell_of((b[k] + eps - lo_[k]) * ginv_, gdim_[K]);
+        }
+        for (std::size_t z = c0[2]; z <= c1[2]; ++z)
+          for (std::size_t y = c0[1]; y <= c1[1]; ++y)
+            for (std::size_t x = c0[0]; x <= c1[0]; ++x)
+              std::atomic_ref<std::uint8_t>(near[(z * ny + y) * nx + x]).store(1, std::memory_order_relaxed);
+      }
+    });
+    // components of the other cells, in index order (deterministic)
+    Buffer<std::int8_t> g;
+    resize_hinted(g, ncell);
+    for (std::size_t i = 0; i < ncell; ++i) g[i] = near[i] ? -1 : -2;  // -2: not yet labelled
+    std::vector<std::size_t> stack;
+    for (std::size_t i = 0; i < ncell; ++i) {
+      if (g[i] != -2) continue;
+      const std::size_t x = i % nx, y = (i / nx) % ny, z = i / (nx * ny);
+      const Vec3 centre = lo_ + Vec3((static_cast<double>(x) + 0.5) / ginv_, (static_cast<double>(y) + 0.5) / ginv_,
+                                     (static_cast<double>(z) + 0.5) / ginv_);
+      const std::int8_t label = static_cast<std::int8_t>(inside_rays(centre, 5));
+      g[i] = label;
+      stack.assign(1, i);
+      while (!stack.empty()) {
+        const std::size_t c = stack.back();
+        stack.pop_back();
+        const std::size_t cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+        const std::size_t nb[6] = {cx > 0 ? c - 1 : c,           cx + 1 < nx ? c + 1 : c,
+                                   cy > 0 ? c - nx : c,          cy + 1 < ny ? c + nx : c,
+                                   cz > 0 ? c - nx * ny : c,     cz + 1 < nz ? c + nx * ny : c};
+        for (const std::size_t o : nb)
+          if (g[o] == -2) {
+            g[o] = label;
+            stack.push_back(o);
+          }
+      }
+    }
+    grid_.swap(g);
+  }
+
+  static std::size_t cell_of(double u, std::size_t n) {
+    if (!(u > 0)) return 0;
+    const double f = std::floor(u);
+    return f >= static_cast<double>(n - 1) ? n - 1 : static_cast<std::size_t>(f);
+  }
+
+  // The grid's label for p (inside the bounding box), or -1.
+  int grid_label(const Vec3& p) const {
+    if (!closed_) return -1;
+    std::call_once(grid_once_, [this] { build_grid(); });
+    if (grid_.empty()) return -1;
+    const std::size_t x = cell_of((p.x() - lo_.x()) * ginv_, gdim_[0]),
+                      y = cell_of((p.y() - lo_.y()) * ginv_, gdim_[1]),
+                      z = cell_of((p.z() - lo_.z()) * ginv_, gdim_[2]);
+    return grid_[(z * gdim_[1] + y) * gdim_[0] + x];
+  }
+
+  // The ray vote alone (no grid).
+  int inside_rays(const Vec3& p, int no_rays) const {
+    if (outside_box(p)) return 0;
+    std::array<RayCount, kMaxRays> res{};
+    return vote(res, 0, no_rays, *this, p);
+  }
+
   int inside_one(const Vec3& p, int no_rays) const {
+    if (outside_box(p)) return 0;
+    if (const int g = grid_label(p); g >= 0) return g;
     if (outside_box(p)) return 0;
     std::array<RayCount, kMaxRays> res{};
     return vote(res, 0, no_rays, *this, p);
@@ -782,15 +888,18 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   if (bad_pos)
     throw InvalidArgument("MeshDistance: a vertex of a face has a non-finite coordinate or one beyond +-1e17");
 
-  // Neighbours across mesh edges.
+  // Neighbours across mesh edges (and whether the mesh is closed).
+  std::atomic<bool> boundary{false};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nha, 16384), [&](const auto& r) {
     for (std::size_t h = r.begin(); h != r.end(); ++h) {
       const std::uint32_t c = he_code[h];
       if (c == kNone) continue;
       const std::uint32_t o = he_code[h ^ 1u];
       if (o != kNone) I.nbr_[c] = o / 3;
+      else boundary.store(true, std::memory_order_relaxed);
     }
   });
+  I.closed_ = !boundary.load();
 
   // Angle-weighted vertex pseudonormals: the corner angles come from the
   // parallel pass above; the sums run over the triangles in their (fixed,
@@ -1016,24 +1125,24 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
       [&](const auto& r) {
-        std::vector<std::array<RayCount, kMaxRays>> res(kChunk);
-        std::vector<RayCount> counts(kChunk);
+        // counts[d * kChunk + j]: direction d of the chunk's point j
+        std::vector<RayCount> counts(static_cast<std::size_t>(no_rays) * kChunk);
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[16];
         for (std::size_t c = r.begin(); c != r.end(); ++c) {
           const std::size_t b = c * kChunk, e = std::min(n, b + kChunk), m = e - b;
           // The first no_rays directions in packets of 16 neighbouring points.
+          std::fill(counts.begin(), counts.end(), RayCount{});
           for (int d = 0; d < no_rays; ++d) {
-            std::fill(counts.begin(), counts.begin() + static_cast<std::ptrdiff_t>(m), RayCount{});
             CountContext cc;
             rtcInitIntersectContext(&cc.ctx);
             cc.ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
             cc.ctx.filter = count_filter;
-            cc.counts = counts.data();
+            cc.counts = counts.data() + static_cast<std::size_t>(d) * kChunk;
             for (std::size_t p0 = 0; p0 < m; p0 += 16) {
               for (int l = 0; l < 16; ++l) {
                 const std::size_t j = p0 + static_cast<std::size_t>(l);
-                if (j < m && !I.outside_box(pts[order[b + j]])) {
+                if (j < m && !I.outside_box(pts[order[b + j]]) && I.grid_label(pts[order[b + j]]) < 0) {
                   init_ray16(rh, l, pts[order[b + j]], dirs[static_cast<std::size_t>(d)],
                              static_cast<unsigned>(j));
                   valid[l] = -1;
@@ -1044,12 +1153,35 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
               }
               rtcIntersect16(valid, I.scene_, &cc.ctx, &rh);
             }
-            for (std::size_t j = 0; j < m; ++j) res[j][static_cast<std::size_t>(d)] = counts[j];
           }
-          for (std::size_t j = 0; j < m; ++j)
-            out[order[b + j]] = I.outside_box(pts[order[b + j]])
-                                    ? 0
-                                    : Impl::vote(res[j], no_rays, no_rays, I, pts[order[b + j]]);
+          for (std::size_t j = 0; j < m; ++j) {
+            const Vec3& p = pts[order[b + j]];
+            if (I.outside_box(p)) {
+              out[order[b + j]] = 0;
+              continue;
+            }
+            if (const int g = I.grid_label(p); g >= 0) {
+              out[order[b + j]] = g;
+              continue;
+            }
+            // No ambiguous ray: the first no_rays directions vote (what
+            // vote() does then, without its 64-entry state).
+            bool clear = true;
+            int inside = 0;
+            for (int d = 0; d < no_rays; ++d) {
+              const RayCount& rc = counts[static_cast<std::size_t>(d) * kChunk + j];
+              clear = clear && rc.ambiguous == 0;
+              inside += static_cast<int>(rc.hits & 1u);
+            }
+            if (clear) {
+              out[order[b + j]] = 2 * inside > no_rays ? 1 : 0;
+              continue;
+            }
+            std::array<RayCount, kMaxRays> res;
+            for (int d = 0; d < no_rays; ++d)
+              res[static_cast<std::size_t>(d)] = counts[static_cast<std::size_t>(d) * kChunk + j];
+            out[order[b + j]] = Impl::vote(res, no_rays, no_rays, I, p);
+          }
         }
       },
       tbb::simple_partitioner());
@@ -1062,12 +1194,17 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const double> xyz, int 
 
 // ------------------------------------------------------------ intersect
 namespace {
+bool good_ray(const Vec3& p0, const Vec3& dir) {
+  const double l = dir.norm();
+  return finite(p0) && finite(dir) && l > 0 && std::isfinite(l);
+}
+
 void check_ray(std::size_t i, const Vec3& p0, const Vec3& dir, bool batch) {
+  if (good_ray(p0, dir)) return;
   const std::string where = batch ? " of ray " + std::to_string(i) : "";
   if (!finite(p0)) throw InvalidArgument("MeshDistance::intersect: non-finite origin" + where);
   if (!finite(dir)) throw InvalidArgument("MeshDistance::intersect: non-finite direction" + where);
-  const double l = dir.norm();
-  if (!(l > 0) || !std::isfinite(l)) throw InvalidArgument("MeshDistance::intersect: zero direction" + where);
+  throw InvalidArgument("MeshDistance::intersect: zero direction" + where);
 }
 }  // namespace
 
@@ -1077,7 +1214,16 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
     throw InvalidArgument("MeshDistance::intersect: " + std::to_string(p0.size()) + " origins but " +
                           std::to_string(dir.size()) + " directions");
   const std::size_t n = p0.size();
-  for (std::size_t i = 0; i < n; ++i) check_ray(i, p0[i], dir[i], true);
+  // the first bad ray (in parallel), named by check_ray
+  const std::size_t bad = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 65536), n,
+      [&](const auto& r, std::size_t b) {
+        for (std::size_t i = r.begin(); i != r.end() && i < b; ++i)
+          if (!good_ray(p0[i], dir[i])) return i;
+        return b;
+      },
+      [](std::size_t a, std::size_t b) { return std::min(a, b); });
+  if (bad < n) check_ray(bad, p0[bad], dir[bad], true);
   std::vector<std::optional<double>> out;
   resize_hinted(out, n);
   const Impl& I = *impl_;

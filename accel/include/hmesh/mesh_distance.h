@@ -76,6 +76,11 @@ class MeshDistance {
   /// counted and is replaced by the next direction of the fixed list (up to 64
   /// directions; if all are ambiguous, the ambiguous ones vote). A tie (even
   /// no_rays) counts as outside.
+  /// On a closed mesh (every edge has two faces) the parity of the
+  /// crossings is the same for every ray from p, so points away from the
+  /// surface are answered from a grid of cells labelled by one ray vote per
+  /// connected region (built on the first call, in O(#triangles + 96^3));
+  /// the answers are those of the rays.
   /// @param no_rays  >= 1 (at most 64)
   /// @throws hmesh::InvalidArgument on a non-finite coordinate or bad no_rays.
   int ray_inside_test(const Vec3& p, int no_rays = 3) const;
