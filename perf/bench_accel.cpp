@@ -270,6 +270,24 @@ void BM_ray_inside_test(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(pts.size()));
 }
 
+// The first ray_inside_test call on a fresh MeshDistance of a closed mesh,
+// which also builds the inside grid (the scene build is not timed).
+void BM_ray_inside_test_first_call(benchmark::State& st) {
+  const Manifold* m = prepare(st);
+  if (!m) return;
+  const int id = static_cast<int>(st.range(1));
+  const auto& pts = points(id, 100000, 2);
+  for (auto _ : st) {
+    st.PauseTiming();
+    auto md = std::make_unique<MeshDistance>(*m);
+    st.ResumeTiming();
+    std::vector<int> in;
+    st.SetIterationTime(timed(st, [&] { in = md->ray_inside_test(pts); }));
+    benchmark::DoNotOptimize(in.data());
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(pts.size()));
+}
+
 void BM_intersect(benchmark::State& st) {
   if (!prepare(st)) return;
   const int id = static_cast<int>(st.range(1));
@@ -306,4 +324,10 @@ BENCHMARK(BM_bare_rtcPointQuery)
     ->Unit(benchmark::kMillisecond)
     ->UseManualTime();
 BENCHMARK(BM_ray_inside_test)->HMESH_ACCEL_ARGS;
+BENCHMARK(BM_ray_inside_test_first_call)
+    ->ArgsProduct({{1, 2}, {kArmadillo2}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseManualTime()
+    ->Iterations(2);
 BENCHMARK(BM_intersect)->HMESH_ACCEL_ARGS;
