@@ -282,7 +282,7 @@ void BM_ray_inside_test_first_call(benchmark::State& st) {
     auto md = std::make_unique<MeshDistance>(*m);
     st.ResumeTiming();
     std::vector<int> in;
-    st.SetIterationTime(timed(st, [&] { in = md->ray_inside_test(pts); }));
+    st.SetIterationTime(timed([&] { in = md->ray_inside_test(pts); }));
     benchmark::DoNotOptimize(in.data());
   }
   st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(pts.size()));

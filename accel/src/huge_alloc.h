@@ -8,8 +8,47 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <new>
+#include <utility>
+#include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 namespace hmesh::accel_detail {
+
+/// An allocator whose value-less construct() default-initialises (leaves
+/// trivial types unwritten), so resize() does not write the whole array in
+/// one thread: the big arrays are first written, and their pages faulted
+/// in, by the parallel passes that fill them.
+template <class T>
+struct NoInitAllocator : std::allocator<T> {
+  using value_type = T;
+  template <class U>
+  struct rebind {
+    using other = NoInitAllocator<U>;
+  };
+  NoInitAllocator() noexcept = default;
+  template <class U>
+  NoInitAllocator(const NoInitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+template <class T, class U>
+bool operator==(const NoInitAllocator<T>&, const NoInitAllocator<U>&) noexcept {
+  return true;
+}
+
+/// A vector whose resize() leaves trivial elements unwritten.
+template <class T>
+using Buffer = std::vector<T, NoInitAllocator<T>>;
 
 /// Fresh storage for n elements of v (old contents dropped), hinted.
 template <class V>
@@ -38,6 +77,14 @@ template <class V>
 void resize_hinted(V& v, std::size_t n) {
   reserve_hinted(v, n);
   v.resize(n);
+}
+
+/// v[i] = value for every i, in parallel (first touch from every thread).
+template <class V, class T>
+void fill_parallel(V& v, const T& value) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, v.size(), 65536), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) v[i] = value;
+  });
 }
 
 }  // namespace hmesh::accel_detail

@@ -41,6 +41,8 @@
 namespace hmesh {
 namespace {
 
+using accel_detail::Buffer;
+using accel_detail::fill_parallel;
 using accel_detail::assign_hinted;
 using accel_detail::reserve_hinted;
 using accel_detail::resize_hinted;
