@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include <tbb/blocked_range.h>
@@ -11,7 +13,9 @@
 #include "hmesh/manifold.h"
 #include "hmesh/measures.h"
 #include "hmesh/threads.h"
+#include "hmesh/io.h"
 #include "support/shapes.h"
+#include "support/test_util.h"
 
 using namespace hmesh;
 
@@ -119,5 +123,142 @@ TEST(MeasuresFast, ValidDetectsCorruptionOnBothPaths) {
         EXPECT_FALSE(valid(bad)) << k << ", " << t << " threads";
       });
     }
+  }
+}
+
+// ---------------------------------------------------------------- summarize
+
+namespace {
+
+// summarize(m) against the separate measures, field by field, bit for bit.
+void expect_summary_matches(const Manifold& m, const std::string& name) {
+  for (int t : {1, 2}) {
+    with_threads(t, [&] {
+      const MeshSummary s = summarize(m);
+      const std::string where = name + ", " + std::to_string(t) + " threads";
+      EXPECT_EQ(s.vertices, m.no_vertices()) << where;
+      EXPECT_EQ(s.faces, m.no_faces()) << where;
+      EXPECT_EQ(s.edges, m.no_edges()) << where;
+      EXPECT_EQ(s.halfedges, m.no_halfedges()) << where;
+      EXPECT_EQ(s.valid, valid(m)) << where;
+      EXPECT_EQ(s.components, connected_components(m)) << where;
+      EXPECT_EQ(s.boundary_loops, count_boundary_curves(m)) << where;
+      EXPECT_EQ(s.closed, closed(m)) << where;
+      std::size_t used = 0;
+      for (VertexID v : m.vertices()) used += m.out(v).valid();
+      EXPECT_EQ(s.used_vertices, used) << where;
+      EXPECT_TRUE(same_bits(s.area, area(m))) << where << ": " << s.area << " vs " << area(m);
+      if (closed(m) && m.no_faces() > 0) {
+        ASSERT_TRUE(s.volume.has_value()) << where;
+        EXPECT_TRUE(same_bits(*s.volume, volume(m))) << where << ": " << *s.volume << " vs " << volume(m);
+      } else {
+        EXPECT_FALSE(s.volume.has_value()) << where;
+      }
+      const auto [lo, hi] = bbox(m);
+      EXPECT_EQ(s.bbox_min, lo) << where;
+      EXPECT_EQ(s.bbox_max, hi) << where;
+      std::vector<std::size_t> degrees;
+      for (FaceID f : m.faces()) {
+        std::size_t n = 0;
+        m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++n; });
+        if (n >= degrees.size()) degrees.resize(n + 1, 0);
+        ++degrees[n];
+      }
+      EXPECT_EQ(s.face_degrees, degrees) << where;
+    });
+  }
+}
+
+}  // namespace
+
+TEST(Summarize, MatchesTheSeparateMeasures) {
+  for (const auto& c : shapes::all_shapes()) expect_summary_matches(c.make(), c.name);
+  int i = 0;
+  for (const Manifold& m : meshes()) expect_summary_matches(m, "meshes()[" + std::to_string(i++) + "]");
+  // Several components, boundary loops and isolated vertices in one mesh.
+  Manifold two = shapes::grid(4, 3);
+  const Manifold ball = shapes::icosphere(2);
+  for (const auto& c : {shapes::torus(12, 8), shapes::fan(7), shapes::with_isolated_vertex()}) {
+    std::vector<Vec3> pts;
+    for (FaceID f : c.faces()) {
+      pts.clear();
+      c.for_each_face_halfedge(f, [&](HalfEdgeID h) { pts.push_back(c.pos(c.vert(h)) + Vec3(9, 0, 0)); });
+      two.add_face(pts);
+    }
+  }
+  expect_summary_matches(two, "grid + torus + fan + tetrahedron (add_face)");
+  expect_summary_matches(ball, "icosphere(2)");
+}
+
+TEST(Summarize, ComponentsAndBoundaryCounts) {
+  // Known answers, not only agreement: a torus is one closed component of
+  // genus 1, a grid one disk with one boundary loop.
+  const MeshSummary t = summarize(shapes::torus(20, 10));
+  EXPECT_TRUE(t.valid);
+  EXPECT_EQ(t.components, 1u);
+  EXPECT_EQ(t.boundary_loops, 0u);
+  EXPECT_TRUE(t.closed);
+  ASSERT_EQ(t.face_degrees.size(), 5u);
+  EXPECT_EQ(t.face_degrees[4], 200u);
+  const MeshSummary g = summarize(shapes::grid(5, 4));
+  EXPECT_EQ(g.components, 1u);
+  EXPECT_EQ(g.boundary_loops, 1u);
+  EXPECT_FALSE(g.closed);
+  EXPECT_FALSE(g.volume.has_value());
+  EXPECT_DOUBLE_EQ(g.area, 20.0);
+  EXPECT_EQ(g.bbox_max, Vec3(5, 4, 0));
+  const MeshSummary e = summarize(Manifold{});
+  EXPECT_TRUE(e.valid);
+  EXPECT_EQ(e.components, 0u);
+  EXPECT_EQ(e.area, 0.0);
+  EXPECT_TRUE(e.face_degrees.empty());
+}
+
+TEST(Summarize, InvalidMeshesFallBackToTheSeparateMeasures) {
+  // Each corruption must make valid() false and summarize() agree with the
+  // separate functions (the fused pass bails out and calls them).
+  for (int k : {0, 2}) {
+    const Manifold good = shapes::icosphere(k);
+    {
+      Manifold m = good;  // out() of a vertex leaves another vertex
+      m.set_out(VertexID{0}, m.out(VertexID{1}));
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "bad out, icosphere " + std::to_string(k));
+    }
+    {
+      Manifold m = good;  // one halfedge claims another face
+      m.set_face(HalfEdgeID{0}, FaceID{3});
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "bad face, icosphere " + std::to_string(k));
+    }
+    {
+      Manifold m = good;  // a dead face still referenced by its halfedges
+      m.kill_face(FaceID{2});
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "killed face, icosphere " + std::to_string(k));
+    }
+    {
+      Manifold m = good;  // a face's last() on a halfedge of another face
+      m.set_last(FaceID{1}, m.last(FaceID{5}));
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "bad last, icosphere " + std::to_string(k));
+    }
+  }
+  Manifold m = shapes::grid(3, 3);  // out() of a boundary vertex not on the boundary
+  for (VertexID v : m.vertices()) {
+    if (m.valency(v) != 3) continue;
+    m.set_out(v, Manifold::opp(m.prev(m.out(v))));
+    break;
+  }
+  ASSERT_FALSE(valid(m));
+  expect_summary_matches(m, "interior out() on the boundary");
+}
+
+TEST(Summarize, RealMeshes) {
+  HMESH_REQUIRE_DATA();
+  for (const char* rel : {"meshes/closed/igl-bunny.off", "meshes/closed/pmp-bunny.off"}) {
+    const std::string path = test::data_path(rel);
+    if (!std::filesystem::exists(path)) continue;
+    expect_summary_matches(load(path), rel);
   }
 }

@@ -3,7 +3,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <iostream>
-#include <map>
 #include <optional>
 #include <vector>
 
@@ -14,65 +13,29 @@
 namespace hmesh::cli {
 namespace {
 
-struct Summary {
-  std::size_t vertices = 0, faces = 0, edges = 0, halfedges = 0;
-  std::size_t boundary_loops = 0, components = 0;
-  bool closed = false, valid = false;
+// The fields of `hmesh info`: hmesh::summarize() (one fused pass on small
+// meshes, the same values as the separate measures) plus Euler characteristic
+// and genus. euler = V - E + F where V counts only the vertices used by some
+// face (isolated vertices are points, not part of the surface, and
+// connected_components() does not count them either). Each component i of an
+// orientable surface has euler_i = 2 - 2 g_i - b_i, so the total genus
+// sum(g_i) = (2 * components - euler - boundary_loops) / 2. It is reported
+// only for a valid mesh with at least one face (a valid halfedge mesh is an
+// orientable 2-manifold with boundary) and only when that value is a
+// non-negative integer; otherwise it is null.
+struct Summary : MeshSummary {
   std::int64_t euler = 0;
   std::optional<std::int64_t> genus;
-  double area = 0;
-  std::optional<double> volume;
-  Vec3 bbox_min = Vec3::Zero(), bbox_max = Vec3::Zero();
-  std::map<int, std::size_t> face_degrees;
 };
 
-// Euler characteristic and genus. euler = V - E + F where V counts only the
-// vertices used by some face (isolated vertices are points, not part of the
-// surface, and connected_components() does not count them either). Each
-// component i of an orientable surface has euler_i = 2 - 2 g_i - b_i, so the
-// total genus sum(g_i) = (2 * components - euler - boundary_loops) / 2. It is
-// reported only for a valid mesh with at least one face (a valid halfedge mesh
-// is an orientable 2-manifold with boundary) and only when that value is a
-// non-negative integer; otherwise it is null.
-Summary summarize(const Manifold& m) {
+Summary info_summary(const Manifold& m) {
   Summary s;
-  s.vertices = m.no_vertices();
-  s.faces = m.no_faces();
-  s.edges = m.no_edges();
-  s.halfedges = m.no_halfedges();
-  s.valid = valid(m);
-  s.components = connected_components(m);
-  s.boundary_loops = count_boundary_curves(m);
-  // closed(m) is "no live halfedge without a face", i.e. no boundary loop.
-  s.closed = s.boundary_loops == 0;
-  std::size_t used_vertices = 0;
-  for (VertexID v : m.vertices())
-    if (m.out(v).valid()) ++used_vertices;
-  s.euler = static_cast<std::int64_t>(used_vertices) - static_cast<std::int64_t>(s.edges) +
+  static_cast<MeshSummary&>(s) = hmesh::summarize(m);
+  s.euler = static_cast<std::int64_t>(s.used_vertices) - static_cast<std::int64_t>(s.edges) +
             static_cast<std::int64_t>(s.faces);
   const std::int64_t twice_genus = 2 * static_cast<std::int64_t>(s.components) - s.euler -
                                    static_cast<std::int64_t>(s.boundary_loops);
   if (s.valid && s.faces > 0 && twice_genus >= 0 && twice_genus % 2 == 0) s.genus = twice_genus / 2;
-  if (s.closed && s.faces > 0) {
-    const auto [a, vol] = area_and_volume(m);  // one pass, the same bits as area() and volume()
-    s.area = a;
-    s.volume = vol;
-  } else {
-    s.area = area(m);
-  }
-  const auto [lo, hi] = bbox(m);
-  s.bbox_min = lo;
-  s.bbox_max = hi;
-  // Counted in a flat array (a map lookup per face cost more than the walk).
-  std::vector<std::size_t> degrees;
-  for (FaceID f : m.faces()) {
-    std::size_t n = 0;
-    m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++n; });
-    if (n >= degrees.size()) degrees.resize(n + 1, 0);
-    ++degrees[n];
-  }
-  for (std::size_t n = 0; n < degrees.size(); ++n)
-    if (degrees[n]) s.face_degrees[static_cast<int>(n)] = degrees[n];
   return s;
 }
 
@@ -96,7 +59,8 @@ Json to_json(const std::string& file, const Summary& s, const BuildReport& r, do
   j["bbox_min"] = vec_json(s.bbox_min);
   j["bbox_max"] = vec_json(s.bbox_max);
   Json degrees = Json::object();
-  for (const auto& [deg, count] : s.face_degrees) degrees[std::to_string(deg)] = count;
+  for (std::size_t deg = 0; deg < s.face_degrees.size(); ++deg)
+    if (s.face_degrees[deg]) degrees[std::to_string(deg)] = s.face_degrees[deg];
   j["face_degrees"] = degrees;
   j["repairs"] = report_json(r);
   j["load_seconds"] = load_s;
@@ -127,8 +91,13 @@ void print_text(const std::string& file, const Summary& s, const BuildReport& r,
   std::printf("bbox min        %.9g %.9g %.9g\n", s.bbox_min.x(), s.bbox_min.y(), s.bbox_min.z());
   std::printf("bbox max        %.9g %.9g %.9g\n", s.bbox_max.x(), s.bbox_max.y(), s.bbox_max.z());
   std::printf("face degrees   ");
-  if (s.face_degrees.empty()) std::printf(" none");
-  for (const auto& [deg, count] : s.face_degrees) std::printf(" %d:%zu", deg, count);
+  bool any_face = false;
+  for (std::size_t deg = 0; deg < s.face_degrees.size(); ++deg)
+    if (s.face_degrees[deg]) {
+      std::printf(" %zu:%zu", deg, s.face_degrees[deg]);
+      any_face = true;
+    }
+  if (!any_face) std::printf(" none");
   std::printf("\n");
   std::printf("repairs         %s\n", r.summary().c_str());
   for (const std::string& msg : r.messages) std::printf("                - %s\n", msg.c_str());
@@ -139,7 +108,7 @@ void print_text(const std::string& file, const Summary& s, const BuildReport& r,
 
 Json info_json(const std::string& file, const Manifold& m, const BuildReport& report,
                double load_seconds) {
-  return to_json(file, summarize(m), report, load_seconds);
+  return to_json(file, info_summary(m), report, load_seconds);
 }
 
 int run_info(const InfoOptions& o) {
@@ -147,7 +116,7 @@ int run_info(const InfoOptions& o) {
   Stopwatch clock;
   const Manifold m = load_input(o.file, &report);
   const double load_s = clock.seconds();
-  const Summary s = summarize(m);
+  const Summary s = info_summary(m);
   if (o.json)
     std::cout << to_json(o.file, s, report, load_s).dump() << '\n';
   else

@@ -460,4 +460,219 @@ std::size_t count_boundary_curves(const Manifold& m) {
   return n;
 }
 
+// ---------------------------------------------------------------- summarize
+// hmesh batch logs a summary of every mesh before and after its operations;
+// on small meshes the dozen separate whole-mesh walks of the measures above
+// cost as much as the operations. The fused serial path below makes three.
+
+namespace {
+
+// Union-find over face indices, path halving, the smaller root wins (so the
+// result does not depend on the order of the unions, only the count matters).
+std::uint32_t uf_find(std::vector<std::uint32_t>& parent, std::uint32_t x) {
+  while (parent[x] != x) {
+    parent[x] = parent[parent[x]];
+    x = parent[x];
+  }
+  return x;
+}
+
+// The serial fused summary; false (s partly filled) where the mesh is not
+// valid. Pass order: halfedges, vertices, faces. valid() runs the three
+// checks as halfedges, faces, vertices; the vertex and face checks each rely
+// only on the halfedge checks having passed (next a permutation of the live
+// halfedges with prev its inverse), so the verdict is the same.
+bool fused_summary(const Manifold& m, MeshSummary& s) {
+  const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
+                    nf = m.no_allocated_faces();
+  const std::uint32_t* next = m.next_array().data();
+  const std::uint32_t* prev = m.prev_array().data();
+  const std::uint32_t* vert = m.vert_array().data();
+  const std::uint32_t* face = m.face_array().data();
+  auto h_ok = [&](std::uint32_t h) { return h < nh && m.halfedge_in_use(HalfEdgeID{h}); };
+
+  // Halfedges: valid()'s per-halfedge checks; faces joined across each edge.
+  std::vector<std::uint32_t> parent(nf);
+  for (std::size_t i = 0; i < nf; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  std::size_t with_face = 0, boundary = 0;
+  for (std::size_t i = 0; i < nh; ++i) {
+    const auto h = static_cast<std::uint32_t>(i);
+    if (!m.halfedge_in_use(HalfEdgeID{h})) continue;
+    const std::uint32_t n = next[h];
+    if (!h_ok(n) || prev[n] != h) return false;
+    const std::uint32_t v = vert[h];
+    if (!m.vertex_in_use(VertexID{v}) || v == vert[h ^ 1u] || vert[n ^ 1u] != v) return false;
+    const std::uint32_t f = face[h];
+    if (face[n] != f) return false;
+    if (f != kNone) {
+      if (!m.face_in_use(FaceID{f})) return false;
+      ++with_face;
+      // The pair's other half (h - 1) was checked in the previous turn.
+      if ((h & 1u) && face[h - 1] != kNone) {
+        const std::uint32_t a = uf_find(parent, f), b = uf_find(parent, face[h - 1]);
+        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+      }
+    } else if (face[h ^ 1u] == kNone) {
+      return false;  // an edge with no face on either side
+    } else {
+      ++boundary;
+    }
+  }
+
+  // Vertices: valid()'s fan checks, the used count and the box (bbox()'s
+  // serial loop: the same min/max in the same order).
+  const std::size_t live_h = m.no_halfedges();
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  std::size_t cycles = 0, used = 0;
+  std::uint32_t small[32];
+  std::vector<std::uint32_t> big;
+  for (std::size_t i = 0; i < nv; ++i) {
+    const VertexID v{static_cast<std::uint32_t>(i)};
+    if (!m.vertex_in_use(v)) continue;
+    lo = lo.cwiseMin(m.pos(v));
+    hi = hi.cwiseMax(m.pos(v));
+    const HalfEdgeID h0 = m.out(v);
+    if (!h0.valid()) continue;  // isolated
+    ++used;
+    if (!h_ok(h0.index()) || m.source(h0) != v) return false;
+    std::size_t k = 0;
+    bool on_boundary = false;
+    big.clear();
+    HalfEdgeID h = h0;
+    do {
+      if (m.source(h) != v) return false;
+      const std::uint32_t w = vert[h.index()];
+      if (k < 32) {
+        for (std::size_t j = 0; j < k; ++j)
+          if (small[j] == w) return false;
+        small[k] = w;
+      } else {
+        if (big.empty()) big.assign(small, small + 32);
+        big.push_back(w);
+      }
+      on_boundary |= face[h.index()] == kNone;
+      h = HalfEdgeID{prev[h.index()] ^ 1u};
+      ++k;
+    } while (h != h0 && k <= live_h);
+    if (h != h0 || (on_boundary && face[h0.index()] != kNone)) return false;
+    if (!big.empty()) {
+      std::sort(big.begin(), big.end());
+      if (std::adjacent_find(big.begin(), big.end()) != big.end()) return false;
+    }
+    cycles += k;
+  }
+  if (cycles != live_h) return false;
+  if (m.no_vertices() == 0) lo = hi = Vec3::Zero();
+
+  // Faces: valid()'s loop checks, degrees, and the area and volume terms of
+  // area_and_volume() (vector_area's sums in for_each_face_halfedge's order,
+  // from last(f)) added up in det_sum_of's tree, leaf by leaf in index order.
+  struct Sums {
+    double area = 0, volume = 0;
+  };
+  const Vec3 c = 0.5 * (lo + hi);
+  std::vector<std::size_t> degrees;
+  std::size_t loops = 0;
+  bool ok = true;
+  auto leaf = [&](std::size_t b, std::size_t e) {
+    Sums sum;
+    for (std::size_t i = b; i != e && ok; ++i) {
+      const FaceID f{static_cast<std::uint32_t>(i)};
+      if (!m.face_in_use(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+      const std::uint32_t h0 = m.last(f).index();
+      if (!h_ok(h0) || face[h0] != f.index()) {
+        ok = false;
+        break;
+      }
+      Vec3 nrm = Vec3::Zero(), cen = Vec3::Zero();
+      std::size_t k = 0;
+      std::uint32_t h = h0;
+      do {
+        const Vec3& pa = m.pos(VertexID{vert[h ^ 1u]});
+        const Vec3& pb = m.pos(VertexID{vert[h]});
+        nrm += pa.cross(pb);
+        cen += pb;
+        h = next[h];
+        ++k;
+      } while (h != h0 && k <= nh);
+      if (h != h0 || k < 3) {
+        ok = false;
+        break;
+      }
+      loops += k;
+      if (k >= degrees.size()) degrees.resize(k + 1, 0);
+      ++degrees[k];
+      const Vec3 centroid = cen / static_cast<int>(k);
+      const Vec3 a = 0.5 * nrm;
+      sum.area += a.norm();
+      sum.volume += (centroid - c).dot(a);
+    }
+    return sum;
+  };
+  auto join = [](Sums a, const Sums& b) {
+    a.area += b.area;
+    a.volume += b.volume;
+    return a;
+  };
+  const Sums sums = nf == 0 ? Sums{} : det_tree<Sums>(0, nf, kGrain, leaf, join);
+  if (!ok || loops != with_face) return false;
+
+  std::size_t components = 0;
+  for (FaceID f : m.faces()) components += parent[f.index()] == f.index();
+  s.valid = true;
+  s.used_vertices = used;
+  s.components = components;
+  s.boundary_loops = boundary == 0 ? 0 : count_boundary_curves(m);
+  s.closed = s.boundary_loops == 0;
+  s.area = sums.area;
+  if (s.closed && s.faces > 0) s.volume = sums.volume / 3.0;
+  s.bbox_min = lo;
+  s.bbox_max = hi;
+  s.face_degrees = std::move(degrees);
+  return true;
+}
+
+}  // namespace
+
+MeshSummary summarize(const Manifold& m) {
+  MeshSummary s;
+  s.vertices = m.no_vertices();
+  s.faces = m.no_faces();
+  s.edges = m.no_edges();
+  s.halfedges = m.no_halfedges();
+  // Serial only where every separate measure would run serially too (bbox's
+  // min/max and the sums then see the same operands in the same order).
+  if (serial(m.no_allocated_halfedges()) && serial(m.no_allocated_vertices()) &&
+      serial(m.no_allocated_faces()) && fused_summary(m, s))
+    return s;
+
+  // Large (parallel measures) or invalid: the separate functions.
+  s.valid = valid(m);
+  s.components = connected_components(m);
+  s.boundary_loops = count_boundary_curves(m);
+  s.closed = s.boundary_loops == 0;
+  s.used_vertices = 0;
+  for (VertexID v : m.vertices()) s.used_vertices += m.out(v).valid();
+  if (s.closed && s.faces > 0) {
+    const auto [a, vol] = area_and_volume(m);
+    s.area = a;
+    s.volume = vol;
+  } else {
+    s.area = area(m);
+    s.volume.reset();
+  }
+  const auto [lo, hi] = bbox(m);
+  s.bbox_min = lo;
+  s.bbox_max = hi;
+  s.face_degrees.clear();
+  for (FaceID f : m.faces()) {
+    std::size_t n = 0;
+    m.for_each_face_halfedge(f, [&](HalfEdgeID) { ++n; });
+    if (n >= s.face_degrees.size()) s.face_degrees.resize(n + 1, 0);
+    ++s.face_degrees[n];
+  }
+  return s;
+}
+
 }  // namespace hmesh

@@ -1,6 +1,9 @@
 #pragma once
 /// Whole-mesh checks and measures (pygel3d valid, closed, area, volume, bbox,
 /// bsphere, average/median edge length) and component counts.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -42,5 +45,31 @@ std::size_t connected_components(const Manifold& m,
                                  std::vector<std::uint32_t>* labels = nullptr);
 /// Number of boundary loops (cycles of boundary halfedges).
 std::size_t count_boundary_curves(const Manifold& m);
+
+/// Everything `hmesh info` reports about a mesh's topology and geometry (see
+/// summarize()). Each field equals what the single-purpose function gives.
+struct MeshSummary {
+  std::size_t vertices = 0, faces = 0, edges = 0, halfedges = 0;  // no_vertices() ...
+  std::size_t used_vertices = 0;   ///< live vertices with an outgoing halfedge (not isolated)
+  std::size_t components = 0;      ///< connected_components(m)
+  std::size_t boundary_loops = 0;  ///< count_boundary_curves(m)
+  bool valid = false;              ///< valid(m)
+  bool closed = false;             ///< closed(m), i.e. boundary_loops == 0
+  double area = 0;                 ///< area(m)
+  std::optional<double> volume;    ///< volume(m), only for a closed mesh with faces
+  Vec3 bbox_min = Vec3::Zero(), bbox_max = Vec3::Zero();  ///< bbox(m)
+  std::vector<std::size_t> face_degrees;  ///< [k]: how many faces have k edges
+};
+
+/// All the measures above in one go, bit for bit what valid(), connected_components(),
+/// count_boundary_curves(), closed(), area(), volume() / area_and_volume() and
+/// bbox() return, for any thread count. On a mesh small enough for the serial
+/// path (fewer than 32768 allocated halfedges, or one thread) it makes three
+/// fused passes (halfedges: the validity checks and a union-find of the faces;
+/// vertices: the fan checks and the box; faces: the loop checks, degrees, area
+/// and volume) instead of the dozen of the separate calls; otherwise, and for a
+/// mesh that turns out invalid, it calls the separate functions. Never throws
+/// except std::bad_alloc. O(halfedges); extra memory one index per face.
+MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
