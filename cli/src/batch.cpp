@@ -321,7 +321,7 @@ struct Worker {
 struct FrameHeader {
   std::uint64_t size = 0;  // bytes of JSON that follow
   std::uint32_t last = 0;  // 1: the worker exits after this answer (see worker_main)
-  std::uint32_t pad = 0;
+  std::uint32_t ok = 0;    // 1: the record's status is "ok", 0: "error"
 };
 
 bool read_exact(int fd, void* data, std::size_t n) {
@@ -336,20 +336,38 @@ bool read_exact(int fd, void* data, std::size_t n) {
   return true;
 }
 
-// A "VmHWM:" or "VmRSS:" line of /proc/self/status in bytes; -1 if unknown.
-long long proc_status_bytes(const char* key) {
-  std::FILE* f = std::fopen("/proc/self/status", "re");
-  if (!f) return -1;
-  char line[256];
-  long long kib = -1;
-  const std::size_t n = std::strlen(key);
-  while (std::fgets(line, sizeof line, f))
-    if (std::strncmp(line, key, n) == 0) {
-      kib = std::atoll(line + n);
-      break;
-    }
-  std::fclose(f);
-  return kib < 0 ? -1 : kib * 1024;
+// The "VmHWM:" (peak) and "VmRSS:" (current) lines of /proc/self/status in
+// bytes, from one read of the file (the kernel formats all of it on every
+// read); -1 where unknown.
+struct Rss {
+  long long peak = -1, current = -1;
+};
+Rss proc_rss() {
+  Rss r;
+  const int fd = ::open("/proc/self/status", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return r;
+  char buf[4096];
+  std::size_t len = 0;
+  for (;;) {  // the whole file (about 1.5 KB), so no line is cut
+    const ssize_t got = ::read(fd, buf + len, sizeof buf - 1 - len);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) break;
+    len += static_cast<std::size_t>(got);
+    if (len == sizeof buf - 1) break;
+  }
+  ::close(fd);
+  buf[len] = '\0';
+  auto field = [&](const char* key) -> long long {
+    for (const char* p = buf; (p = std::strstr(p, key)) != nullptr; p += std::strlen(key))
+      if (p == buf || p[-1] == '\n') {
+        const long long kib = std::atoll(p + std::strlen(key));
+        return kib < 0 ? -1 : kib * 1024;
+      }
+    return -1;
+  };
+  r.peak = field("VmHWM:");
+  r.current = field("VmRSS:");
+  return r;
 }
 
 // Reset the peak-RSS mark (VmHWM) to the current RSS, so that it measures one
@@ -380,13 +398,15 @@ constexpr long long kRetireRssBytes = 1LL << 30;
     if (!read_exact(in, &pos, sizeof pos)) ::_exit(0);  // parent closed: no more items
     if (pos >= todo.size()) ::_exit(5);
     std::string text;
-    bool retire = false;
+    bool retire = false, ok = false;
     try {
       reset_peak_rss();
       Json r = run_item(*todo[pos], registry);
-      const long long peak = proc_status_bytes("VmHWM:");
-      if (peak >= 0) r["peak_rss_bytes"] = peak;
-      retire = r["error"] == "out of memory" || proc_status_bytes("VmRSS:") > kRetireRssBytes;
+      const Rss rss = proc_rss();
+      if (rss.peak >= 0) r["peak_rss_bytes"] = rss.peak;
+      retire = r["error"] == "out of memory" || rss.current > kRetireRssBytes;
+      ok = r["status"] == "ok";
+      // The log line itself: the parent appends it as it is.
       text = r.dump(-1, ' ', false, Json::error_handler_t::replace);
     } catch (...) {
       ::_exit(3);
@@ -394,6 +414,7 @@ constexpr long long kRetireRssBytes = 1LL << 30;
     FrameHeader h;
     h.size = text.size();
     h.last = retire ? 1 : 0;
+    h.ok = ok ? 1 : 0;
     std::string frame(reinterpret_cast<const char*>(&h), sizeof h);
     frame += text;
     if (!write_all(out, frame)) ::_exit(4);
@@ -531,15 +552,19 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
   bool log_failed = false;
   int seen_signals = 0;
 
-  auto record = [&](Json r) {
-    const std::string status = r["status"].get<std::string>();
+  // One finished item: its log line (one JSON object, no newline) with one
+  // write(), the counts and the progress.
+  auto record_line = [&](const std::string& status, std::string line) {
     ++finished;
     if (status == "ok") ++n_ok;
     else if (status == "timeout") ++n_timeout, ++failed;
     else ++n_error, ++failed;
-    if (!write_all(log_fd, r.dump(-1, ' ', false, Json::error_handler_t::replace) + "\n"))
-      log_failed = true;
+    line += '\n';
+    if (!write_all(log_fd, line)) log_failed = true;
     progress.update(finished, failed);
+  };
+  auto record = [&](const Json& r) {
+    record_line(r["status"].get<std::string>(), r.dump(-1, ' ', false, Json::error_handler_t::replace));
   };
 
   auto error_record = [&](const Item& it, const std::string& error) {
@@ -601,18 +626,21 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       FrameHeader h;
       std::memcpy(&h, w.buffer.data(), sizeof h);
       if (w.buffer.size() - sizeof h < h.size) break;
-      Json r = Json::parse(w.buffer.begin() + sizeof h, w.buffer.begin() + sizeof h + h.size,
-                           nullptr, false);
+      // The worker's record is the log line, written by our own code and
+      // framed, so it is passed on without parsing it again (a parse and
+      // dump cost the parent about 20 us per item on the bunny's record).
+      std::string text = w.buffer.substr(sizeof h, h.size);
       w.buffer.erase(0, sizeof h + h.size);
       if (h.last) w.retiring = true;
       if (!w.item) continue;  // nothing asked: ignore
       const Item* it = w.item;
       w.item = nullptr;
-      if (!r.is_object() || !r.contains("status")) {
+      if (text.size() < 2 || text.front() != '{' || text.back() != '}' ||
+          text.find('\n') != std::string::npos) {
         error_record(*it, "worker sent a malformed result");
         continue;
       }
-      record(std::move(r));
+      record_line(h.ok ? "ok" : "error", std::move(text));
     }
   };
 
