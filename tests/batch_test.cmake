@@ -446,10 +446,14 @@ elseif(CASE STREQUAL "signal")
     return()
   endif()
   make_inputs(4)
-  # Each item takes 1 s; SIGINT after 0.5 s: the running item finishes, no new
-  # one starts, exit 130, and --resume runs the rest.
+  # Each item takes 1 s; SIGINT 0.3 s after the log appears: the running item
+  # finishes, no new one starts, exit 130, and --resume runs the rest. (Waiting
+  # for the log, which the batch opens just before it installs its signal
+  # handlers: a background job of sh starts with SIGINT ignored, and on a
+  # loaded machine the start-up alone can take longer than a fixed delay.)
+  file(REMOVE "${work}/log.jsonl")
   execute_process(
-    COMMAND ${SH} -c "HMESH_BATCH_TEST_SLEEP=1 \"$0\" batch \"$1\" --log \"$2\" & p=$!; sleep 0.5; kill -INT $p; wait $p"
+    COMMAND ${SH} -c "HMESH_BATCH_TEST_SLEEP=1 \"$0\" batch \"$1\" --log \"$2\" & p=$!; i=0; while [ ! -e \"$2\" ] && [ $i -lt 400 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.3; kill -INT $p; wait $p"
             "${HMESH}" "${work}/manifest.jsonl" "${work}/log.jsonl"
     RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
   if(NOT rc STREQUAL "130")
