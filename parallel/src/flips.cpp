@@ -13,8 +13,10 @@
 #include "hmesh/flips.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -51,32 +53,32 @@ struct Quad {
   FaceID f1, f2;
 };
 
-/// The quad of edge e if both sides are triangles.
-bool get_quad(const Manifold& m, std::uint32_t e, Quad& q) {
-  q.h = HalfEdgeID{2 * e};
-  q.ho = HalfEdgeID{2 * e + 1};
-  q.f1 = m.face(q.h);
-  q.f2 = m.face(q.ho);
-  if (!q.f1.valid() || !q.f2.valid()) return false;
-  q.hn = m.next(q.h);
-  q.hp = m.prev(q.h);
-  q.hon = m.next(q.ho);
-  q.hop = m.prev(q.ho);
-  if (m.next(q.hn) != q.hp || m.next(q.hon) != q.hop) return false;
-  q.a = m.vert(q.h);
-  q.b = m.vert(q.ho);
-  q.c = m.vert(q.hn);
-  q.d = m.vert(q.hon);
-  return true;
-}
-
 struct State {
   const Params& p;
   Manifold& m;
   std::vector<std::int32_t> val;    // valency per vertex, kept up to date
   std::vector<std::uint8_t> bnd;    // vertex on a boundary (flips never change it)
   std::vector<Vec3> fn;             // unit face normals (zero if degenerate), if needed
+  std::vector<std::uint8_t> tri;    // face is a triangle (flips keep it so)
   bool need_normals = false;
+
+  /// The quad of edge e if both sides are triangles.
+  bool get_quad(std::uint32_t e, Quad& q) const {
+    q.h = HalfEdgeID{2 * e};
+    q.ho = HalfEdgeID{2 * e + 1};
+    q.f1 = m.face(q.h);
+    q.f2 = m.face(q.ho);
+    if (!q.f1.valid() || !q.f2.valid() || !tri[q.f1.index()] || !tri[q.f2.index()]) return false;
+    q.hn = m.next(q.h);
+    q.hp = m.prev(q.h);
+    q.hon = m.next(q.ho);
+    q.hop = m.prev(q.ho);
+    q.a = m.vert(q.h);
+    q.b = m.vert(q.ho);
+    q.c = m.vert(q.hn);
+    q.d = m.vert(q.hon);
+    return true;
+  }
 
   bool adjacent(VertexID x, VertexID y) const {
     bool found = false;
@@ -285,24 +287,21 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                     });
 }
 
-/// Mark (claiming each once) and collect the edges whose energy change may
-/// differ after the applied flips. Min angle: only the five edges of the two
-/// new triangles (the change depends on the quad alone). Dihedral and
-/// curvature: also the edges of the faces across the four quad edges (their
-/// quads contain a new triangle). Valency: every edge whose quad contains one
-/// of the four vertices.
-void collect_dirty(const State& s, const std::vector<Cand>& cands,
-                   const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty,
-                   std::vector<std::uint32_t>& out) {
+/// Flag the edges whose energy change may differ after the applied flips.
+/// Min angle: only the five edges of the two new triangles (the change
+/// depends on the quad alone). Dihedral and curvature: also the edges of the
+/// faces across the four quad edges (their quads contain a new triangle).
+/// Valency: every edge whose quad contains one of the four vertices.
+void mark_dirty(const State& s, const std::vector<Cand>& cands,
+                const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty) {
   const Manifold& m = s.m;
-  detail::ThreadLists<std::uint32_t> lists;
   const Energy en = s.p.energy;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      auto& l = lists.local();
+                      // Several flips may flag one edge: same value, relaxed stores.
                       auto mark = [&](HalfEdgeID h) {
-                        const std::uint32_t e = h.index() >> 1;
-                        if (detail::claim(dirty[e])) l.push_back(e);
+                        std::atomic_ref<std::uint8_t>(dirty[h.index() >> 1])
+                            .store(1, std::memory_order_relaxed);
                       };
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
                         if (!applied[i]) continue;
@@ -315,7 +314,7 @@ void collect_dirty(const State& s, const std::vector<Cand>& cands,
                           continue;
                         }
                         Quad q;
-                        get_quad(m, cands[i].e, q);  // the new quad of the flipped edge
+                        s.get_quad(cands[i].e, q);  // the new quad of the flipped edge
                         mark(q.h);
                         for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
                           mark(x);
@@ -326,8 +325,75 @@ void collect_dirty(const State& s, const std::vector<Cand>& cands,
                         }
                       }
                     });
-  out.clear();
-  lists.flatten_into(out);
+}
+
+/// Edges evaluated together: their memory reads are issued (prefetched) level
+/// by level for the whole batch before any is used, so the cache misses of
+/// different edges overlap instead of following one another.
+constexpr std::size_t kBatch = 32;
+
+/// Evaluate the edges es[0, n) (n <= kBatch) for the greedy descent; the
+/// improving ones go to out. The results are those of evaluate() edge by edge.
+void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
+                    std::vector<Cand>& out) {
+  const Manifold& m = s.m;
+  const std::uint32_t* nx = m.next_array().data();
+  const std::uint32_t* pv = m.prev_array().data();
+  const std::uint32_t* vt = m.vert_array().data();
+  const std::uint32_t* fc = m.face_array().data();
+  const Vec3* pos = m.position_array().data();
+  const Vec3* fn = s.fn.data();
+  const std::uint8_t* tri = s.tri.data();
+  auto pf = [](const void* p) { __builtin_prefetch(p); };
+  // Level 0: the edge's own halfedges (both in one line of each array).
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t h = 2 * es[i];
+    pf(nx + h);
+    pf(pv + h);
+    pf(vt + h);
+    pf(fc + h);
+  }
+  // Level 1: the neighbouring halfedges, the faces' flags, the end points.
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t h = 2 * es[i];
+    const std::uint32_t f1 = fc[h], f2 = fc[h + 1];
+    if (!m.edge_in_use(EdgeID{es[i]}) || f1 == Manifold::kNone || f2 == Manifold::kNone) continue;
+    pf(tri + f1);
+    pf(tri + f2);
+    const std::uint32_t hn = nx[h], hon = nx[h + 1];
+    pf(vt + hn);
+    pf(vt + hon);
+    pf(pos + vt[h]);
+    pf(pos + vt[h + 1]);
+    if (s.need_normals) {
+      pf(fc + (hn ^ 1u));
+      pf(fc + (hon ^ 1u));
+      pf(fc + (pv[h] ^ 1u));
+      pf(fc + (pv[h + 1] ^ 1u));
+      pf(fn + f1);
+      pf(fn + f2);
+    }
+  }
+  // Level 2: the quads, the other two corners, the outer faces' normals.
+  // (Flippability is checked when a candidate is taken.)
+  Quad qs[kBatch];
+  bool ok[kBatch];
+  for (std::size_t i = 0; i < n; ++i) {
+    Quad& q = qs[i];
+    ok[i] = m.edge_in_use(EdgeID{es[i]}) && s.get_quad(es[i], q);
+    if (!ok[i]) continue;
+    pf(pos + q.c.index());
+    pf(pos + q.d.index());
+    if (s.need_normals)
+      for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop})
+        if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf(fn + g);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!ok[i]) continue;
+    const EvalResult ev = evaluate(s, qs[i], false);
+    if (ev.ok && ev.delta < -ev.tol)
+      out.push_back(make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
+  }
 }
 
 void init_state(State& s) {
@@ -347,8 +413,21 @@ void init_state(State& s) {
                         s.bnd[i] = h.valid() && !m.face(h).valid();
                       }
                     });
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  detail::resize_huge(s.tri, nf);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+                        const FaceID f{i};
+                        if (!m.face_in_use(f)) {
+                          s.tri[i] = 0;
+                          continue;
+                        }
+                        const HalfEdgeID h = m.last(f);
+                        s.tri[i] = m.next(m.next(m.next(h))) == h;
+                      }
+                    });
   if (s.need_normals) {
-    const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
     detail::resize_huge(s.fn, nf);
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
@@ -367,28 +446,49 @@ void greedy(State& s) {
   detail::assign_huge(vmin, m.no_allocated_vertices(), kNoKey);
   std::vector<std::uint8_t> dirty, selected;
   detail::assign_huge(dirty, ne, std::uint8_t{0});
-  std::vector<std::uint32_t> dirty_list;
   std::vector<Cand> cands, next;
   detail::ThreadLists<Cand> found;
 
-  // Evaluate the edges in `edges` (all edges first), add the improving ones.
-  auto evaluate_edges = [&](auto&& edge_at, std::size_t count) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 2048),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
+  // Evaluate every edge (all) or the flagged ones (clearing the flags), in
+  // id order and batches; add the improving ones to `found`.
+  auto evaluate_edges = [&](bool all) {
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
                         auto& l = found.local();
-                        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                          const std::uint32_t e = edge_at(i);
-                          dirty[e] = 0;
-                          Quad q;
-                          // Flippability is checked when a candidate is taken.
-                          if (!m.edge_in_use(EdgeID{e}) || !get_quad(m, e, q)) continue;
-                          const EvalResult ev = evaluate(s, q, false);
-                          if (ev.ok && ev.delta < -ev.tol)
-                            l.push_back(make_cand(q, e, detail::make_key(ev.delta, e)));
+                        std::uint32_t es[kBatch];
+                        std::size_t n = 0;
+                        auto add = [&](std::uint32_t e) {
+                          es[n++] = e;
+                          if (n == kBatch) {
+                            evaluate_batch(s, es, n, l);
+                            n = 0;
+                          }
+                        };
+                        std::uint32_t e = r.begin();
+                        if (all) {
+                          for (; e != r.end(); ++e) add(e);
+                        } else {
+                          while (e != r.end()) {
+                            // Skip eight clear flags at a time.
+                            if (e + 8 <= r.end()) {
+                              std::uint64_t w;
+                              std::memcpy(&w, dirty.data() + e, 8);
+                              if (w == 0) {
+                                e += 8;
+                                continue;
+                              }
+                            }
+                            if (dirty[e]) {
+                              dirty[e] = 0;
+                              add(e);
+                            }
+                            ++e;
+                          }
                         }
+                        if (n) evaluate_batch(s, es, n, l);
                       });
   };
-  evaluate_edges([](std::size_t i) { return static_cast<std::uint32_t>(i); }, ne);
+  evaluate_edges(true);
   found.flatten_into(cands);
 
   std::vector<std::uint8_t> applied;
@@ -400,7 +500,7 @@ void greedy(State& s) {
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
                           if (!selected[i]) continue;
                           Quad q;
-                          get_quad(m, cands[i].e, q);
+                          s.get_quad(cands[i].e, q);
                           // Taken flips have disjoint quads: the test reads
                           // only the rings of this one's vertices.
                           if (s.flippable(q)) {
@@ -409,12 +509,12 @@ void greedy(State& s) {
                           }
                         }
                       });
-    collect_dirty(s, cands, applied, dirty, dirty_list);
+    mark_dirty(s, cands, applied, dirty);
     // Survivors: unselected candidates whose quad did not change.
     next.clear();
     for (std::size_t i = 0; i < cands.size(); ++i)
       if (!selected[i] && !dirty[cands[i].e]) next.push_back(cands[i]);
-    evaluate_edges([&](std::size_t i) { return dirty_list[i]; }, dirty_list.size());
+    evaluate_edges(false);
     found.flatten_into(next);
     cands.swap(next);
   }
@@ -438,7 +538,7 @@ void anneal(State& s, int max_iter) {
         [&](const tbb::blocked_range<std::uint32_t>& r, double acc) {
           for (std::uint32_t e = r.begin(); e != r.end(); ++e) {
             Quad q;
-            if (!interior(e) || !get_quad(m, e, q)) continue;
+            if (!interior(e) || !s.get_quad(e, q)) continue;
             const EvalResult ev = evaluate(s, q, false);
             if (ev.ok) acc = std::min(acc, ev.delta);
           }
@@ -467,7 +567,7 @@ void anneal(State& s, int max_iter) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
                             const std::uint32_t e = todo[i];
                             Quad q;
-                            if (!get_quad(m, e, q)) continue;  // not a triangle pair now
+                            if (!s.get_quad(e, q)) continue;  // not a triangle pair now
                             const std::uint64_t prio = detail::hash3(kSeed, pass, e) >> 32;
                             l.push_back(make_cand(q, e, (prio << 32) | e));
                           }
@@ -482,7 +582,7 @@ void anneal(State& s, int max_iter) {
                             if (!selected[i]) continue;
                             const std::uint32_t e = pending[i].e;
                             Quad q;
-                            get_quad(m, e, q);
+                            s.get_quad(e, q);
                             if (!s.flippable(q)) continue;
                             const EvalResult ev = evaluate(s, q, true);
                             if (!random && !ev.ok) continue;
@@ -503,7 +603,7 @@ void anneal(State& s, int max_iter) {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
                             if (!flipped[i]) continue;
                             Quad q;
-                            get_quad(m, pending[i].e, q);
+                            s.get_quad(pending[i].e, q);
                             apply_flip(s, q);
                           }
                         });
@@ -522,7 +622,7 @@ void anneal(State& s, int max_iter) {
 
 void run(Manifold& m, const Params& p, bool do_anneal, int max_iter) {
   if (m.no_faces() == 0) return;
-  State s{p, m, {}, {}, {}, false};
+  State s{p, m, {}, {}, {}, {}, false};
   s.need_normals = do_anneal || p.energy == Energy::Curvature || p.energy == Energy::Dihedral;
   init_state(s);
   if (do_anneal)
