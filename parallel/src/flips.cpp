@@ -267,14 +267,23 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                         std::vector<std::uint8_t>& selected) {
   const std::size_t n = cands.size();
   selected.assign(n, 0);
+  // Each pass prefetches the vertex slots of the candidate kAhead places on.
+  constexpr std::size_t kAhead = 16;
+  auto ahead = [&](std::size_t i) {
+    if (i + kAhead < n)
+      for (std::uint32_t v : cands[i + kAhead].v) __builtin_prefetch(vmin.data() + v);
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        ahead(i);
                         for (std::uint32_t v : cands[i].v) detail::atomic_min(vmin[v], cands[i].key);
+                      }
                     });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        ahead(i);
                         bool best = true;
                         for (std::uint32_t v : cands[i].v) best = best && vmin[v] == cands[i].key;
                         selected[i] = best;
@@ -282,8 +291,10 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                     });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        ahead(i);
                         for (std::uint32_t v : cands[i].v) detail::atomic_store(vmin[v], kNoKey);
+                      }
                     });
 }
 
