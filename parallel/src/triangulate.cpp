@@ -53,9 +53,12 @@ bool diagonal_allowed(const Manifold& m, std::uint32_t f, std::uint32_t u, std::
     if (m.vert(h).index() == v) return false;
     const std::uint32_t g = m.face(h).index();
     if (g != kNone && g < f) {
-      // Every corner of g after u's neighbour vert(h) (checking the neighbour
-      // on the other side too is harmless: if it were v, u-v would be an edge).
-      for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
+      // The corners of g that are not u's neighbours: from vert(next(h)) to
+      // the one before the neighbour vert(next(next(...))) = source(prev(h)).
+      // (The neighbours are vert() of u's outgoing halfedges, all checked by
+      // this walk; a quad has one such corner, a triangle none.)
+      const HalfEdgeID stop = m.prev(h);
+      for (HalfEdgeID x = m.next(h); m.next(x) != stop; x = m.next(x))
         if (m.vert(x).index() == v) return false;
     }
     h = m.next(m.opp(h));
