@@ -28,10 +28,12 @@
 /// always undo).
 ///
 /// Cost: every edge is evaluated once, then each round evaluates only the
-/// edges next to the previous round's flips; extra memory about 15 bytes per
-/// vertex, 24 per face (dihedral, curvature and annealing: the face normals),
-/// 1 per edge and 32 per candidate flip. Thread safety: the mesh is edited in place; no other access to it
-/// may run meanwhile.
+/// edges next to the previous round's flips (found by a scan of one flag byte
+/// per edge, in id order, and evaluated in batches whose memory reads are
+/// prefetched together); extra memory about 15 bytes per vertex, 1 per face
+/// (plus 24 for dihedral, curvature and annealing: the face normals), 1 per
+/// edge and 32 per candidate flip. Thread safety: the mesh is edited in place;
+/// no other access to it may run meanwhile.
 #include "hmesh/manifold.h"
 
 namespace hmesh {
