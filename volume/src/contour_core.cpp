@@ -19,6 +19,7 @@
 #include <bit>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <string>
 #include <vector>
@@ -26,7 +27,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
-#include <tbb/scalable_allocator.h>
 
 #include "hmesh/errors.h"
 
@@ -225,18 +225,61 @@ struct BlockData {
   std::size_t nb[27];                 // neighbour blocks, index (dx+1) + 3(dy+1) + 9(dz+1)
 };
 
-// Block records come from oneTBB's scalable allocator: thousands of small
-// allocations from several threads, reused from its pools on the next call
-// instead of freshly faulted-in pages.
-struct BlockDataDelete {
-  void operator()(BlockData* d) const { scalable_free(d); }
+// Block records live in a per-call arena of 4 MiB chunks mapped with the
+// transparent huge-page hint: a few thousand 3 KiB records would otherwise be
+// first-touched one 4 KiB page at a time, and page faults are what such a pass
+// mostly costs on a virtual machine. Slots are handed out by an atomic counter
+// in whatever order the threads ask; where a record lives never changes the
+// output (ids come from block order).
+class BlockArena {
+ public:
+  explicit BlockArena(std::size_t max_blocks)
+      : chunks_((max_blocks + kPerChunk - 1) / kPerChunk) {}
+  BlockArena(const BlockArena&) = delete;
+  BlockArena& operator=(const BlockArena&) = delete;
+  ~BlockArena() {
+    for (auto& c : chunks_)
+      if (void* p = c.load(std::memory_order_relaxed)) ::munmap(p, kChunkBytes);
+  }
+  /// A record with unspecified contents. Precondition: called at most
+  /// max_blocks times. Throws std::bad_alloc if the system has no memory.
+  BlockData* get() {
+    const std::size_t i = next_.fetch_add(1, std::memory_order_relaxed);
+    HMESH_ASSERT(i / kPerChunk < chunks_.size());
+    auto& slot = chunks_[i / kPerChunk];
+    void* chunk = slot.load(std::memory_order_acquire);
+    if (!chunk) {
+      std::lock_guard<std::mutex> lock(grow_);
+      chunk = slot.load(std::memory_order_relaxed);
+      if (!chunk) {
+        chunk = map_chunk();
+        slot.store(chunk, std::memory_order_release);
+      }
+    }
+    return static_cast<BlockData*>(chunk) + i % kPerChunk;
+  }
+
+ private:
+  static constexpr std::size_t kChunkBytes = std::size_t{4} << 20;
+  static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(BlockData);
+  static void* map_chunk() {
+    // Over-map by one huge page so that the chunk can start on a 2 MiB
+    // boundary, then give the unaligned ends back.
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    void* raw = ::mmap(nullptr, kChunkBytes + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const auto r = reinterpret_cast<std::uintptr_t>(raw);
+    const std::uintptr_t a = (r + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+    if (a > r) ::munmap(raw, a - r);
+    if (const std::uintptr_t end = r + kChunkBytes + kHuge; end > a + kChunkBytes)
+      ::munmap(reinterpret_cast<void*>(a + kChunkBytes), end - (a + kChunkBytes));
+    ::madvise(reinterpret_cast<void*>(a), kChunkBytes, MADV_HUGEPAGE);
+    return reinterpret_cast<void*>(a);
+  }
+  std::vector<std::atomic<void*>> chunks_;
+  std::atomic<std::size_t> next_{0};
+  std::mutex grow_;
 };
-using BlockDataPtr = std::unique_ptr<BlockData, BlockDataDelete>;
-BlockDataPtr new_block_data() {
-  void* p = scalable_malloc(sizeof(BlockData));
-  if (!p) throw std::bad_alloc();
-  return BlockDataPtr(static_cast<BlockData*>(p));  // trivial type: every field is written by classify()
-}
 
 inline int nb_index(int dx, int dy, int dz) { return (dx + 1) + 3 * (dy + 1) + 9 * (dz + 1); }
 
@@ -273,13 +316,14 @@ class Engine {
   Eigen::Vector3d edge_point(std::size_t b, const Scratch& s, int g, int axis) const;
   const BlockData* block_at(const BlockData& d, int dx, int dy, int dz, std::size_t& nb) const {
     nb = d.nb[nb_index(dx, dy, dz)];
-    return nb == kNoBlock ? nullptr : data_[nb].get();
+    return nb == kNoBlock ? nullptr : data_[nb];
   }
 
   const BlockSource& src_;
   const ContourOptions& o_;
   std::size_t n_;
-  std::vector<BlockDataPtr> data_;
+  std::unique_ptr<BlockArena> arena_;
+  std::vector<BlockData*> data_;
   std::vector<std::uint64_t> nverts_, nfaces_, ncorners_, nedges_;  // counts, then offsets
   std::atomic<bool> needs_builder_{false};  // a cell yields nothing, or a face has one side only
   MeshArrays arrays_;
@@ -308,7 +352,7 @@ bool Engine::load(std::size_t b, Scratch& s) const {
 
 void Engine::classify(std::size_t b, Scratch& s) {
   if (src_.surely_uniform(b, o_.tau) || !load(b, s)) return;
-  BlockDataPtr d = new_block_data();
+  BlockData* d = arena_->get();  // trivial type: every field used is written below
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
@@ -403,7 +447,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
   nverts_[b] = verts;
   nfaces_[b] = faces;
   ncorners_[b] = corners;
-  data_[b] = std::move(d);
+  data_[b] = d;
 }
 
 // The four cells around the edge (p, a), p a local voxel of block b, in the
@@ -414,7 +458,7 @@ struct Ring {
   int edge[4];
 };
 
-bool ring_around(const BlockData& d, const std::vector<BlockDataPtr>& data,
+bool ring_around(const BlockData& d, const std::vector<BlockData*>& data,
                  int px, int py, int pz, int a, Ring& r) {
   const int u = (a + 1) % 3, w = (a + 2) % 3;
   const int du[4] = {0, 1, 1, 0}, dw[4] = {0, 0, 1, 1};
@@ -765,7 +809,8 @@ void for_blocks(std::size_t n, F&& f) {
 }
 
 Manifold Engine::run() {
-  data_.resize(n_);
+  arena_ = std::make_unique<BlockArena>(n_);
+  data_.assign(n_, nullptr);
   nverts_.assign(n_ + 1, 0);
   nfaces_.assign(n_ + 1, 0);
   ncorners_.assign(n_ + 1, 0);
@@ -799,6 +844,7 @@ Manifold Engine::run() {
                          });
     for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_direct(b, s); });
     data_.clear();
+    arena_.reset();
     return Manifold::from_arrays(std::move(arrays_));
   }
   xyz_.resize(3 * nv);
@@ -812,6 +858,7 @@ Manifold Engine::run() {
   }
   data_.clear();
   data_.shrink_to_fit();
+  arena_.reset();
   if (o_.make_triangles) return Manifold::from_triangles(xyz_, indices_);
   return Manifold::from_polygons(xyz_, sizes_, indices_);
 }
