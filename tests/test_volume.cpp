@@ -300,6 +300,29 @@ TEST(Isocontour, EmptyWhenNothingCrosses) {
   EXPECT_NEAR(volume(box), 8.0, 1e-12);
 }
 
+// Grids larger than one block: the border blocks' uniform shortcut must still
+// see the wall that the outside beyond the grid makes against inside voxels,
+// and a NaN in a border block must not be taken for a uniform value.
+TEST(Isocontour, BorderBlocksOfBigGrids) {
+  const Dims d{40, 37, 33};
+  std::vector<float> v(d[0] * d[1] * d[2], 1.0f);
+  for (bool tri : {true, false}) {
+    EXPECT_EQ(contour_unit(v, d, tri, /*hi=*/false).no_faces(), 0u);  // all outside
+    const Manifold box = contour_unit(v, d, tri, /*hi=*/true);      // all inside: the grid's box
+    expect_closed_manifold(box, "big box");
+    EXPECT_NEAR(volume(box), 39.0 * 36.0 * 32.0, 1e-9);
+  }
+  // Outside everywhere but one NaN voxel on the border: nothing to contour,
+  // yet the NaN must not turn the whole block uniform "inside" either.
+  v[5 + d[0] * (7 + d[1] * 0)] = std::nanf("");
+  EXPECT_EQ(contour_unit(v, d, true, /*hi=*/false).no_faces(), 0u);
+  // One inside voxel on the border face z = 0: a closed cap around it.
+  v[5 + d[0] * (7 + d[1] * 0)] = -1.0f;
+  const Manifold cap = contour_unit(v, d, true, /*hi=*/false);
+  expect_closed_manifold(cap, "border cap");
+  EXPECT_GT(volume(cap), 0.0);
+}
+
 TEST(Isocontour, RejectsBadArguments) {
   const std::vector<float> v(27, 0.0f);
   EXPECT_THROW(DenseGridView(v, {3, 3, 4}), InvalidArgument);

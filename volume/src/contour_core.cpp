@@ -351,7 +351,7 @@ bool Engine::load(std::size_t b, Scratch& s) const {
 }
 
 void Engine::classify(std::size_t b, Scratch& s) {
-  if (src_.surely_uniform(b, o_.tau) || !load(b, s)) return;
+  if (src_.surely_uniform(b, o_.tau, o_.high_is_inside) || !load(b, s)) return;
   BlockData* d = arena_->get();  // trivial type: every field used is written below
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
@@ -527,7 +527,7 @@ Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int a
 void Engine::fill_primal(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  src_.gather(b, s.val, s.oob);  // positions only: no inside states needed
   const std::uint64_t vbase = nverts_[b];
   double* out = xyz_.data();
   auto put = [&](std::uint64_t v, const Eigen::Vector3d& p) {
@@ -598,7 +598,7 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
 void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
   if (!data_[b] || nverts_[b + 1] == nverts_[b]) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  src_.gather(b, s.val, s.oob);
   double* out = xyz_.data();
   for (int c = 0; c < kCells; ++c) {
     const int cs = d.cases[c];
@@ -673,7 +673,7 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
 void Engine::fill_direct(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  src_.gather(b, s.val, s.oob);
   MeshArrays& A = arrays_;
   const std::uint64_t vbase = nverts_[b];
   for (int a = 0; a < 3; ++a)

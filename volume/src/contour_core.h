@@ -50,9 +50,11 @@ class BlockSource {
   /// grid: it counts as outside, and a crossing towards it is placed on its
   /// in-domain neighbour (pygel3d's rule for the grid border).
   virtual void gather(std::size_t b, double* val, std::uint8_t* outside_domain) const = 0;
-  /// Optional shortcut: true only if block b certainly has no crossing (all
-  /// its 9^3 voxels in the domain, none NaN, all > tau or all <= tau).
-  virtual bool surely_uniform(std::size_t b, double tau) const { return false; }
+  /// Optional shortcut: true only if block b certainly has no crossing: none
+  /// of its 9^3 voxels NaN, and either all in the domain and all > tau or all
+  /// <= tau, or all the ones in the domain outside (<= tau if high_is_inside,
+  /// else > tau), like the voxels beyond the grid.
+  virtual bool surely_uniform(std::size_t b, double tau, bool high_is_inside) const { return false; }
 };
 
 struct ContourOptions {

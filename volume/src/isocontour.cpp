@@ -2,6 +2,7 @@
 // the engine in contour_core.cpp.
 #include "hmesh/isocontour.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -55,28 +56,49 @@ class DenseSource final : public detail::BlockSource {
       if (c[a] < 0 || c[a] >= nb_[a]) return detail::kNoBlock;
     return static_cast<std::size_t>(c[0] + nb_[0] * (c[1] + nb_[1] * c[2]));
   }
-  bool surely_uniform(std::size_t b, double tau) const override {
+  bool surely_uniform(std::size_t b, double tau, bool high_is_inside) const override {
     const auto o = origin(b);
     constexpr int G = detail::kGather;
-    if (o[0] < 0 || o[1] < 0 || o[2] < 0 || o[0] + G > dims_[0] || o[1] + G > dims_[1] || o[2] + G > dims_[2])
-      return false;
+    // The part of the block inside the grid.
+    std::int64_t lo[3], hi[3];
+    bool border = false;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max<std::int64_t>(o[a], 0);
+      hi[a] = std::min<std::int64_t>(o[a] + G, dims_[a]);
+      border |= lo[a] != o[a] || hi[a] != o[a] + G;
+    }
     // Compare in T: for float values, v > tau exactly when v > t with t the
     // largest float <= tau (no float lies strictly between t and tau).
     T t = static_cast<T>(tau);
     if (static_cast<double>(t) > tau) t = std::nextafter(t, -std::numeric_limits<T>::infinity());
     if (!(std::abs(static_cast<double>(t)) < static_cast<double>(std::numeric_limits<T>::max()))) return false;
     const std::int64_t sy = dims_[0], sz = dims_[0] * dims_[1];
-    // Counts of values above tau and of values at or below it (NaN is neither).
+    const int nx = static_cast<int>(hi[0] - lo[0]);
+    // Counts of values above tau and of values at or below it (NaN is neither);
+    // rows of 9 as 8 + 1 so that the compiler vectorises the 8.
     int above = 0, below = 0;
-    for (int z = 0; z < G; ++z)
-      for (int y = 0; y < G; ++y) {
-        const T* row = v_ + (o[0] + sy * (o[1] + y) + sz * (o[2] + z));
-        for (int x = 0; x < G; ++x) {
-          above += row[x] > t;
-          below += row[x] <= t;
+    for (std::int64_t z = lo[2]; z < hi[2]; ++z)
+      for (std::int64_t y = lo[1]; y < hi[1]; ++y) {
+        const T* row = v_ + (lo[0] + sy * y + sz * z);
+        if (nx == G) {
+          for (int x = 0; x < 8; ++x) {
+            above += row[x] > t;
+            below += row[x] <= t;
+          }
+          above += row[8] > t;
+          below += row[8] <= t;
+        } else {
+          for (int x = 0; x < nx; ++x) {
+            above += row[x] > t;
+            below += row[x] <= t;
+          }
         }
       }
-    return above == detail::kGather3 || below == detail::kGather3;
+    const std::int64_t n = nx * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+    // Beyond the grid everything is outside: a border block is uniform only
+    // if its grid voxels are all outside too.
+    if (border) return high_is_inside ? below == n : above == n;
+    return above == n || below == n;
   }
   void gather(std::size_t b, double* val, std::uint8_t* oob) const override {
     const auto o = origin(b);

@@ -16,6 +16,9 @@
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/MeshToVolume.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include "contour_core.h"
 #include "hmesh/errors.h"
@@ -61,25 +64,30 @@ using Coord3 = std::array<std::int32_t, 3>;
 // Sparse front end: the visited blocks are the leaf nodes plus, for each leaf,
 // the blocks at -8 along any subset of the axes (their cells reach into the
 // leaf through their upper corners). A block is leaf-aligned, so its 9^3 values
-// come from at most 8 leaf nodes or constant tiles.
+// come from the 8^3 region at its origin and from the low faces, edges and
+// corner of the regions at +8 along the axes: each a leaf node or a constant
+// tile. Per leaf, the constructor records (in parallel) which sides of tau
+// those parts of it hold, so that a block whose eight parts all lie on one side
+// is skipped without reading its values.
 template <class GridT>
 class VdbSource final : public detail::BlockSource {
+  using LeafT = typename GridT::TreeType::LeafNodeType;
+
  public:
-  explicit VdbSource(const GridT& g) : tree_(g.tree()) {
-    std::vector<Coord3> leaves;
+  VdbSource(const GridT& g, double tau) : tree_(g.tree()), tau_(tau) {
+    std::vector<const LeafT*> leaves;
     leaves.reserve(tree_.leafCount());
-    for (auto it = tree_.cbeginLeaf(); it; ++it) {
-      const openvdb::Coord o = it->origin();
-      leaves.push_back({o.x(), o.y(), o.z()});
-    }
+    for (auto it = tree_.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
     blocks_.reserve(leaves.size() * 4);
-    for (const Coord3& o : leaves)
+    for (const LeafT* leaf : leaves) {
+      const openvdb::Coord o = leaf->origin();
       for (int d = 0; d < 8; ++d)
-        blocks_.push_back({o[0] - 8 * (d & 1), o[1] - 8 * ((d >> 1) & 1), o[2] - 8 * (d >> 2)});
+        blocks_.push_back({o.x() - 8 * (d & 1), o.y() - 8 * ((d >> 1) & 1), o.z() - 8 * (d >> 2)});
+    }
     auto zyx = [](const Coord3& a, const Coord3& b) {
       return std::tie(a[2], a[1], a[0]) < std::tie(b[2], b[1], b[0]);
     };
-    std::sort(blocks_.begin(), blocks_.end(), zyx);
+    tbb::parallel_sort(blocks_.begin(), blocks_.end(), zyx);
     blocks_.erase(std::unique(blocks_.begin(), blocks_.end()), blocks_.end());
     // Neighbour lookups through a dense table of block coordinates when it is
     // small next to the block count, else by binary search.
@@ -102,6 +110,26 @@ class VdbSource final : public detail::BlockSource {
       }
     }
     sorted_less_ = zyx;
+    // Each block's own region: its leaf, or else the constant tile value there.
+    leaf_.assign(blocks_.size(), nullptr);
+    for (const LeafT* leaf : leaves) {
+      const openvdb::Coord o = leaf->origin();
+      leaf_[find({o.x(), o.y(), o.z()})] = leaf;
+    }
+    sides_.resize(blocks_.size());
+    tile_.resize(blocks_.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks_.size(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+                          if (leaf_[b]) {
+                            summarise(*leaf_[b], sides_[b]);
+                          } else {
+                            const Coord3& o = blocks_[b];
+                            tile_[b] = static_cast<double>(tree_.getValue(openvdb::Coord(o[0], o[1], o[2])));
+                            sides_[b].fill(side(tile_[b]));
+                          }
+                        }
+                      });
   }
 
   std::size_t size() const override { return blocks_.size(); }
@@ -109,28 +137,23 @@ class VdbSource final : public detail::BlockSource {
     return {blocks_[b][0], blocks_[b][1], blocks_[b][2]};
   }
   std::size_t neighbour(std::size_t b, int dx, int dy, int dz) const override {
-    const Coord3 c = {blocks_[b][0] + 8 * dx, blocks_[b][1] + 8 * dy, blocks_[b][2] + 8 * dz};
-    if (!table_.empty()) {
-      for (int a = 0; a < 3; ++a)
-        if ((c[a] >> 3) < lo_[a] || (c[a] >> 3) > hi_[a]) return detail::kNoBlock;
-      return table_[slot(c)];
-    }
-    auto it = std::lower_bound(blocks_.begin(), blocks_.end(), c, sorted_less_);
-    return it != blocks_.end() && *it == c ? static_cast<std::size_t>(it - blocks_.begin()) : detail::kNoBlock;
+    return find({blocks_[b][0] + 8 * dx, blocks_[b][1] + 8 * dy, blocks_[b][2] + 8 * dz});
   }
-  bool surely_uniform(std::size_t b, double tau) const override {
-    // Without a leaf node among the eight 8^3 regions the block reads, its
-    // values are eight tile values.
-    const Coord3& o = blocks_[b];
-    int above = 0, below = 0;
-    for (int d = 0; d < 8; ++d) {
-      const openvdb::Coord c(o[0] + 8 * (d & 1), o[1] + 8 * ((d >> 1) & 1), o[2] + 8 * (d >> 2));
-      if (tree_.probeConstLeaf(c)) return false;
-      const double v = static_cast<double>(tree_.getValue(c));
-      above += v > tau;
-      below += v <= tau;
+  bool surely_uniform(std::size_t b, double tau, bool) const override {
+    HMESH_ASSERT(tau == tau_);
+    std::uint8_t all = 0;
+    for (int d = 0; d < 8 && all != 3; ++d) {
+      const int dx = d & 1, dy = (d >> 1) & 1, dz = d >> 2;
+      const std::size_t nb = d ? neighbour(b, dx, dy, dz) : b;
+      if (nb != detail::kNoBlock) {
+        all |= sides_[nb][d];
+      } else {
+        // Not a visited block, so no leaf there: a tile.
+        const Coord3& o = blocks_[b];
+        all |= side(static_cast<double>(tree_.getValue(openvdb::Coord(o[0] + 8 * dx, o[1] + 8 * dy, o[2] + 8 * dz))));
+      }
     }
-    return above == 8 || below == 8;
+    return all == 1 || all == 2;
   }
   void gather(std::size_t b, double* val, std::uint8_t* oob) const override {
     constexpr int G = detail::kGather;
@@ -138,9 +161,10 @@ class VdbSource final : public detail::BlockSource {
     const Coord3& o = blocks_[b];
     for (int d = 0; d < 8; ++d) {
       const int dx = d & 1, dy = (d >> 1) & 1, dz = d >> 2;
-      const openvdb::Coord c(o[0] + 8 * dx, o[1] + 8 * dy, o[2] + 8 * dz);
       const int x0 = 8 * dx, x1 = dx ? G : 8, y0 = 8 * dy, y1 = dy ? G : 8, z0 = 8 * dz, z1 = dz ? G : 8;
-      if (const auto* leaf = tree_.probeConstLeaf(c)) {
+      const std::size_t nb = d ? neighbour(b, dx, dy, dz) : b;
+      const LeafT* leaf = nb == detail::kNoBlock ? nullptr : leaf_[nb];
+      if (leaf) {
         const auto* data = leaf->buffer().data();  // leaf order: offset = x << 6 | y << 3 | z
         for (int x = x0; x < x1; ++x)
           for (int y = y0; y < y1; ++y) {
@@ -148,7 +172,9 @@ class VdbSource final : public detail::BlockSource {
             for (int z = z0; z < z1; ++z) val[x + G * (y + G * z)] = static_cast<double>(col[z - z0]);
           }
       } else {
-        const double v = static_cast<double>(tree_.getValue(c));
+        const double v = nb != detail::kNoBlock
+                             ? tile_[nb]
+                             : static_cast<double>(tree_.getValue(openvdb::Coord(o[0] + x0, o[1] + y0, o[2] + z0)));
         for (int z = z0; z < z1; ++z)
           for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) val[x + G * (y + G * z)] = v;
@@ -157,6 +183,43 @@ class VdbSource final : public detail::BlockSource {
   }
 
  private:
+  // Bit 0: a value above tau; bit 1: a value at or below it; NaN sets both.
+  std::uint8_t side(double v) const { return v > tau_ ? 1 : v <= tau_ ? 2 : 3; }
+
+  // sides[d]: the sides held by the part of the leaf that a block at -8 * d
+  // reads, i.e. the voxels whose local coordinate is 0 on every axis in d.
+  void summarise(const LeafT& leaf, std::array<std::uint8_t, 8>& sides) const {
+    const auto* v = leaf.buffer().data();  // offset = x << 6 | y << 3 | z
+    std::uint8_t code[512];
+    for (int i = 0; i < 512; ++i) {
+      const double x = static_cast<double>(v[i]);
+      code[i] = static_cast<std::uint8_t>((x > tau_) | ((x <= tau_) << 1));
+      code[i] = code[i] ? code[i] : 3;
+    }
+    std::uint8_t full = 0, px = 0, py = 0, pz = 0, lxy = 0, lxz = 0, lyz = 0;
+    for (int i = 0; i < 512; ++i) full |= code[i];
+    for (int i = 0; i < 64; ++i) px |= code[i];  // x = 0: offsets y << 3 | z
+    for (int x = 0; x < 8; ++x)
+      for (int z = 0; z < 8; ++z) py |= code[x << 6 | z];
+    for (int x = 0; x < 8; ++x)
+      for (int y = 0; y < 8; ++y) pz |= code[x << 6 | y << 3];
+    for (int z = 0; z < 8; ++z) lxy |= code[z];
+    for (int y = 0; y < 8; ++y) lxz |= code[y << 3];
+    for (int x = 0; x < 8; ++x) lyz |= code[x << 6];
+    // d = dx + 2 dy + 4 dz
+    sides = {full, px, py, lxy, pz, lxz, lyz, code[0]};
+  }
+
+  std::size_t find(const Coord3& c) const {
+    if (blocks_.empty()) return detail::kNoBlock;
+    if (!table_.empty()) {
+      for (int a = 0; a < 3; ++a)
+        if ((c[a] >> 3) < lo_[a] || (c[a] >> 3) > hi_[a]) return detail::kNoBlock;
+      return table_[slot(c)];
+    }
+    auto it = std::lower_bound(blocks_.begin(), blocks_.end(), c, sorted_less_);
+    return it != blocks_.end() && *it == c ? static_cast<std::size_t>(it - blocks_.begin()) : detail::kNoBlock;
+  }
   std::size_t slot(const Coord3& c) const {
     return static_cast<std::size_t>((std::int64_t(c[0] >> 3) - lo_[0]) +
                                     ext_[0] * ((std::int64_t(c[1] >> 3) - lo_[1]) +
@@ -164,11 +227,15 @@ class VdbSource final : public detail::BlockSource {
   }
 
   const typename GridT::TreeType& tree_;
+  double tau_;
   std::vector<Coord3> blocks_;
   std::vector<std::size_t> table_;
   std::array<std::int32_t, 3> lo_{}, hi_{};
   std::int64_t ext_[3] = {1, 1, 1};
   bool (*sorted_less_)(const Coord3&, const Coord3&) = nullptr;
+  std::vector<const LeafT*> leaf_;                  // per block: its leaf node, or null
+  std::vector<double> tile_;                        // per block without a leaf: the tile value
+  std::vector<std::array<std::uint8_t, 8>> sides_;  // per block, see summarise()
 };
 
 }  // namespace
@@ -279,7 +346,7 @@ Manifold volumetric_isocontour(const VdbGrid& grid, double tau, bool make_triang
   }
   return visit(grid.impl(), [&](const auto& g) {
     using GridT = std::decay_t<decltype(g)>;
-    return detail::contour(VdbSource<GridT>(g), o);
+    return detail::contour(VdbSource<GridT>(g, tau), o);
   });
 }
 
