@@ -357,21 +357,40 @@ void Engine::classify(std::size_t b, Scratch& s) {
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
         d->nb[nb_index(dx, dy, dz)] = (dx | dy | dz) ? src_.neighbour(b, dx, dy, dz) : b;
-  std::fill(&d->cross[0][0], &d->cross[0][0] + 3 * kWords, 0);
   std::fill(std::begin(d->invalid), std::end(d->invalid), 0);
-  // Owned crossing edges.
-  for (int a = 0; a < 3; ++a) {
-    const int st = kGStride[a];
-    for (int z = 0; z < kBlock; ++z)
-      for (int y = 0; y < kBlock; ++y)
-        for (int x = 0; x < kBlock; ++x) {
-          const int g = gidx(x, y, z);
-          if (s.in[g] != s.in[g + st] && !s.nan[g] && !s.nan[g + st]) {
-            const int c = cidx(x, y, z);
-            d->cross[a][c >> 6] |= std::uint64_t{1} << (c & 63);
-          }
-        }
+  // Inside and NaN states as rows of 9 bits (bit x of row [z][y] is voxel
+  // (x, y, z)): crossings and cube cases then come from a few shifts per row.
+  std::uint32_t in_row[kGather][kGather], nan_row[kGather][kGather];
+  for (int z = 0; z < kGather; ++z)
+    for (int y = 0; y < kGather; ++y) {
+      const std::uint8_t* in = s.in + gidx(0, y, z);
+      const std::uint8_t* nn = s.nan + gidx(0, y, z);
+      std::uint32_t ri = 0, rn = 0;
+      for (int x = 0; x < kGather; ++x) {
+        ri |= std::uint32_t{in[x]} << x;
+        rn |= std::uint32_t{nn[x]} << x;
+      }
+      in_row[z][y] = ri;
+      nan_row[z][y] = rn;
+    }
+  // Owned crossing edges: the states at both ends differ and neither is NaN.
+  // Word z of an axis holds the cells of slab z, bit 8y + x.
+  for (int z = 0; z < kBlock; ++z) {
+    std::uint64_t cx = 0, cy = 0, cz = 0;
+    for (int y = 0; y < kBlock; ++y) {
+      const std::uint32_t i0 = in_row[z][y], n0 = nan_row[z][y];
+      const std::uint64_t rx = (i0 ^ (i0 >> 1)) & ~(n0 | (n0 >> 1)) & 0xffu;
+      const std::uint64_t ry = (i0 ^ in_row[z][y + 1]) & ~(n0 | nan_row[z][y + 1]) & 0xffu;
+      const std::uint64_t rz = (i0 ^ in_row[z + 1][y]) & ~(n0 | nan_row[z + 1][y]) & 0xffu;
+      cx |= rx << (8 * y);
+      cy |= ry << (8 * y);
+      cz |= rz << (8 * y);
+    }
+    d->cross[0][z] = cx;
+    d->cross[1][z] = cy;
+    d->cross[2][z] = cz;
   }
+  static_assert(kWords == kBlock && kBlock == 8, "one 64-bit word per slab of 8 x 8 cells");
   std::uint32_t total = 0;
   for (int a = 0; a < 3; ++a) {
     d->axis_prefix[a] = static_cast<std::uint16_t>(total);
@@ -383,28 +402,38 @@ void Engine::classify(std::size_t b, Scratch& s) {
     total += acc;
   }
   d->axis_prefix[3] = static_cast<std::uint16_t>(total);
+  // Cells whose owned-edge lookups may reach a block that is not visited: only
+  // those on the block's upper faces, and only if such a block is missing.
+  bool forward_missing = false;
+  for (int k = 1; k < 8; ++k)
+    forward_missing |= d->nb[nb_index(k & 1, (k >> 1) & 1, k >> 2)] == kNoBlock;
   // Cube cases; a cell produces nothing if a corner is NaN or an edge it
   // crosses belongs to a block that is not visited.
   std::uint64_t verts = o_.dual_connectivity ? 0 : total, faces = 0, corners = 0, internal = 0;
   std::uint32_t loops_before = 0, segs_before = 0;
   bool one_sided = false;
   for (int z = 0; z < kBlock; ++z)
-    for (int y = 0; y < kBlock; ++y)
-      for (int x = 0; x < kBlock; ++x) {
-        const int c = cidx(x, y, z), g = gidx(x, y, z);
+    for (int y = 0; y < kBlock; ++y) {
+      const std::uint32_t r0 = in_row[z][y], r1 = in_row[z][y + 1], r2 = in_row[z + 1][y], r3 = in_row[z + 1][y + 1];
+      const std::uint32_t n0 = nan_row[z][y], n1 = nan_row[z][y + 1], n2 = nan_row[z + 1][y],
+                          n3 = nan_row[z + 1][y + 1];
+      const std::uint32_t nan_any = n0 | n1 | n2 | n3, nan_cells = (nan_any | (nan_any >> 1)) & 0xffu;
+      const std::uint32_t all = r0 & r1 & r2 & r3, any = r0 | r1 | r2 | r3;
+      // Cells with both inside and not-inside corners.
+      const std::uint32_t mixed = ((any | (any >> 1)) & ~(all & (all >> 1))) & 0xffu;
+      std::uint8_t* cases = d->cases + cidx(0, y, z);
+      for (int x = 0; x < kBlock; ++x)
+        cases[x] = static_cast<std::uint8_t>(((r0 >> x) & 3u) | (((r1 >> x) & 3u) << 2) | (((r2 >> x) & 3u) << 4) |
+                                             (((r3 >> x) & 3u) << 6));
+      for (std::uint32_t m = mixed; m; m &= m - 1) {
+        const int x = std::countr_zero(m);
+        const int c = cidx(x, y, z);
         d->loop_prefix[c] = static_cast<std::uint16_t>(loops_before);
         d->seg_prefix[c] = static_cast<std::uint16_t>(segs_before);
-        int cs = 0;
-        bool bad = false;
-        for (int k = 0; k < 8; ++k) {
-          const int gk = g + (k & 1) + kGather * ((k >> 1) & 1) + kGather * kGather * (k >> 2);
-          cs |= s.in[gk] << k;
-          bad |= s.nan[gk] != 0;
-        }
-        d->cases[c] = static_cast<std::uint8_t>(cs);
-        if (cs == 0 || cs == 255) continue;
+        const int cs = cases[x];
+        bool bad = (nan_cells >> x) & 1u;
         const CaseInfo& ci = kCases[cs];
-        if (!bad && !o_.dual_connectivity) {
+        if (!bad && !o_.dual_connectivity && forward_missing && (x == kBlock - 1 || y == kBlock - 1 || z == kBlock - 1)) {
           for (int i = 0; i < ci.nedges && !bad; ++i) {
             const EdgeGeom& eg = kEdges[ci.edges[i]];
             const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
@@ -439,6 +468,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
           }
         }
       }
+    }
   if (o_.dual_connectivity) verts = loops_before;
   else if (o_.make_triangles) corners = 3 * faces;
   d->seg_total = segs_before;
