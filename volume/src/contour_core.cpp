@@ -218,6 +218,7 @@ struct BlockData {
   std::uint16_t word_prefix[3][kWords];
   std::uint16_t axis_prefix[4];
   std::uint64_t invalid[kWords];     // cells that produce nothing (NaN corner, missing owner)
+  std::uint64_t active[kWords];      // cells that produce polygons: crossed, and not invalid
   std::uint8_t cases[kCells];
   std::uint16_t loop_prefix[kCells];  // dual mode: vertices of the cells before
   std::uint16_t seg_prefix[kCells];   // segments on the low faces of the cells before
@@ -292,6 +293,7 @@ inline std::uint32_t edge_rank(const BlockData& d, int axis, int c) {
 }
 
 struct Scratch {
+  std::array<std::int64_t, 3> org;  // origin of the block whose values these are
   double val[kGather3];
   std::uint8_t oob[kGather3];
   std::uint8_t in[kGather3];
@@ -332,6 +334,7 @@ class Engine {
 };
 
 bool Engine::load(std::size_t b, Scratch& s) const {
+  s.org = src_.origin(b);
   src_.gather(b, s.val, s.oob);
   // Branch-free so that it vectorises: NaN compares false both ways.
   const double tau = o_.tau;
@@ -358,6 +361,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
       for (int dx = -1; dx <= 1; ++dx)
         d->nb[nb_index(dx, dy, dz)] = (dx | dy | dz) ? src_.neighbour(b, dx, dy, dz) : b;
   std::fill(std::begin(d->invalid), std::end(d->invalid), 0);
+  std::fill(std::begin(d->active), std::end(d->active), 0);
   // Inside and NaN states as rows of 9 bits (bit x of row [z][y] is voxel
   // (x, y, z)): crossings and cube cases then come from a few shifts per row.
   std::uint32_t in_row[kGather][kGather], nan_row[kGather][kGather];
@@ -445,6 +449,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
           one_sided = true;
           continue;
         }
+        d->active[c >> 6] |= std::uint64_t{1} << (c & 63);
         loops_before += ci.nloops;
         segs_before += ci.low_segments[0] + ci.low_segments[1] + ci.low_segments[2];
         internal += o_.make_triangles ? ci.internal_edges : 0;
@@ -546,7 +551,7 @@ Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int a
     if (!(t >= 0.0)) t = 0.0;  // also NaN from infinite values
     if (t > 1.0) t = 1.0;
   }
-  const auto org = src_.origin(b);
+  const auto& org = s.org;
   const int x = g % kGather, y = (g / kGather) % kGather, z = g / (kGather * kGather);
   Eigen::Vector3d p(static_cast<double>(org[0] + x), static_cast<double>(org[1] + y),
                     static_cast<double>(org[2] + z));
@@ -557,6 +562,7 @@ Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int a
 void Engine::fill_primal(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
+  s.org = src_.origin(b);
   src_.gather(b, s.val, s.oob);  // positions only: no inside states needed
   const std::uint64_t vbase = nverts_[b];
   double* out = xyz_.data();
@@ -575,9 +581,10 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
   std::uint64_t f = nfaces_[b], k = ncorners_[b];
   int ids[12];
   Eigen::Vector3d pts[12];
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
@@ -628,11 +635,13 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
 void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
   if (!data_[b] || nverts_[b + 1] == nverts_[b]) return;
   const BlockData& d = *data_[b];
+  s.org = src_.origin(b);
   src_.gather(b, s.val, s.oob);
   double* out = xyz_.data();
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int l = 0; l < ci.nloops; ++l) {
@@ -703,6 +712,7 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
 void Engine::fill_direct(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
+  s.org = src_.origin(b);
   src_.gather(b, s.val, s.oob);
   MeshArrays& A = arrays_;
   const std::uint64_t vbase = nverts_[b];
@@ -726,9 +736,10 @@ void Engine::fill_direct(std::size_t b, Scratch& s) {
     A.he_face[h0] = A.he_face[h1] = A.he_face[h2] = fid;
     A.f_last[fid] = h2;
   };
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
