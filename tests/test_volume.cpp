@@ -323,6 +323,54 @@ TEST(Isocontour, BorderBlocksOfBigGrids) {
   EXPECT_GT(volume(cap), 0.0);
 }
 
+// Dual connectivity where one sheet of each of two neighbouring cells runs
+// through their common face twice: voxels (1,0,0) and (1,1,1) of the face
+// x = 1 are inside, joined through x = 0 by (0,0,0), (0,1,0), (0,1,1) and
+// through x = 2 by (2,0,0), (2,1,0), (2,1,1). One vertex per sheet alone would
+// give the two cells' vertices two edges (four quads on one edge, which the
+// builder would cut open); the face gets a vertex per segment instead.
+TEST(Isocontour, DualSheetThroughAFaceTwice) {
+  const Dims d{3, 2, 2};
+  std::vector<float> v(12, 0.0f);
+  auto at = [&](int x, int y, int z) -> float& { return v[std::size_t(x + 3 * (y + 2 * z))]; };
+  for (auto [x, y, z] : {std::array<int, 3>{1, 0, 0}, {1, 1, 1}, {0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {2, 0, 0},
+                         {2, 1, 0}, {2, 1, 1}})
+    at(x, y, z) = 1.0f;
+  for (bool tri : {false, true}) {
+    const Manifold m = contour_unit(v, d, tri, /*hi=*/true, /*dual=*/true, /*tau=*/0.5);
+    expect_closed_manifold(m, tri ? "dual triangles" : "dual polygons");
+    // The eight inside voxels form one face-connected ring: a torus, as marching
+    // cubes sees it too.
+    EXPECT_EQ(euler(m), 0) << tri;
+    EXPECT_EQ(euler(contour_unit(v, d, tri, /*hi=*/true, /*dual=*/false, 0.5)), 0) << tri;
+    EXPECT_GT(volume(m), 0.0) << tri;
+  }
+}
+
+// Random binary volumes: every mode gives a closed manifold (and the same one
+// for any thread count).
+TEST(Isocontour, RandomBinaryVolumesAreClosed) {
+  std::uint64_t state = 0x9e3779b97f4a7c15ull;
+  auto next = [&] {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return state;
+  };
+  const Dims d{19, 17, 21};
+  for (int round = 0; round < 6; ++round) {
+    std::vector<float> v(d[0] * d[1] * d[2]);
+    const std::uint64_t density = 2 + round % 3;  // inside with probability 1/2, 1/3, 1/4
+    for (float& x : v) x = next() % density == 0 ? 1.0f : 0.0f;
+    for (const Mode& md : kModes) {
+      const std::string what = std::string("random ") + std::to_string(round) + " " + md.name;
+      Manifold a, b;
+      with_threads(1, [&] { a = contour_unit(v, d, md.tri, /*hi=*/true, md.dual, 0.5); });
+      with_threads(2, [&] { b = contour_unit(v, d, md.tri, /*hi=*/true, md.dual, 0.5); });
+      expect_closed_manifold(a, what);
+      EXPECT_EQ(face_set(a), face_set(b)) << what;
+    }
+  }
+}
+
 TEST(Isocontour, RejectsBadArguments) {
   const std::vector<float> v(27, 0.0f);
   EXPECT_THROW(DenseGridView(v, {3, 3, 4}), InvalidArgument);
@@ -371,15 +419,11 @@ TEST(Isocontour, SharedVolumesGiveClosedManifolds) {
       for (const Mode& md : kModes) {
         const Manifold m = contour_unit(v, {128, 128, 62}, md.tri, /*hi=*/true, md.dual, tau);
         const std::string what = std::string("teddybear ") + md.name + " tau " + std::to_string(tau);
-        if (!md.dual) {
-          expect_closed_manifold(m, what);
-          EXPECT_GT(volume(m), 0.0);
-        } else {
-          // Dual connectivity: a tube through one cube face gives two quads two
-          // common edges; the builder cuts them, so only validity is promised.
-          EXPECT_TRUE(valid(m)) << what;
-          EXPECT_GT(m.no_faces(), 1000u) << what;
-        }
+        // Dual connectivity included: the faces that one sheet runs through
+        // twice (there are dozens in this volume) get their split vertices.
+        expect_closed_manifold(m, what);
+        EXPECT_GT(volume(m), 0.0) << what;
+        EXPECT_GT(m.no_faces(), 1000u) << what;
       }
   }
 }

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -98,6 +99,11 @@ struct CaseInfo {
   std::uint8_t low_segments[3] = {};   // segments on the faces (axis, side 0)
   std::uint8_t low_offset[3] = {};     // segments on the low faces of smaller axes
   std::uint8_t internal_edges = 0;     // fan diagonals and centre spokes
+  // Dual mode: bit f set if cube face f carries two segments of one loop (the
+  // surface runs through the face twice as one sheet of this cell).
+  std::uint8_t joined_faces = 0;
+  std::uint8_t seg_on_face[12][6];     // segment (sigma) on face f that ends at edge e, or 0xff
+  std::uint8_t seg_ends[6][2][2];      // face f, sigma -> the segment's two cube edges
 };
 
 // Face-local number (0..3) of cube edge e on face (a, s); the same for both
@@ -200,6 +206,22 @@ std::array<CaseInfo, 256> make_cases() {
       }
       ci.internal_edges = static_cast<std::uint8_t>(ci.internal_edges + (ci.apex[l] == kCentroid ? k : k - 3));
     }
+    std::memset(ci.seg_on_face, 0xff, sizeof ci.seg_on_face);
+    std::memset(ci.seg_ends, 0xff, sizeof ci.seg_ends);
+    int loop_on_face[6][2] = {{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}};
+    for (int l = 0; l < ci.nloops; ++l)
+      for (int i = ci.start[l]; i < ci.start[l + 1]; ++i) {
+        const int j = i + 1 < ci.start[l + 1] ? i + 1 : ci.start[l];
+        const int fc = ci.step_face[i], sg = ci.step_sigma[i];
+        ci.seg_on_face[ci.edges[i]][fc] = static_cast<std::uint8_t>(sg);
+        ci.seg_on_face[ci.edges[j]][fc] = static_cast<std::uint8_t>(sg);
+        ci.seg_ends[fc][sg][0] = ci.edges[i];
+        ci.seg_ends[fc][sg][1] = ci.edges[j];
+        loop_on_face[fc][sg] = l;
+      }
+    for (int fc = 0; fc < 6; ++fc)
+      if (loop_on_face[fc][0] >= 0 && loop_on_face[fc][0] == loop_on_face[fc][1])
+        ci.joined_faces = static_cast<std::uint8_t>(ci.joined_faces | (1u << fc));
   }
   return table;
 }
@@ -223,6 +245,13 @@ struct BlockData {
   std::uint16_t loop_prefix[kCells];  // dual mode: vertices of the cells before
   std::uint16_t seg_prefix[kCells];   // segments on the low faces of the cells before
   std::uint32_t seg_total;
+  // Dual mode: bit t of split[c] marks the low face of cell c on axis t as
+  // run through twice by one sheet of each of the two cells that share it
+  // (CaseInfo::joined_faces on both sides); each such face gets two vertices,
+  // after the block's loop vertices, split_prefix[c] of them in cells before c.
+  std::uint8_t split[kCells];
+  std::uint16_t split_prefix[kCells];
+  std::uint32_t loop_total;
   std::size_t nb[27];                 // neighbour blocks, index (dx+1) + 3(dy+1) + 9(dz+1)
 };
 
@@ -300,6 +329,14 @@ struct Scratch {
   std::uint8_t nan[kGather3];
 };
 
+// The four cells around the edge (p, a), p a local voxel of block b, in the
+// order whose quad has normal +e_a; false if one of them yields nothing.
+struct Ring {
+  std::size_t block[4];
+  int cell[4];
+  int edge[4];
+};
+
 class Engine {
  public:
   Engine(const BlockSource& src, const ContourOptions& o) : src_(src), o_(o), n_(src.size()) {}
@@ -309,6 +346,8 @@ class Engine {
  private:
   bool load(std::size_t b, Scratch& s) const;
   void classify(std::size_t b, Scratch& s);
+  void mark_split_faces(std::size_t b);
+  std::int64_t split_vertex(const Ring& r, int a, int i) const;
   void count_dual_faces(std::size_t b);
   void fill_primal(std::size_t b, Scratch& s);
   void fill_direct(std::size_t b, Scratch& s);
@@ -474,6 +513,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
         }
       }
     }
+  d->loop_total = loops_before;
   if (o_.dual_connectivity) verts = loops_before;
   else if (o_.make_triangles) corners = 3 * faces;
   d->seg_total = segs_before;
@@ -485,13 +525,6 @@ void Engine::classify(std::size_t b, Scratch& s) {
   data_[b] = d;
 }
 
-// The four cells around the edge (p, a), p a local voxel of block b, in the
-// order whose quad has normal +e_a; false if one of them yields nothing.
-struct Ring {
-  std::size_t block[4];
-  int cell[4];
-  int edge[4];
-};
 
 bool ring_around(const BlockData& d, const std::vector<BlockData*>& data,
                  int px, int py, int pz, int a, Ring& r) {
@@ -525,19 +558,74 @@ bool ring_around(const BlockData& d, const std::vector<BlockData*>& data,
   return true;
 }
 
+// Dual mode. A cube face whose two segments belong to one loop in each of the
+// two cells sharing it would give those two cell vertices two edges between
+// them (one per segment): the four quads around the face's crossing edges
+// would all meet on one edge. Instead each segment gets a vertex of its own
+// on the face, which the two quads across the segment's ends take as a fifth
+// corner. Marks those faces (BlockData::split) and counts their vertices.
+void Engine::mark_split_faces(std::size_t b) {
+  if (!data_[b]) return;
+  BlockData& d = *data_[b];
+  std::uint32_t before = 0;
+  for (int w = 0; w < kWords; ++w)
+    for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+      const int c = 64 * w + std::countr_zero(m);
+      const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+      const CaseInfo& ci = kCases[d.cases[c]];
+      std::uint8_t bits = 0;
+      for (int t = 0; t < 3; ++t) {
+        if (!((ci.joined_faces >> (2 * t)) & 1u)) continue;
+        int q[3] = {x, y, z}, bo[3] = {0, 0, 0};
+        if (--q[t] < 0) q[t] += kBlock, bo[t] = -1;
+        const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+        if (nb == kNoBlock || !data_[nb]) continue;
+        const BlockData& od = *data_[nb];
+        const int oc = cidx(q[0], q[1], q[2]);
+        if (bit(od.active, oc) && ((kCases[od.cases[oc]].joined_faces >> (2 * t + 1)) & 1u))
+          bits = static_cast<std::uint8_t>(bits | (1u << t));
+      }
+      d.split[c] = bits;
+      d.split_prefix[c] = static_cast<std::uint16_t>(before);
+      before += 2u * static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(bits)));
+    }
+  nverts_[b] += before;
+}
+
+// The split-face vertex between ring cells i and i + 1 (mod 4) of a crossing
+// edge along axis a, or -1. Cells 0 and 1 (and 3 and 2) differ along
+// u = a + 1, cells 1 and 2 (and 0 and 3) along w = a + 2; the face is the low
+// face of the cell of the pair that sits at offset 0 along that axis.
+std::int64_t Engine::split_vertex(const Ring& r, int a, int i) const {
+  static constexpr int kOwner[4] = {0, 1, 3, 0};
+  const int t = (i % 2 == 0) ? (a + 1) % 3 : (a + 2) % 3, o = kOwner[i];
+  const BlockData& od = *data_[r.block[o]];
+  const int c = r.cell[o];
+  if (!((od.split[c] >> t) & 1u)) return -1;
+  const int sigma = kCases[od.cases[c]].seg_on_face[r.edge[o]][2 * t];
+  HMESH_ASSERT(sigma == 0 || sigma == 1);
+  const int rank = std::popcount(static_cast<unsigned>(od.split[c] & ((1u << t) - 1)));
+  return static_cast<std::int64_t>(nverts_[r.block[o]] + od.loop_total + od.split_prefix[c] + 2 * rank + sigma);
+}
+
 void Engine::count_dual_faces(std::size_t b) {
   if (!data_[b]) return;
   const BlockData& d = *data_[b];
-  std::uint64_t faces = 0;
+  std::uint64_t faces = 0, corners = 0;
   Ring r;
   for (int a = 0; a < 3; ++a)
     for (int w = 0; w < kWords; ++w)
       for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
         const int c = 64 * w + std::countr_zero(m);
-        if (ring_around(d, data_, c & 7, (c >> 3) & 7, c >> 6, a, r)) ++faces;
+        if (!ring_around(d, data_, c & 7, (c >> 3) & 7, c >> 6, a, r)) continue;
+        int n = 4;
+        for (int i = 0; i < 4; ++i) n += split_vertex(r, a, i) >= 0;
+        // A polygon of n corners, or n - 2 triangles.
+        faces += o_.make_triangles ? std::uint64_t(n - 2) : 1u;
+        corners += o_.make_triangles ? 3u * std::uint64_t(n - 2) : std::uint64_t(n);
       }
-  nfaces_[b] = o_.make_triangles ? 2 * faces : faces;
-  ncorners_[b] = o_.make_triangles ? 6 * faces : 4 * faces;
+  nfaces_[b] = faces;
+  ncorners_[b] = corners;
 }
 
 Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int axis) const {
@@ -657,6 +745,22 @@ void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
       out[3 * v + 1] = p[1];
       out[3 * v + 2] = p[2];
     }
+    // Split faces: each segment's vertex at the midpoint of its two crossings.
+    std::uint64_t v = nverts_[b] + d.loop_total + d.split_prefix[c];
+    for (int t = 0; t < 3; ++t) {
+      if (!((d.split[c] >> t) & 1u)) continue;
+      for (int sigma = 0; sigma < 2; ++sigma, ++v) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        for (int e : ci.seg_ends[2 * t][sigma]) {
+          const EdgeGeom& eg = kEdges[e];
+          p += edge_point(b, s, gidx(x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]), eg.axis);
+        }
+        p /= 2;
+        out[3 * v] = p[0];
+        out[3 * v + 1] = p[1];
+        out[3 * v + 2] = p[2];
+      }
+    }
   }
 }
 
@@ -687,11 +791,33 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
           q[i] = static_cast<int>(nverts_[r.block[i]] + nd.loop_prefix[r.cell[i]] +
                                   kCases[nd.cases[r.cell[i]]].loop_of_edge[r.edge[i]]);
         }
+        // The ring with the split-face vertices between its cells.
+        int poly[8], n = 0, first_split = -1;
+        for (int i = 0; i < 4; ++i) {
+          poly[n++] = q[i];
+          if (const std::int64_t sv = split_vertex(r, a, i); sv >= 0) poly[n++] = static_cast<int>(sv);
+        }
         // Outward normal: towards the outside end of the edge.
-        if (!s.in[gidx(x, y, z)]) std::swap(q[1], q[3]);
+        if (!s.in[gidx(x, y, z)]) {
+          std::swap(q[1], q[3]);
+          std::reverse(poly + 1, poly + n);
+        }
+        if (n > 4)
+          for (int i = 0; i < n && first_split < 0; ++i)
+            if (poly[i] != q[0] && poly[i] != q[1] && poly[i] != q[2] && poly[i] != q[3]) first_split = i;
         if (!o_.make_triangles) {
-          sizes_[f++] = 4;
-          for (int i = 0; i < 4; ++i) indices_[k++] = q[i];
+          sizes_[f++] = n;
+          for (int i = 0; i < n; ++i) indices_[k++] = poly[i];
+        } else if (n > 4) {
+          // Fan from a split vertex: every diagonal then ends at that vertex,
+          // which no polygon but this one and its neighbour across the segment
+          // touches, so no diagonal can double an edge of another polygon.
+          for (int i = 1; i + 1 < n; ++i) {
+            indices_[k++] = poly[first_split];
+            indices_[k++] = poly[(first_split + i) % n];
+            indices_[k++] = poly[(first_split + i + 1) % n];
+          }
+          f += n - 2;
         } else {
           // Split along the shorter diagonal (pygel3d triangulates the same way).
           const int sft = dist2(q[1], q[3]) < dist2(q[0], q[2]) ? 1 : 0;
@@ -857,8 +983,10 @@ Manifold Engine::run() {
   ncorners_.assign(n_ + 1, 0);
   nedges_.assign(n_ + 1, 0);
   for_blocks(n_, [&](std::size_t b, Scratch& s) { classify(b, s); });
-  if (o_.dual_connectivity)
+  if (o_.dual_connectivity) {
+    for_blocks(n_, [&](std::size_t b, Scratch&) { mark_split_faces(b); });
     for_blocks(n_, [&](std::size_t b, Scratch&) { count_dual_faces(b); });
+  }
   exclusive_scan(nverts_);
   exclusive_scan(nfaces_);
   exclusive_scan(ncorners_);

@@ -61,7 +61,13 @@ class DenseGridView {
 ///   average of the sheet's edge crossings; a cell crossed by two sheets gets two
 ///   vertices, where GEL merges them into one non-manifold vertex), and a quad
 ///   across every crossing edge; make_triangles splits each quad along its
-///   shorter diagonal.
+///   shorter diagonal. Where one sheet of each of two neighbouring cells runs
+///   through their common face twice (a thin tube or handle through the face),
+///   each of the face's two segments also gets a vertex (the midpoint of its two
+///   crossings), taken as a fifth corner by the two polygons across it (fanned
+///   from that vertex with make_triangles); otherwise the two cell vertices
+///   would need two edges between them. So a closed isosurface gives a closed
+///   manifold here too, where GEL's mesh is not manifold there.
 /// Faces are oriented with normals pointing from inside to outside.
 ///
 /// Differences from GEL: GEL converts the values to float, always contours
