@@ -8,8 +8,9 @@
 // level set (half width 3) of the shared armadillo Loop-subdivided twice by
 // hmesh (346 k vertices) at 1/512 of its bounding-box diagonal, made once by
 // mesh_to_level_set and cached. Setup is not timed (manual wall time around the
-// call alone). BM_mesh_to_level_set makes that level set (one iteration:
-// seconds per call).
+// call alone); the CPU column is the whole process's (all threads), so that
+// CPU / wall shows how well the threads were used. BM_mesh_to_level_set makes
+// that level set (one iteration: seconds per call).
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -154,15 +155,18 @@ BENCHMARK(BM_volumetric_isocontour)
     ->ArgsProduct({{1, 2}, {kDenseSphere, kArmadilloLevelSet}})
     ->ArgNames({"threads", "volume"})
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseManualTime();
 BENCHMARK(BM_openvdb_volumeToMesh)
     ->ArgsProduct({{1, 2}, {kDenseSphere, kArmadilloLevelSet}})
     ->ArgNames({"threads", "volume"})
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseManualTime();
 BENCHMARK(BM_mesh_to_level_set)
     ->ArgsProduct({{1, 2}, {kArmadilloLevelSet}})
     ->ArgNames({"threads", "volume"})
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseManualTime()
     ->Iterations(1);

@@ -16,6 +16,7 @@
 #include "hmesh/measures.h"
 #include "hmesh/threads.h"
 #include "hmesh/volume.h"
+#include "support/shapes.h"
 #include "support/test_util.h"
 
 using namespace hmesh;
@@ -518,6 +519,27 @@ TEST(LevelSet, RejectsBadArguments) {
   EXPECT_THROW(mesh_to_level_set(m, 0.1, 0.5), InvalidArgument);
   EXPECT_THROW(mesh_to_level_set(m, 1e-12), InvalidArgument);
   EXPECT_THROW(mesh_to_level_set(Manifold{}, 0.1), InvalidArgument);
+}
+
+// Two spheres near each other (the leaves' bounding box is small: a dense
+// block table) and far apart along the diagonal (a huge, nearly empty box:
+// the sorted block list): the same surfaces either way.
+TEST(LevelSet, FarApartLeavesGiveTheSameSurfaces) {
+  auto two_spheres = [](double offset) {
+    Manifold a = shapes::icosphere(3), b = shapes::icosphere(3);
+    for (VertexID v : b.vertices()) b.pos(v) += Vec3(offset, offset, offset);
+    a.merge_with(b);
+    return a;
+  };
+  const double voxel = 0.125;  // whole voxels of offset (float rounding moves the far one slightly)
+  const Manifold near = volumetric_isocontour(mesh_to_level_set(two_spheres(4.0), voxel), 0.0, true, false);
+  const Manifold far = volumetric_isocontour(mesh_to_level_set(two_spheres(1024.0), voxel), 0.0, true, false);
+  for (const Manifold* m : {&near, &far}) {
+    expect_closed_manifold(*m, m == &near ? "near" : "far");
+    EXPECT_EQ(connected_components(*m), 2u);
+  }
+  EXPECT_LT(rel_err(volume(far), volume(near)), 1e-3);
+  EXPECT_LT(rel_err(double(far.no_faces()), double(near.no_faces())), 0.01);
 }
 
 TEST(LevelSet, ArmadilloRoundTripKeepsItsVolume) {

@@ -71,61 +71,96 @@ using Coord3 = std::array<std::int32_t, 3>;
 // is skipped without reading its values.
 template <class GridT>
 class VdbSource final : public detail::BlockSource {
-  using LeafT = typename GridT::TreeType::LeafNodeType;
+  using TreeT = typename GridT::TreeType;
+  using LeafT = typename TreeT::LeafNodeType;
 
  public:
   VdbSource(const GridT& g, double tau) : tree_(g.tree()), tau_(tau) {
     std::vector<const LeafT*> leaves;
     leaves.reserve(tree_.leafCount());
     for (auto it = tree_.cbeginLeaf(); it; ++it) leaves.push_back(&*it);
-    blocks_.reserve(leaves.size() * 4);
-    for (const LeafT* leaf : leaves) {
-      const openvdb::Coord o = leaf->origin();
-      for (int d = 0; d < 8; ++d)
-        blocks_.push_back({o.x() - 8 * (d & 1), o.y() - 8 * ((d >> 1) & 1), o.z() - 8 * (d >> 2)});
-    }
     auto zyx = [](const Coord3& a, const Coord3& b) {
       return std::tie(a[2], a[1], a[0]) < std::tie(b[2], b[1], b[0]);
     };
-    tbb::parallel_sort(blocks_.begin(), blocks_.end(), zyx);
-    blocks_.erase(std::unique(blocks_.begin(), blocks_.end()), blocks_.end());
-    // Neighbour lookups through a dense table of block coordinates when it is
-    // small next to the block count, else by binary search.
-    if (!blocks_.empty()) {
-      lo_ = hi_ = {blocks_[0][0] >> 3, blocks_[0][1] >> 3, blocks_[0][2] >> 3};
-      for (const Coord3& b : blocks_)
+    sorted_less_ = zyx;
+    if (!leaves.empty()) {
+      // Bounds of the blocks, in block units: the leaves and one below them.
+      const openvdb::Coord o0 = leaves[0]->origin();
+      lo_ = hi_ = {o0.x() >> 3, o0.y() >> 3, o0.z() >> 3};
+      for (const LeafT* leaf : leaves) {
+        const openvdb::Coord o = leaf->origin();
         for (int a = 0; a < 3; ++a) {
-          lo_[a] = std::min(lo_[a], b[a] >> 3);
-          hi_[a] = std::max(hi_[a], b[a] >> 3);
+          lo_[a] = std::min(lo_[a], (o[a] >> 3) - 1);
+          hi_[a] = std::max(hi_[a], o[a] >> 3);
         }
+      }
       std::uint64_t cells = 1;
       for (int a = 0; a < 3; ++a) {
         ext_[a] = std::int64_t(hi_[a]) - lo_[a] + 1;
         cells *= static_cast<std::uint64_t>(ext_[a]);
         if (cells > (std::uint64_t{1} << 40)) break;
       }
-      if (cells <= std::max<std::uint64_t>(8 * blocks_.size(), 1u << 16)) {
+      if (cells <= std::max<std::uint64_t>(16 * leaves.size(), 1u << 16)) {
+        // A dense table over the bounds (for the neighbour lookups too): mark
+        // the leaves (by index) and the blocks below them, then read the marks
+        // in slot order, which is z, y, x order.
+        constexpr std::size_t kBelow = detail::kNoBlock - 1;
         table_.assign(cells, detail::kNoBlock);
-        for (std::size_t i = 0; i < blocks_.size(); ++i) table_[slot(blocks_[i])] = i;
+        for (std::size_t i = 0; i < leaves.size(); ++i) {
+          const openvdb::Coord o = leaves[i]->origin();
+          table_[slot({o.x(), o.y(), o.z()})] = i;
+        }
+        for (const LeafT* leaf : leaves) {
+          const openvdb::Coord o = leaf->origin();
+          for (int d = 1; d < 8; ++d) {
+            std::size_t& t = table_[slot({o.x() - 8 * (d & 1), o.y() - 8 * ((d >> 1) & 1), o.z() - 8 * (d >> 2)})];
+            if (t == detail::kNoBlock) t = kBelow;
+          }
+        }
+        std::size_t n = 0;
+        for (const std::size_t t : table_) n += t != detail::kNoBlock;
+        blocks_.reserve(n);
+        leaf_.reserve(n);
+        std::size_t sl = 0;
+        for (std::int64_t z = 0; z < ext_[2]; ++z)
+          for (std::int64_t y = 0; y < ext_[1]; ++y)
+            for (std::int64_t x = 0; x < ext_[0]; ++x, ++sl) {
+              std::size_t& t = table_[sl];
+              if (t == detail::kNoBlock) continue;
+              blocks_.push_back({static_cast<std::int32_t>(8 * (lo_[0] + x)), static_cast<std::int32_t>(8 * (lo_[1] + y)),
+                                 static_cast<std::int32_t>(8 * (lo_[2] + z))});
+              leaf_.push_back(t == kBelow ? nullptr : leaves[t]);
+              t = blocks_.size() - 1;
+            }
+      } else {
+        // Sparse: sort the leaves and the blocks below them; binary search.
+        blocks_.reserve(leaves.size() * 4);
+        for (const LeafT* leaf : leaves) {
+          const openvdb::Coord o = leaf->origin();
+          for (int d = 0; d < 8; ++d)
+            blocks_.push_back({o.x() - 8 * (d & 1), o.y() - 8 * ((d >> 1) & 1), o.z() - 8 * (d >> 2)});
+        }
+        tbb::parallel_sort(blocks_.begin(), blocks_.end(), zyx);
+        blocks_.erase(std::unique(blocks_.begin(), blocks_.end()), blocks_.end());
+        leaf_.assign(blocks_.size(), nullptr);
+        for (const LeafT* leaf : leaves) {
+          const openvdb::Coord o = leaf->origin();
+          leaf_[find({o.x(), o.y(), o.z()})] = leaf;
+        }
       }
-    }
-    sorted_less_ = zyx;
-    // Each block's own region: its leaf, or else the constant tile value there.
-    leaf_.assign(blocks_.size(), nullptr);
-    for (const LeafT* leaf : leaves) {
-      const openvdb::Coord o = leaf->origin();
-      leaf_[find({o.x(), o.y(), o.z()})] = leaf;
     }
     sides_.resize(blocks_.size());
     tile_.resize(blocks_.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks_.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& r) {
+                        // Unregistered accessor: this task's alone, and the tree is not edited.
+                        openvdb::tree::ValueAccessor<const TreeT, false> acc(tree_);
                         for (std::size_t b = r.begin(); b != r.end(); ++b) {
                           if (leaf_[b]) {
                             summarise(*leaf_[b], sides_[b]);
                           } else {
                             const Coord3& o = blocks_[b];
-                            tile_[b] = static_cast<double>(tree_.getValue(openvdb::Coord(o[0], o[1], o[2])));
+                            tile_[b] = static_cast<double>(acc.getValue(openvdb::Coord(o[0], o[1], o[2])));
                             sides_[b].fill(side(tile_[b]));
                           }
                         }
@@ -191,13 +226,18 @@ class VdbSource final : public detail::BlockSource {
   void summarise(const LeafT& leaf, std::array<std::uint8_t, 8>& sides) const {
     const auto* v = leaf.buffer().data();  // offset = x << 6 | y << 3 | z
     std::uint8_t code[512];
+    std::uint8_t full = 0;
     for (int i = 0; i < 512; ++i) {
       const double x = static_cast<double>(v[i]);
-      code[i] = static_cast<std::uint8_t>((x > tau_) | ((x <= tau_) << 1));
-      code[i] = code[i] ? code[i] : 3;
+      const std::uint8_t gt = x > tau_, le = x <= tau_;
+      code[i] = static_cast<std::uint8_t>(gt | (le << 1) | (3 * (1 - (gt | le))));  // NaN: 3
+      full |= code[i];
     }
-    std::uint8_t full = 0, px = 0, py = 0, pz = 0, lxy = 0, lxz = 0, lyz = 0;
-    for (int i = 0; i < 512; ++i) full |= code[i];
+    if (full != 3) {  // one side throughout: so is every part
+      sides.fill(full);
+      return;
+    }
+    std::uint8_t px = 0, py = 0, pz = 0, lxy = 0, lxz = 0, lyz = 0;
     for (int i = 0; i < 64; ++i) px |= code[i];  // x = 0: offsets y << 3 | z
     for (int x = 0; x < 8; ++x)
       for (int z = 0; z < 8; ++z) py |= code[x << 6 | z];
