@@ -311,6 +311,34 @@ class BlockArena {
   std::mutex grow_;
 };
 
+// Per-block tables (record pointers and counts) in one fresh anonymous mapping
+// with the huge-page hint given before anything touches it: such memory reads
+// as zero, so there is no fill pass, and a dense grid's tens of thousands of
+// blocks cost one or two page faults instead of hundreds.
+class ZeroedTables {
+ public:
+  explicit ZeroedTables(std::size_t bytes) {
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    bytes_ = (bytes + kHuge - 1) / kHuge * kHuge + kHuge;  // room to align the start
+    raw_ = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw_ == MAP_FAILED) throw std::bad_alloc();
+    const auto r = reinterpret_cast<std::uintptr_t>(raw_);
+    const std::uintptr_t a = (r + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+    ::madvise(reinterpret_cast<void*>(a), bytes_ - (a - r), MADV_HUGEPAGE);
+    data_ = reinterpret_cast<unsigned char*>(a);
+  }
+  ZeroedTables(const ZeroedTables&) = delete;
+  ZeroedTables& operator=(const ZeroedTables&) = delete;
+  ~ZeroedTables() { ::munmap(raw_, bytes_); }
+  /// 2 MiB-aligned, zeroed, at least `bytes` long.
+  unsigned char* data() const { return data_; }
+
+ private:
+  void* raw_ = nullptr;
+  std::size_t bytes_ = 0;
+  unsigned char* data_ = nullptr;
+};
+
 inline int nb_index(int dx, int dy, int dz) { return (dx + 1) + 3 * (dy + 1) + 9 * (dz + 1); }
 
 inline bool bit(const std::uint64_t* m, int c) { return (m[c >> 6] >> (c & 63)) & 1u; }
@@ -364,8 +392,10 @@ class Engine {
   const ContourOptions& o_;
   std::size_t n_;
   std::unique_ptr<BlockArena> arena_;
-  std::vector<BlockData*> data_;
-  std::vector<std::uint64_t> nverts_, nfaces_, ncorners_, nedges_;  // counts, then offsets
+  std::unique_ptr<ZeroedTables> tables_;
+  BlockData** data_ = nullptr;  // per block: its record, or null (nothing to contour)
+  std::uint64_t *nverts_ = nullptr, *nfaces_ = nullptr, *ncorners_ = nullptr,
+                *nedges_ = nullptr;  // n_ + 1 each: counts, then offsets
   std::atomic<bool> needs_builder_{false};  // a cell yields nothing, or a face has one side only
   MeshArrays arrays_;
   std::vector<double> xyz_;
@@ -526,7 +556,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
 }
 
 
-bool ring_around(const BlockData& d, const std::vector<BlockData*>& data,
+bool ring_around(const BlockData& d, BlockData* const* data,
                  int px, int py, int pz, int a, Ring& r) {
   const int u = (a + 1) % 3, w = (a + 2) % 3;
   const int du[4] = {0, 1, 1, 0}, dw[4] = {0, 0, 1, 1};
@@ -958,11 +988,11 @@ void resize_huge(V& v, std::size_t n) {
   v.resize(n);
 }
 
-void exclusive_scan(std::vector<std::uint64_t>& v) {
+void exclusive_scan(std::uint64_t* v, std::size_t n) {
   std::uint64_t acc = 0;
-  for (auto& x : v) {
-    const std::uint64_t c = x;
-    x = acc;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t c = v[i];
+    v[i] = acc;
     acc += c;
   }
 }
@@ -977,20 +1007,23 @@ void for_blocks(std::size_t n, F&& f) {
 
 Manifold Engine::run() {
   arena_ = std::make_unique<BlockArena>(n_);
-  data_.assign(n_, nullptr);
-  nverts_.assign(n_ + 1, 0);
-  nfaces_.assign(n_ + 1, 0);
-  ncorners_.assign(n_ + 1, 0);
-  nedges_.assign(n_ + 1, 0);
+  // The tables start zeroed: null records, zero counts (the null pointer is
+  // all zero bits on every platform this builds for).
+  tables_ = std::make_unique<ZeroedTables>(n_ * sizeof(BlockData*) + 4 * (n_ + 1) * sizeof(std::uint64_t));
+  data_ = reinterpret_cast<BlockData**>(tables_->data());
+  nverts_ = reinterpret_cast<std::uint64_t*>(tables_->data() + n_ * sizeof(BlockData*));
+  nfaces_ = nverts_ + (n_ + 1);
+  ncorners_ = nfaces_ + (n_ + 1);
+  nedges_ = ncorners_ + (n_ + 1);
   for_blocks(n_, [&](std::size_t b, Scratch& s) { classify(b, s); });
   if (o_.dual_connectivity) {
     for_blocks(n_, [&](std::size_t b, Scratch&) { mark_split_faces(b); });
     for_blocks(n_, [&](std::size_t b, Scratch&) { count_dual_faces(b); });
   }
-  exclusive_scan(nverts_);
-  exclusive_scan(nfaces_);
-  exclusive_scan(ncorners_);
-  exclusive_scan(nedges_);
+  exclusive_scan(nverts_, n_ + 1);
+  exclusive_scan(nfaces_, n_ + 1);
+  exclusive_scan(ncorners_, n_ + 1);
+  exclusive_scan(nedges_, n_ + 1);
   const std::uint64_t nv = nverts_[n_], nf = nfaces_[n_], nc = ncorners_[n_];
   constexpr std::uint64_t kMaxIndex = std::numeric_limits<int>::max();
   if (nv > kMaxIndex || nc > kMaxIndex)
@@ -1012,7 +1045,6 @@ Manifold Engine::run() {
                            resize_huge(A.pos, nv);
                          });
     for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_direct(b, s); });
-    data_.clear();
     arena_.reset();
     return Manifold::from_arrays(std::move(arrays_));
   }
@@ -1025,8 +1057,6 @@ Manifold Engine::run() {
   } else {
     for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_primal(b, s); });
   }
-  data_.clear();
-  data_.shrink_to_fit();
   arena_.reset();
   if (o_.make_triangles) return Manifold::from_triangles(xyz_, indices_);
   return Manifold::from_polygons(xyz_, sizes_, indices_);
