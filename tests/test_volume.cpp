@@ -16,6 +16,7 @@
 #include "hmesh/measures.h"
 #include "hmesh/threads.h"
 #include "hmesh/volume.h"
+#include "support/shapes.h"
 #include "support/test_util.h"
 
 using namespace hmesh;
@@ -300,6 +301,77 @@ TEST(Isocontour, EmptyWhenNothingCrosses) {
   EXPECT_NEAR(volume(box), 8.0, 1e-12);
 }
 
+// Grids larger than one block: the border blocks' uniform shortcut must still
+// see the wall that the outside beyond the grid makes against inside voxels,
+// and a NaN in a border block must not be taken for a uniform value.
+TEST(Isocontour, BorderBlocksOfBigGrids) {
+  const Dims d{40, 37, 33};
+  std::vector<float> v(d[0] * d[1] * d[2], 1.0f);
+  for (bool tri : {true, false}) {
+    EXPECT_EQ(contour_unit(v, d, tri, /*hi=*/false).no_faces(), 0u);  // all outside
+    const Manifold box = contour_unit(v, d, tri, /*hi=*/true);      // all inside: the grid's box
+    expect_closed_manifold(box, "big box");
+    EXPECT_NEAR(volume(box), 39.0 * 36.0 * 32.0, 1e-9);
+  }
+  // Outside everywhere but one NaN voxel on the border: nothing to contour,
+  // yet the NaN must not turn the whole block uniform "inside" either.
+  v[5 + d[0] * (7 + d[1] * 0)] = std::nanf("");
+  EXPECT_EQ(contour_unit(v, d, true, /*hi=*/false).no_faces(), 0u);
+  // One inside voxel on the border face z = 0: a closed cap around it.
+  v[5 + d[0] * (7 + d[1] * 0)] = -1.0f;
+  const Manifold cap = contour_unit(v, d, true, /*hi=*/false);
+  expect_closed_manifold(cap, "border cap");
+  EXPECT_GT(volume(cap), 0.0);
+}
+
+// Dual connectivity where one sheet of each of two neighbouring cells runs
+// through their common face twice: voxels (1,0,0) and (1,1,1) of the face
+// x = 1 are inside, joined through x = 0 by (0,0,0), (0,1,0), (0,1,1) and
+// through x = 2 by (2,0,0), (2,1,0), (2,1,1). One vertex per sheet alone would
+// give the two cells' vertices two edges (four quads on one edge, which the
+// builder would cut open); the face gets a vertex per segment instead.
+TEST(Isocontour, DualSheetThroughAFaceTwice) {
+  const Dims d{3, 2, 2};
+  std::vector<float> v(12, 0.0f);
+  auto at = [&](int x, int y, int z) -> float& { return v[std::size_t(x + 3 * (y + 2 * z))]; };
+  for (auto [x, y, z] : {std::array<int, 3>{1, 0, 0}, {1, 1, 1}, {0, 0, 0}, {0, 1, 0}, {0, 1, 1}, {2, 0, 0},
+                         {2, 1, 0}, {2, 1, 1}})
+    at(x, y, z) = 1.0f;
+  for (bool tri : {false, true}) {
+    const Manifold m = contour_unit(v, d, tri, /*hi=*/true, /*dual=*/true, /*tau=*/0.5);
+    expect_closed_manifold(m, tri ? "dual triangles" : "dual polygons");
+    // The eight inside voxels form one face-connected ring: a torus, as marching
+    // cubes sees it too.
+    EXPECT_EQ(euler(m), 0) << tri;
+    EXPECT_EQ(euler(contour_unit(v, d, tri, /*hi=*/true, /*dual=*/false, 0.5)), 0) << tri;
+    EXPECT_GT(volume(m), 0.0) << tri;
+  }
+}
+
+// Random binary volumes: every mode gives a closed manifold (and the same one
+// for any thread count).
+TEST(Isocontour, RandomBinaryVolumesAreClosed) {
+  std::uint64_t state = 0x9e3779b97f4a7c15ull;
+  auto next = [&] {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return state;
+  };
+  const Dims d{19, 17, 21};
+  for (int round = 0; round < 6; ++round) {
+    std::vector<float> v(d[0] * d[1] * d[2]);
+    const std::uint64_t density = 2 + round % 3;  // inside with probability 1/2, 1/3, 1/4
+    for (float& x : v) x = next() % density == 0 ? 1.0f : 0.0f;
+    for (const Mode& md : kModes) {
+      const std::string what = std::string("random ") + std::to_string(round) + " " + md.name;
+      Manifold a, b;
+      with_threads(1, [&] { a = contour_unit(v, d, md.tri, /*hi=*/true, md.dual, 0.5); });
+      with_threads(2, [&] { b = contour_unit(v, d, md.tri, /*hi=*/true, md.dual, 0.5); });
+      expect_closed_manifold(a, what);
+      EXPECT_EQ(face_set(a), face_set(b)) << what;
+    }
+  }
+}
+
 TEST(Isocontour, RejectsBadArguments) {
   const std::vector<float> v(27, 0.0f);
   EXPECT_THROW(DenseGridView(v, {3, 3, 4}), InvalidArgument);
@@ -348,15 +420,11 @@ TEST(Isocontour, SharedVolumesGiveClosedManifolds) {
       for (const Mode& md : kModes) {
         const Manifold m = contour_unit(v, {128, 128, 62}, md.tri, /*hi=*/true, md.dual, tau);
         const std::string what = std::string("teddybear ") + md.name + " tau " + std::to_string(tau);
-        if (!md.dual) {
-          expect_closed_manifold(m, what);
-          EXPECT_GT(volume(m), 0.0);
-        } else {
-          // Dual connectivity: a tube through one cube face gives two quads two
-          // common edges; the builder cuts them, so only validity is promised.
-          EXPECT_TRUE(valid(m)) << what;
-          EXPECT_GT(m.no_faces(), 1000u) << what;
-        }
+        // Dual connectivity included: the faces that one sheet runs through
+        // twice (there are dozens in this volume) get their split vertices.
+        expect_closed_manifold(m, what);
+        EXPECT_GT(volume(m), 0.0) << what;
+        EXPECT_GT(m.no_faces(), 1000u) << what;
       }
   }
 }
@@ -451,6 +519,27 @@ TEST(LevelSet, RejectsBadArguments) {
   EXPECT_THROW(mesh_to_level_set(m, 0.1, 0.5), InvalidArgument);
   EXPECT_THROW(mesh_to_level_set(m, 1e-12), InvalidArgument);
   EXPECT_THROW(mesh_to_level_set(Manifold{}, 0.1), InvalidArgument);
+}
+
+// Two spheres near each other (the leaves' bounding box is small: a dense
+// block table) and far apart along the diagonal (a huge, nearly empty box:
+// the sorted block list): the same surfaces either way.
+TEST(LevelSet, FarApartLeavesGiveTheSameSurfaces) {
+  auto two_spheres = [](double offset) {
+    Manifold a = shapes::icosphere(3), b = shapes::icosphere(3);
+    for (VertexID v : b.vertices()) b.pos(v) += Vec3(offset, offset, offset);
+    a.merge_with(b);
+    return a;
+  };
+  const double voxel = 0.125;  // whole voxels of offset (float rounding moves the far one slightly)
+  const Manifold near = volumetric_isocontour(mesh_to_level_set(two_spheres(4.0), voxel), 0.0, true, false);
+  const Manifold far = volumetric_isocontour(mesh_to_level_set(two_spheres(1024.0), voxel), 0.0, true, false);
+  for (const Manifold* m : {&near, &far}) {
+    expect_closed_manifold(*m, m == &near ? "near" : "far");
+    EXPECT_EQ(connected_components(*m), 2u);
+  }
+  EXPECT_LT(rel_err(volume(far), volume(near)), 1e-3);
+  EXPECT_LT(rel_err(double(far.no_faces()), double(near.no_faces())), 0.01);
 }
 
 TEST(LevelSet, ArmadilloRoundTripKeepsItsVolume) {

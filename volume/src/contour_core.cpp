@@ -18,7 +18,9 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <string>
 #include <vector>
@@ -26,7 +28,6 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
-#include <tbb/scalable_allocator.h>
 
 #include "hmesh/errors.h"
 
@@ -98,6 +99,11 @@ struct CaseInfo {
   std::uint8_t low_segments[3] = {};   // segments on the faces (axis, side 0)
   std::uint8_t low_offset[3] = {};     // segments on the low faces of smaller axes
   std::uint8_t internal_edges = 0;     // fan diagonals and centre spokes
+  // Dual mode: bit f set if cube face f carries two segments of one loop (the
+  // surface runs through the face twice as one sheet of this cell).
+  std::uint8_t joined_faces = 0;
+  std::uint8_t seg_on_face[12][6];     // segment (sigma) on face f that ends at edge e, or 0xff
+  std::uint8_t seg_ends[6][2][2];      // face f, sigma -> the segment's two cube edges
 };
 
 // Face-local number (0..3) of cube edge e on face (a, s); the same for both
@@ -200,6 +206,22 @@ std::array<CaseInfo, 256> make_cases() {
       }
       ci.internal_edges = static_cast<std::uint8_t>(ci.internal_edges + (ci.apex[l] == kCentroid ? k : k - 3));
     }
+    std::memset(ci.seg_on_face, 0xff, sizeof ci.seg_on_face);
+    std::memset(ci.seg_ends, 0xff, sizeof ci.seg_ends);
+    int loop_on_face[6][2] = {{-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}, {-1, -1}};
+    for (int l = 0; l < ci.nloops; ++l)
+      for (int i = ci.start[l]; i < ci.start[l + 1]; ++i) {
+        const int j = i + 1 < ci.start[l + 1] ? i + 1 : ci.start[l];
+        const int fc = ci.step_face[i], sg = ci.step_sigma[i];
+        ci.seg_on_face[ci.edges[i]][fc] = static_cast<std::uint8_t>(sg);
+        ci.seg_on_face[ci.edges[j]][fc] = static_cast<std::uint8_t>(sg);
+        ci.seg_ends[fc][sg][0] = ci.edges[i];
+        ci.seg_ends[fc][sg][1] = ci.edges[j];
+        loop_on_face[fc][sg] = l;
+      }
+    for (int fc = 0; fc < 6; ++fc)
+      if (loop_on_face[fc][0] >= 0 && loop_on_face[fc][0] == loop_on_face[fc][1])
+        ci.joined_faces = static_cast<std::uint8_t>(ci.joined_faces | (1u << fc));
   }
   return table;
 }
@@ -218,25 +240,104 @@ struct BlockData {
   std::uint16_t word_prefix[3][kWords];
   std::uint16_t axis_prefix[4];
   std::uint64_t invalid[kWords];     // cells that produce nothing (NaN corner, missing owner)
+  std::uint64_t active[kWords];      // cells that produce polygons: crossed, and not invalid
   std::uint8_t cases[kCells];
   std::uint16_t loop_prefix[kCells];  // dual mode: vertices of the cells before
   std::uint16_t seg_prefix[kCells];   // segments on the low faces of the cells before
   std::uint32_t seg_total;
+  // Dual mode: bit t of split[c] marks the low face of cell c on axis t as
+  // run through twice by one sheet of each of the two cells that share it
+  // (CaseInfo::joined_faces on both sides); each such face gets two vertices,
+  // after the block's loop vertices, split_prefix[c] of them in cells before c.
+  std::uint8_t split[kCells];
+  std::uint16_t split_prefix[kCells];
+  std::uint32_t loop_total;
   std::size_t nb[27];                 // neighbour blocks, index (dx+1) + 3(dy+1) + 9(dz+1)
 };
 
-// Block records come from oneTBB's scalable allocator: thousands of small
-// allocations from several threads, reused from its pools on the next call
-// instead of freshly faulted-in pages.
-struct BlockDataDelete {
-  void operator()(BlockData* d) const { scalable_free(d); }
+// Block records live in a per-call arena of 4 MiB chunks mapped with the
+// transparent huge-page hint: a few thousand 3 KiB records would otherwise be
+// first-touched one 4 KiB page at a time, and page faults are what such a pass
+// mostly costs on a virtual machine. Slots are handed out by an atomic counter
+// in whatever order the threads ask; where a record lives never changes the
+// output (ids come from block order).
+class BlockArena {
+ public:
+  explicit BlockArena(std::size_t max_blocks)
+      : chunks_((max_blocks + kPerChunk - 1) / kPerChunk) {}
+  BlockArena(const BlockArena&) = delete;
+  BlockArena& operator=(const BlockArena&) = delete;
+  ~BlockArena() {
+    for (auto& c : chunks_)
+      if (void* p = c.load(std::memory_order_relaxed)) ::munmap(p, kChunkBytes);
+  }
+  /// A record with unspecified contents. Precondition: called at most
+  /// max_blocks times. Throws std::bad_alloc if the system has no memory.
+  BlockData* get() {
+    const std::size_t i = next_.fetch_add(1, std::memory_order_relaxed);
+    HMESH_ASSERT(i / kPerChunk < chunks_.size());
+    auto& slot = chunks_[i / kPerChunk];
+    void* chunk = slot.load(std::memory_order_acquire);
+    if (!chunk) {
+      std::lock_guard<std::mutex> lock(grow_);
+      chunk = slot.load(std::memory_order_relaxed);
+      if (!chunk) {
+        chunk = map_chunk();
+        slot.store(chunk, std::memory_order_release);
+      }
+    }
+    return static_cast<BlockData*>(chunk) + i % kPerChunk;
+  }
+
+ private:
+  static constexpr std::size_t kChunkBytes = std::size_t{4} << 20;
+  static constexpr std::size_t kPerChunk = kChunkBytes / sizeof(BlockData);
+  static void* map_chunk() {
+    // Over-map by one huge page so that the chunk can start on a 2 MiB
+    // boundary, then give the unaligned ends back.
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    void* raw = ::mmap(nullptr, kChunkBytes + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const auto r = reinterpret_cast<std::uintptr_t>(raw);
+    const std::uintptr_t a = (r + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+    if (a > r) ::munmap(raw, a - r);
+    if (const std::uintptr_t end = r + kChunkBytes + kHuge; end > a + kChunkBytes)
+      ::munmap(reinterpret_cast<void*>(a + kChunkBytes), end - (a + kChunkBytes));
+    ::madvise(reinterpret_cast<void*>(a), kChunkBytes, MADV_HUGEPAGE);
+    return reinterpret_cast<void*>(a);
+  }
+  std::vector<std::atomic<void*>> chunks_;
+  std::atomic<std::size_t> next_{0};
+  std::mutex grow_;
 };
-using BlockDataPtr = std::unique_ptr<BlockData, BlockDataDelete>;
-BlockDataPtr new_block_data() {
-  void* p = scalable_malloc(sizeof(BlockData));
-  if (!p) throw std::bad_alloc();
-  return BlockDataPtr(static_cast<BlockData*>(p));  // trivial type: every field is written by classify()
-}
+
+// Per-block tables (record pointers and counts) in one fresh anonymous mapping
+// with the huge-page hint given before anything touches it: such memory reads
+// as zero, so there is no fill pass, and a dense grid's tens of thousands of
+// blocks cost one or two page faults instead of hundreds.
+class ZeroedTables {
+ public:
+  explicit ZeroedTables(std::size_t bytes) {
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    bytes_ = (bytes + kHuge - 1) / kHuge * kHuge + kHuge;  // room to align the start
+    raw_ = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw_ == MAP_FAILED) throw std::bad_alloc();
+    const auto r = reinterpret_cast<std::uintptr_t>(raw_);
+    const std::uintptr_t a = (r + kHuge - 1) & ~std::uintptr_t(kHuge - 1);
+    ::madvise(reinterpret_cast<void*>(a), bytes_ - (a - r), MADV_HUGEPAGE);
+    data_ = reinterpret_cast<unsigned char*>(a);
+  }
+  ZeroedTables(const ZeroedTables&) = delete;
+  ZeroedTables& operator=(const ZeroedTables&) = delete;
+  ~ZeroedTables() { ::munmap(raw_, bytes_); }
+  /// 2 MiB-aligned, zeroed, at least `bytes` long.
+  unsigned char* data() const { return data_; }
+
+ private:
+  void* raw_ = nullptr;
+  std::size_t bytes_ = 0;
+  unsigned char* data_ = nullptr;
+};
 
 inline int nb_index(int dx, int dy, int dz) { return (dx + 1) + 3 * (dy + 1) + 9 * (dz + 1); }
 
@@ -249,10 +350,19 @@ inline std::uint32_t edge_rank(const BlockData& d, int axis, int c) {
 }
 
 struct Scratch {
+  std::array<std::int64_t, 3> org;  // origin of the block whose values these are
   double val[kGather3];
   std::uint8_t oob[kGather3];
   std::uint8_t in[kGather3];
   std::uint8_t nan[kGather3];
+};
+
+// The four cells around the edge (p, a), p a local voxel of block b, in the
+// order whose quad has normal +e_a; false if one of them yields nothing.
+struct Ring {
+  std::size_t block[4];
+  int cell[4];
+  int edge[4];
 };
 
 class Engine {
@@ -264,6 +374,8 @@ class Engine {
  private:
   bool load(std::size_t b, Scratch& s) const;
   void classify(std::size_t b, Scratch& s);
+  void mark_split_faces(std::size_t b);
+  std::int64_t split_vertex(const Ring& r, int a, int i) const;
   void count_dual_faces(std::size_t b);
   void fill_primal(std::size_t b, Scratch& s);
   void fill_direct(std::size_t b, Scratch& s);
@@ -273,14 +385,17 @@ class Engine {
   Eigen::Vector3d edge_point(std::size_t b, const Scratch& s, int g, int axis) const;
   const BlockData* block_at(const BlockData& d, int dx, int dy, int dz, std::size_t& nb) const {
     nb = d.nb[nb_index(dx, dy, dz)];
-    return nb == kNoBlock ? nullptr : data_[nb].get();
+    return nb == kNoBlock ? nullptr : data_[nb];
   }
 
   const BlockSource& src_;
   const ContourOptions& o_;
   std::size_t n_;
-  std::vector<BlockDataPtr> data_;
-  std::vector<std::uint64_t> nverts_, nfaces_, ncorners_, nedges_;  // counts, then offsets
+  std::unique_ptr<BlockArena> arena_;
+  std::unique_ptr<ZeroedTables> tables_;
+  BlockData** data_ = nullptr;  // per block: its record, or null (nothing to contour)
+  std::uint64_t *nverts_ = nullptr, *nfaces_ = nullptr, *ncorners_ = nullptr,
+                *nedges_ = nullptr;  // n_ + 1 each: counts, then offsets
   std::atomic<bool> needs_builder_{false};  // a cell yields nothing, or a face has one side only
   MeshArrays arrays_;
   std::vector<double> xyz_;
@@ -288,6 +403,7 @@ class Engine {
 };
 
 bool Engine::load(std::size_t b, Scratch& s) const {
+  s.org = src_.origin(b);
   src_.gather(b, s.val, s.oob);
   // Branch-free so that it vectorises: NaN compares false both ways.
   const double tau = o_.tau;
@@ -307,27 +423,47 @@ bool Engine::load(std::size_t b, Scratch& s) const {
 }
 
 void Engine::classify(std::size_t b, Scratch& s) {
-  if (src_.surely_uniform(b, o_.tau) || !load(b, s)) return;
-  BlockDataPtr d = new_block_data();
+  if (src_.surely_uniform(b, o_.tau, o_.high_is_inside) || !load(b, s)) return;
+  BlockData* d = arena_->get();  // trivial type: every field used is written below
   for (int dz = -1; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
         d->nb[nb_index(dx, dy, dz)] = (dx | dy | dz) ? src_.neighbour(b, dx, dy, dz) : b;
-  std::fill(&d->cross[0][0], &d->cross[0][0] + 3 * kWords, 0);
   std::fill(std::begin(d->invalid), std::end(d->invalid), 0);
-  // Owned crossing edges.
-  for (int a = 0; a < 3; ++a) {
-    const int st = kGStride[a];
-    for (int z = 0; z < kBlock; ++z)
-      for (int y = 0; y < kBlock; ++y)
-        for (int x = 0; x < kBlock; ++x) {
-          const int g = gidx(x, y, z);
-          if (s.in[g] != s.in[g + st] && !s.nan[g] && !s.nan[g + st]) {
-            const int c = cidx(x, y, z);
-            d->cross[a][c >> 6] |= std::uint64_t{1} << (c & 63);
-          }
-        }
+  std::fill(std::begin(d->active), std::end(d->active), 0);
+  // Inside and NaN states as rows of 9 bits (bit x of row [z][y] is voxel
+  // (x, y, z)): crossings and cube cases then come from a few shifts per row.
+  std::uint32_t in_row[kGather][kGather], nan_row[kGather][kGather];
+  for (int z = 0; z < kGather; ++z)
+    for (int y = 0; y < kGather; ++y) {
+      const std::uint8_t* in = s.in + gidx(0, y, z);
+      const std::uint8_t* nn = s.nan + gidx(0, y, z);
+      std::uint32_t ri = 0, rn = 0;
+      for (int x = 0; x < kGather; ++x) {
+        ri |= std::uint32_t{in[x]} << x;
+        rn |= std::uint32_t{nn[x]} << x;
+      }
+      in_row[z][y] = ri;
+      nan_row[z][y] = rn;
+    }
+  // Owned crossing edges: the states at both ends differ and neither is NaN.
+  // Word z of an axis holds the cells of slab z, bit 8y + x.
+  for (int z = 0; z < kBlock; ++z) {
+    std::uint64_t cx = 0, cy = 0, cz = 0;
+    for (int y = 0; y < kBlock; ++y) {
+      const std::uint32_t i0 = in_row[z][y], n0 = nan_row[z][y];
+      const std::uint64_t rx = (i0 ^ (i0 >> 1)) & ~(n0 | (n0 >> 1)) & 0xffu;
+      const std::uint64_t ry = (i0 ^ in_row[z][y + 1]) & ~(n0 | nan_row[z][y + 1]) & 0xffu;
+      const std::uint64_t rz = (i0 ^ in_row[z + 1][y]) & ~(n0 | nan_row[z + 1][y]) & 0xffu;
+      cx |= rx << (8 * y);
+      cy |= ry << (8 * y);
+      cz |= rz << (8 * y);
+    }
+    d->cross[0][z] = cx;
+    d->cross[1][z] = cy;
+    d->cross[2][z] = cz;
   }
+  static_assert(kWords == kBlock && kBlock == 8, "one 64-bit word per slab of 8 x 8 cells");
   std::uint32_t total = 0;
   for (int a = 0; a < 3; ++a) {
     d->axis_prefix[a] = static_cast<std::uint16_t>(total);
@@ -339,28 +475,38 @@ void Engine::classify(std::size_t b, Scratch& s) {
     total += acc;
   }
   d->axis_prefix[3] = static_cast<std::uint16_t>(total);
+  // Cells whose owned-edge lookups may reach a block that is not visited: only
+  // those on the block's upper faces, and only if such a block is missing.
+  bool forward_missing = false;
+  for (int k = 1; k < 8; ++k)
+    forward_missing |= d->nb[nb_index(k & 1, (k >> 1) & 1, k >> 2)] == kNoBlock;
   // Cube cases; a cell produces nothing if a corner is NaN or an edge it
   // crosses belongs to a block that is not visited.
   std::uint64_t verts = o_.dual_connectivity ? 0 : total, faces = 0, corners = 0, internal = 0;
   std::uint32_t loops_before = 0, segs_before = 0;
   bool one_sided = false;
   for (int z = 0; z < kBlock; ++z)
-    for (int y = 0; y < kBlock; ++y)
-      for (int x = 0; x < kBlock; ++x) {
-        const int c = cidx(x, y, z), g = gidx(x, y, z);
+    for (int y = 0; y < kBlock; ++y) {
+      const std::uint32_t r0 = in_row[z][y], r1 = in_row[z][y + 1], r2 = in_row[z + 1][y], r3 = in_row[z + 1][y + 1];
+      const std::uint32_t n0 = nan_row[z][y], n1 = nan_row[z][y + 1], n2 = nan_row[z + 1][y],
+                          n3 = nan_row[z + 1][y + 1];
+      const std::uint32_t nan_any = n0 | n1 | n2 | n3, nan_cells = (nan_any | (nan_any >> 1)) & 0xffu;
+      const std::uint32_t all = r0 & r1 & r2 & r3, any = r0 | r1 | r2 | r3;
+      // Cells with both inside and not-inside corners.
+      const std::uint32_t mixed = ((any | (any >> 1)) & ~(all & (all >> 1))) & 0xffu;
+      std::uint8_t* cases = d->cases + cidx(0, y, z);
+      for (int x = 0; x < kBlock; ++x)
+        cases[x] = static_cast<std::uint8_t>(((r0 >> x) & 3u) | (((r1 >> x) & 3u) << 2) | (((r2 >> x) & 3u) << 4) |
+                                             (((r3 >> x) & 3u) << 6));
+      for (std::uint32_t m = mixed; m; m &= m - 1) {
+        const int x = std::countr_zero(m);
+        const int c = cidx(x, y, z);
         d->loop_prefix[c] = static_cast<std::uint16_t>(loops_before);
         d->seg_prefix[c] = static_cast<std::uint16_t>(segs_before);
-        int cs = 0;
-        bool bad = false;
-        for (int k = 0; k < 8; ++k) {
-          const int gk = g + (k & 1) + kGather * ((k >> 1) & 1) + kGather * kGather * (k >> 2);
-          cs |= s.in[gk] << k;
-          bad |= s.nan[gk] != 0;
-        }
-        d->cases[c] = static_cast<std::uint8_t>(cs);
-        if (cs == 0 || cs == 255) continue;
+        const int cs = cases[x];
+        bool bad = (nan_cells >> x) & 1u;
         const CaseInfo& ci = kCases[cs];
-        if (!bad && !o_.dual_connectivity) {
+        if (!bad && !o_.dual_connectivity && forward_missing && (x == kBlock - 1 || y == kBlock - 1 || z == kBlock - 1)) {
           for (int i = 0; i < ci.nedges && !bad; ++i) {
             const EdgeGeom& eg = kEdges[ci.edges[i]];
             const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
@@ -372,6 +518,7 @@ void Engine::classify(std::size_t b, Scratch& s) {
           one_sided = true;
           continue;
         }
+        d->active[c >> 6] |= std::uint64_t{1} << (c & 63);
         loops_before += ci.nloops;
         segs_before += ci.low_segments[0] + ci.low_segments[1] + ci.low_segments[2];
         internal += o_.make_triangles ? ci.internal_edges : 0;
@@ -395,6 +542,8 @@ void Engine::classify(std::size_t b, Scratch& s) {
           }
         }
       }
+    }
+  d->loop_total = loops_before;
   if (o_.dual_connectivity) verts = loops_before;
   else if (o_.make_triangles) corners = 3 * faces;
   d->seg_total = segs_before;
@@ -403,18 +552,11 @@ void Engine::classify(std::size_t b, Scratch& s) {
   nverts_[b] = verts;
   nfaces_[b] = faces;
   ncorners_[b] = corners;
-  data_[b] = std::move(d);
+  data_[b] = d;
 }
 
-// The four cells around the edge (p, a), p a local voxel of block b, in the
-// order whose quad has normal +e_a; false if one of them yields nothing.
-struct Ring {
-  std::size_t block[4];
-  int cell[4];
-  int edge[4];
-};
 
-bool ring_around(const BlockData& d, const std::vector<BlockDataPtr>& data,
+bool ring_around(const BlockData& d, BlockData* const* data,
                  int px, int py, int pz, int a, Ring& r) {
   const int u = (a + 1) % 3, w = (a + 2) % 3;
   const int du[4] = {0, 1, 1, 0}, dw[4] = {0, 0, 1, 1};
@@ -446,19 +588,74 @@ bool ring_around(const BlockData& d, const std::vector<BlockDataPtr>& data,
   return true;
 }
 
+// Dual mode. A cube face whose two segments belong to one loop in each of the
+// two cells sharing it would give those two cell vertices two edges between
+// them (one per segment): the four quads around the face's crossing edges
+// would all meet on one edge. Instead each segment gets a vertex of its own
+// on the face, which the two quads across the segment's ends take as a fifth
+// corner. Marks those faces (BlockData::split) and counts their vertices.
+void Engine::mark_split_faces(std::size_t b) {
+  if (!data_[b]) return;
+  BlockData& d = *data_[b];
+  std::uint32_t before = 0;
+  for (int w = 0; w < kWords; ++w)
+    for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+      const int c = 64 * w + std::countr_zero(m);
+      const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
+      const CaseInfo& ci = kCases[d.cases[c]];
+      std::uint8_t bits = 0;
+      for (int t = 0; t < 3; ++t) {
+        if (!((ci.joined_faces >> (2 * t)) & 1u)) continue;
+        int q[3] = {x, y, z}, bo[3] = {0, 0, 0};
+        if (--q[t] < 0) q[t] += kBlock, bo[t] = -1;
+        const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+        if (nb == kNoBlock || !data_[nb]) continue;
+        const BlockData& od = *data_[nb];
+        const int oc = cidx(q[0], q[1], q[2]);
+        if (bit(od.active, oc) && ((kCases[od.cases[oc]].joined_faces >> (2 * t + 1)) & 1u))
+          bits = static_cast<std::uint8_t>(bits | (1u << t));
+      }
+      d.split[c] = bits;
+      d.split_prefix[c] = static_cast<std::uint16_t>(before);
+      before += 2u * static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(bits)));
+    }
+  nverts_[b] += before;
+}
+
+// The split-face vertex between ring cells i and i + 1 (mod 4) of a crossing
+// edge along axis a, or -1. Cells 0 and 1 (and 3 and 2) differ along
+// u = a + 1, cells 1 and 2 (and 0 and 3) along w = a + 2; the face is the low
+// face of the cell of the pair that sits at offset 0 along that axis.
+std::int64_t Engine::split_vertex(const Ring& r, int a, int i) const {
+  static constexpr int kOwner[4] = {0, 1, 3, 0};
+  const int t = (i % 2 == 0) ? (a + 1) % 3 : (a + 2) % 3, o = kOwner[i];
+  const BlockData& od = *data_[r.block[o]];
+  const int c = r.cell[o];
+  if (!((od.split[c] >> t) & 1u)) return -1;
+  const int sigma = kCases[od.cases[c]].seg_on_face[r.edge[o]][2 * t];
+  HMESH_ASSERT(sigma == 0 || sigma == 1);
+  const int rank = std::popcount(static_cast<unsigned>(od.split[c] & ((1u << t) - 1)));
+  return static_cast<std::int64_t>(nverts_[r.block[o]] + od.loop_total + od.split_prefix[c] + 2 * rank + sigma);
+}
+
 void Engine::count_dual_faces(std::size_t b) {
   if (!data_[b]) return;
   const BlockData& d = *data_[b];
-  std::uint64_t faces = 0;
+  std::uint64_t faces = 0, corners = 0;
   Ring r;
   for (int a = 0; a < 3; ++a)
     for (int w = 0; w < kWords; ++w)
       for (std::uint64_t m = d.cross[a][w]; m; m &= m - 1) {
         const int c = 64 * w + std::countr_zero(m);
-        if (ring_around(d, data_, c & 7, (c >> 3) & 7, c >> 6, a, r)) ++faces;
+        if (!ring_around(d, data_, c & 7, (c >> 3) & 7, c >> 6, a, r)) continue;
+        int n = 4;
+        for (int i = 0; i < 4; ++i) n += split_vertex(r, a, i) >= 0;
+        // A polygon of n corners, or n - 2 triangles.
+        faces += o_.make_triangles ? std::uint64_t(n - 2) : 1u;
+        corners += o_.make_triangles ? 3u * std::uint64_t(n - 2) : std::uint64_t(n);
       }
-  nfaces_[b] = o_.make_triangles ? 2 * faces : faces;
-  ncorners_[b] = o_.make_triangles ? 6 * faces : 4 * faces;
+  nfaces_[b] = faces;
+  ncorners_[b] = corners;
 }
 
 Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int axis) const {
@@ -472,7 +669,7 @@ Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int a
     if (!(t >= 0.0)) t = 0.0;  // also NaN from infinite values
     if (t > 1.0) t = 1.0;
   }
-  const auto org = src_.origin(b);
+  const auto& org = s.org;
   const int x = g % kGather, y = (g / kGather) % kGather, z = g / (kGather * kGather);
   Eigen::Vector3d p(static_cast<double>(org[0] + x), static_cast<double>(org[1] + y),
                     static_cast<double>(org[2] + z));
@@ -483,7 +680,8 @@ Eigen::Vector3d Engine::edge_point(std::size_t b, const Scratch& s, int g, int a
 void Engine::fill_primal(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  s.org = src_.origin(b);
+  src_.gather(b, s.val, s.oob);  // positions only: no inside states needed
   const std::uint64_t vbase = nverts_[b];
   double* out = xyz_.data();
   auto put = [&](std::uint64_t v, const Eigen::Vector3d& p) {
@@ -501,9 +699,10 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
   std::uint64_t f = nfaces_[b], k = ncorners_[b];
   int ids[12];
   Eigen::Vector3d pts[12];
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
@@ -554,11 +753,13 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
 void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
   if (!data_[b] || nverts_[b + 1] == nverts_[b]) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  s.org = src_.origin(b);
+  src_.gather(b, s.val, s.oob);
   double* out = xyz_.data();
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255 || bit(d.invalid, c)) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int l = 0; l < ci.nloops; ++l) {
@@ -573,6 +774,22 @@ void Engine::fill_dual_vertices(std::size_t b, Scratch& s) {
       out[3 * v] = p[0];
       out[3 * v + 1] = p[1];
       out[3 * v + 2] = p[2];
+    }
+    // Split faces: each segment's vertex at the midpoint of its two crossings.
+    std::uint64_t v = nverts_[b] + d.loop_total + d.split_prefix[c];
+    for (int t = 0; t < 3; ++t) {
+      if (!((d.split[c] >> t) & 1u)) continue;
+      for (int sigma = 0; sigma < 2; ++sigma, ++v) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        for (int e : ci.seg_ends[2 * t][sigma]) {
+          const EdgeGeom& eg = kEdges[e];
+          p += edge_point(b, s, gidx(x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]), eg.axis);
+        }
+        p /= 2;
+        out[3 * v] = p[0];
+        out[3 * v + 1] = p[1];
+        out[3 * v + 2] = p[2];
+      }
     }
   }
 }
@@ -604,11 +821,33 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
           q[i] = static_cast<int>(nverts_[r.block[i]] + nd.loop_prefix[r.cell[i]] +
                                   kCases[nd.cases[r.cell[i]]].loop_of_edge[r.edge[i]]);
         }
+        // The ring with the split-face vertices between its cells.
+        int poly[8], n = 0, first_split = -1;
+        for (int i = 0; i < 4; ++i) {
+          poly[n++] = q[i];
+          if (const std::int64_t sv = split_vertex(r, a, i); sv >= 0) poly[n++] = static_cast<int>(sv);
+        }
         // Outward normal: towards the outside end of the edge.
-        if (!s.in[gidx(x, y, z)]) std::swap(q[1], q[3]);
+        if (!s.in[gidx(x, y, z)]) {
+          std::swap(q[1], q[3]);
+          std::reverse(poly + 1, poly + n);
+        }
+        if (n > 4)
+          for (int i = 0; i < n && first_split < 0; ++i)
+            if (poly[i] != q[0] && poly[i] != q[1] && poly[i] != q[2] && poly[i] != q[3]) first_split = i;
         if (!o_.make_triangles) {
-          sizes_[f++] = 4;
-          for (int i = 0; i < 4; ++i) indices_[k++] = q[i];
+          sizes_[f++] = n;
+          for (int i = 0; i < n; ++i) indices_[k++] = poly[i];
+        } else if (n > 4) {
+          // Fan from a split vertex: every diagonal then ends at that vertex,
+          // which no polygon but this one and its neighbour across the segment
+          // touches, so no diagonal can double an edge of another polygon.
+          for (int i = 1; i + 1 < n; ++i) {
+            indices_[k++] = poly[first_split];
+            indices_[k++] = poly[(first_split + i) % n];
+            indices_[k++] = poly[(first_split + i + 1) % n];
+          }
+          f += n - 2;
         } else {
           // Split along the shorter diagonal (pygel3d triangulates the same way).
           const int sft = dist2(q[1], q[3]) < dist2(q[0], q[2]) ? 1 : 0;
@@ -629,7 +868,8 @@ void Engine::fill_dual_faces(std::size_t b, Scratch& s) {
 void Engine::fill_direct(std::size_t b, Scratch& s) {
   if (!data_[b] || (nverts_[b + 1] == nverts_[b] && nfaces_[b + 1] == nfaces_[b])) return;
   const BlockData& d = *data_[b];
-  load(b, s);
+  s.org = src_.origin(b);
+  src_.gather(b, s.val, s.oob);
   MeshArrays& A = arrays_;
   const std::uint64_t vbase = nverts_[b];
   for (int a = 0; a < 3; ++a)
@@ -652,9 +892,10 @@ void Engine::fill_direct(std::size_t b, Scratch& s) {
     A.he_face[h0] = A.he_face[h1] = A.he_face[h2] = fid;
     A.f_last[fid] = h2;
   };
-  for (int c = 0; c < kCells; ++c) {
+  for (int w = 0; w < kWords; ++w)
+  for (std::uint64_t m = d.active[w]; m; m &= m - 1) {
+    const int c = 64 * w + std::countr_zero(m);
     const int cs = d.cases[c];
-    if (cs == 0 || cs == 255) continue;
     const int x = c & 7, y = (c >> 3) & 7, z = c >> 6;
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
@@ -747,11 +988,11 @@ void resize_huge(V& v, std::size_t n) {
   v.resize(n);
 }
 
-void exclusive_scan(std::vector<std::uint64_t>& v) {
+void exclusive_scan(std::uint64_t* v, std::size_t n) {
   std::uint64_t acc = 0;
-  for (auto& x : v) {
-    const std::uint64_t c = x;
-    x = acc;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t c = v[i];
+    v[i] = acc;
     acc += c;
   }
 }
@@ -765,18 +1006,24 @@ void for_blocks(std::size_t n, F&& f) {
 }
 
 Manifold Engine::run() {
-  data_.resize(n_);
-  nverts_.assign(n_ + 1, 0);
-  nfaces_.assign(n_ + 1, 0);
-  ncorners_.assign(n_ + 1, 0);
-  nedges_.assign(n_ + 1, 0);
+  arena_ = std::make_unique<BlockArena>(n_);
+  // The tables start zeroed: null records, zero counts (the null pointer is
+  // all zero bits on every platform this builds for).
+  tables_ = std::make_unique<ZeroedTables>(n_ * sizeof(BlockData*) + 4 * (n_ + 1) * sizeof(std::uint64_t));
+  data_ = reinterpret_cast<BlockData**>(tables_->data());
+  nverts_ = reinterpret_cast<std::uint64_t*>(tables_->data() + n_ * sizeof(BlockData*));
+  nfaces_ = nverts_ + (n_ + 1);
+  ncorners_ = nfaces_ + (n_ + 1);
+  nedges_ = ncorners_ + (n_ + 1);
   for_blocks(n_, [&](std::size_t b, Scratch& s) { classify(b, s); });
-  if (o_.dual_connectivity)
+  if (o_.dual_connectivity) {
+    for_blocks(n_, [&](std::size_t b, Scratch&) { mark_split_faces(b); });
     for_blocks(n_, [&](std::size_t b, Scratch&) { count_dual_faces(b); });
-  exclusive_scan(nverts_);
-  exclusive_scan(nfaces_);
-  exclusive_scan(ncorners_);
-  exclusive_scan(nedges_);
+  }
+  exclusive_scan(nverts_, n_ + 1);
+  exclusive_scan(nfaces_, n_ + 1);
+  exclusive_scan(ncorners_, n_ + 1);
+  exclusive_scan(nedges_, n_ + 1);
   const std::uint64_t nv = nverts_[n_], nf = nfaces_[n_], nc = ncorners_[n_];
   constexpr std::uint64_t kMaxIndex = std::numeric_limits<int>::max();
   if (nv > kMaxIndex || nc > kMaxIndex)
@@ -798,7 +1045,7 @@ Manifold Engine::run() {
                            resize_huge(A.pos, nv);
                          });
     for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_direct(b, s); });
-    data_.clear();
+    arena_.reset();
     return Manifold::from_arrays(std::move(arrays_));
   }
   xyz_.resize(3 * nv);
@@ -810,8 +1057,7 @@ Manifold Engine::run() {
   } else {
     for_blocks(n_, [&](std::size_t b, Scratch& s) { fill_primal(b, s); });
   }
-  data_.clear();
-  data_.shrink_to_fit();
+  arena_.reset();
   if (o_.make_triangles) return Manifold::from_triangles(xyz_, indices_);
   return Manifold::from_polygons(xyz_, sizes_, indices_);
 }
