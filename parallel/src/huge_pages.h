@@ -13,10 +13,33 @@
 
 namespace hmesh::detail {
 
-/// v.resize(n), with the huge-page hint on the new storage first.
+/// First touch of the bytes [from, to) of v's reserved storage from all
+/// threads, one byte per 4 KiB page (a page fault costs far more than
+/// writing the page, and faults taken by one thread would serialise a
+/// parallel algorithm); the bytes are overwritten when the elements are
+/// constructed.
+template <class V>
+void touch_reserved(V& v, std::size_t from, std::size_t to) {
+  char* const base = reinterpret_cast<char*>(v.data());
+  constexpr std::size_t kPage = 4096, kChunk = std::size_t{2} << 20;
+  const std::size_t first = from / kChunk, last = (to + kChunk - 1) / kChunk;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 1),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+                        const std::size_t end = std::min(to, (c + 1) * kChunk);
+                        for (std::size_t b = std::max(from, c * kChunk); b < end; b += kPage)
+                          base[b] = 0;
+                      }
+                    });
+}
+
+/// v.resize(n), with the huge-page hint on the new storage first; large
+/// fresh storage is faulted in by all threads before resize() fills it.
 template <class V>
 void resize_huge(V& v, std::size_t n) {
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const std::size_t old_bytes = v.size() * sizeof(typename V::value_type);
+  const bool fresh = v.capacity() < n;
   v.reserve(n);
   const std::size_t bytes = n * sizeof(typename V::value_type);
   if (bytes >= 2 * kHuge) {
@@ -24,6 +47,7 @@ void resize_huge(V& v, std::size_t n) {
     const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
     if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
   }
+  if (fresh && bytes >= (std::size_t{1} << 20)) touch_reserved(v, old_bytes, bytes);
   v.resize(n);
 }
 

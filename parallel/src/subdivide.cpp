@@ -710,7 +710,8 @@ void butterfly_subdivide(Manifold& m) {
   require_triangles(m, "butterfly_subdivide");
   const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
-  std::vector<int> val(nv);
+  std::vector<int> val;
+  resize_huge(val, nv);
   par(nv, [&](std::uint32_t v) { val[v] = m.out(VertexID{v}).valid() ? interior_valence(m, VertexID{v}) : 0; });
   std::vector<Vec3> ep;
   resize_huge(ep, ne);
