@@ -33,13 +33,11 @@ void touch_reserved(V& v, std::size_t from, std::size_t to) {
                     });
 }
 
-/// v.resize(n), with the huge-page hint on the new storage first; large
-/// fresh storage is faulted in by all threads before resize() fills it.
+/// v.reserve(n), with the huge-page hint on the 2 MiB-aligned interior of the
+/// storage (before its first touch, where the storage is new).
 template <class V>
-void resize_huge(V& v, std::size_t n) {
+void reserve_hinted(V& v, std::size_t n) {
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  const std::size_t old_bytes = v.size() * sizeof(typename V::value_type);
-  const bool fresh = v.capacity() < n;
   v.reserve(n);
   const std::size_t bytes = n * sizeof(typename V::value_type);
   if (bytes >= 2 * kHuge) {
@@ -47,6 +45,16 @@ void resize_huge(V& v, std::size_t n) {
     const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
     if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
   }
+}
+
+/// v.resize(n), with the huge-page hint on the new storage first; large
+/// fresh storage is faulted in by all threads before resize() fills it.
+template <class V>
+void resize_huge(V& v, std::size_t n) {
+  const std::size_t old_bytes = v.size() * sizeof(typename V::value_type);
+  const std::size_t bytes = n * sizeof(typename V::value_type);
+  const bool fresh = v.capacity() < n;
+  reserve_hinted(v, n);
   if (fresh && bytes >= (std::size_t{1} << 20)) touch_reserved(v, old_bytes, bytes);
   v.resize(n);
 }
@@ -68,27 +76,9 @@ void assign_huge(V& v, std::size_t n, const T& x) {
 /// the old storage freed.
 template <class V>
 void grow_huge(V& v, std::size_t n) {
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   V w;
-  w.reserve(n);
-  const std::size_t bytes = n * sizeof(typename V::value_type);
-  if (bytes >= 2 * kHuge) {
-    const auto p = reinterpret_cast<std::uintptr_t>(w.data());
-    const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
-    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-  }
-  // First touch from all threads (a page fault costs far more than writing
-  // the page): one byte per 4 KiB of the reserved, not yet used storage.
-  // The values are overwritten below.
-  char* const base = reinterpret_cast<char*>(w.data());
-  constexpr std::size_t kPage = 4096, kChunk = std::size_t{2} << 20;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, (bytes + kChunk - 1) / kChunk, 1),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t c = r.begin(); c != r.end(); ++c) {
-                        const std::size_t end = std::min(bytes, (c + 1) * kChunk);
-                        for (std::size_t b = c * kChunk; b < end; b += kPage) base[b] = 0;
-                      }
-                    });
+  reserve_hinted(w, n);
+  touch_reserved(w, 0, n * sizeof(typename V::value_type));
   w.insert(w.end(), v.begin(), v.end());
   V().swap(v);
   w.resize(n);
