@@ -292,17 +292,6 @@ inline void exp_in_place(double* x, int n) {
 #endif
 }
 
-/// Rotate x by the smallest rotation taking unit vector n to unit vector t
-/// (Rodrigues with u = n x t, c = n . t): c x + u x x + u (u . x) / (1 + c).
-/// Identity when the two are (nearly) opposite, where that rotation is not
-/// unique.
-inline Vec3 rotate_between(const Vec3& n, const Vec3& t, const Vec3& x) {
-  const double c = n.dot(t);
-  if (c <= -1.0 + 1e-12) return x;
-  const Vec3 u = n.cross(t);
-  return c * x + u.cross(x) + u * (u.dot(x) / (1.0 + c));
-}
-
 /// Faces around every vertex, in the ring order of for_each_outgoing from
 /// out(v), boundary gaps left out. Up to kFanSlots faces are kept in a fixed
 /// row per vertex; the rare vertices with more are circulated again on use,
@@ -330,17 +319,18 @@ struct Fans {
     });
   }
 
+  /// Vertex v's row of slots (its first min(count, kSlots) faces).
+  const std::uint32_t* row(std::uint32_t v) const { return slot.data() + std::size_t(v) * kSlots; }
+
   /// The first face of v's fan (kNone if it has none).
-  std::uint32_t first(std::uint32_t v) const {
-    return count[v] > 0 ? slot[std::size_t(v) * kSlots] : Manifold::kNone;
-  }
+  std::uint32_t first(std::uint32_t v) const { return count[v] > 0 ? row(v)[0] : Manifold::kNone; }
 
   template <class F>
   void for_each(const Manifold& m, std::uint32_t v, F&& f) const {
     const std::uint32_t c = count[v];
     if (c <= kSlots) {
-      const std::uint32_t* row = slot.data() + std::size_t(v) * kSlots;
-      for (std::uint32_t k = 0; k < c; ++k) f(row[k]);
+      const std::uint32_t* r = row(v);
+      for (std::uint32_t k = 0; k < c; ++k) f(r[k]);
       return;
     }
     m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
@@ -450,7 +440,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
           vs[j][2] = m.vert(h2).index();
           for (std::uint32_t v : vs[j]) {
             __builtin_prefetch(p.data() + v);
-            if (it == 0) __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+            if (it == 0) __builtin_prefetch(fans.row(v));
           }
         }
         for (std::uint32_t i = b; i < e; ++i) {
@@ -556,7 +546,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
             const FaceID across = m.face(m.opp(hs[k]));
             vs[j][k] = v;
             skips[j][k] = across.valid() ? across.index() : Manifold::kNone;
-            __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+            __builtin_prefetch(fans.row(v));
             __builtin_prefetch(fans.count.data() + v);
           }
         }
@@ -570,7 +560,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
               kind[j] = 2;
               break;
             }
-            const std::uint32_t* row = fans.slot.data() + std::size_t(v) * Fans::kSlots;
+            const std::uint32_t* row = fans.row(v);
             for (std::uint32_t t = 0; t < d; ++t) {
               const std::uint32_t g = row[t];
               if (g == i || g == skips[j][k]) continue;
@@ -632,7 +622,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
               const std::uint32_t v = m.vert(hs[d]).index();
               vl[nl++] = v;
               __builtin_prefetch(p.data() + v);
-              __builtin_prefetch(fans.slot.data() + std::size_t(v) * Fans::kSlots);
+              __builtin_prefetch(fans.row(v));
               __builtin_prefetch(fans.count.data() + v);
             }
             continue;
@@ -648,7 +638,7 @@ void anisotropic_smooth(Manifold& m, double sharpness, int iter) {
         }
         for (std::uint32_t j = 0; j < nl; ++j) {
           const std::uint32_t v = vl[j], c = std::min<std::uint32_t>(fans.count[v], Fans::kSlots);
-          const std::uint32_t* row = fans.slot.data() + std::size_t(v) * Fans::kSlots;
+          const std::uint32_t* row = fans.row(v);
           for (std::uint32_t t = 0; t < c; ++t) __builtin_prefetch(frame.data() + row[t]);
         }
         for (std::uint32_t j = 0; j < nl; ++j) move(vl[j]);
