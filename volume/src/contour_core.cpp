@@ -383,6 +383,17 @@ class Engine {
   void fill_dual_faces(std::size_t b, Scratch& s);
 
   Eigen::Vector3d edge_point(std::size_t b, const Scratch& s, int g, int axis) const;
+  /// Id of the vertex on edge eg of cell (x, y, z) of block d. The edge
+  /// belongs to the cell at its low end, which may lie in a forward block.
+  std::uint64_t edge_vertex(const BlockData& d, int x, int y, int z, const EdgeGeom& eg) const {
+    const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
+    const int bo[3] = {q[0] >> 3, q[1] >> 3, q[2] >> 3};
+    const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
+    const BlockData& od = *data_[nb];
+    const int oc = cidx(q[0] - 8 * bo[0], q[1] - 8 * bo[1], q[2] - 8 * bo[2]);
+    HMESH_ASSERT(bit(od.cross[eg.axis], oc));
+    return nverts_[nb] + edge_rank(od, eg.axis, oc);
+  }
   const BlockData* block_at(const BlockData& d, int dx, int dy, int dz, std::size_t& nb) const {
     nb = d.nb[nb_index(dx, dy, dz)];
     return nb == kNoBlock ? nullptr : data_[nb];
@@ -707,13 +718,7 @@ void Engine::fill_primal(std::size_t b, Scratch& s) {
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
       const EdgeGeom& eg = kEdges[ci.edges[i]];
-      int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
-      const int bo[3] = {q[0] >> 3, q[1] >> 3, q[2] >> 3};
-      const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
-      const BlockData& od = *data_[nb];
-      const int oc = cidx(q[0] - 8 * bo[0], q[1] - 8 * bo[1], q[2] - 8 * bo[2]);
-      HMESH_ASSERT(bit(od.cross[eg.axis], oc));
-      ids[i] = static_cast<int>(nverts_[nb] + edge_rank(od, eg.axis, oc));
+      ids[i] = static_cast<int>(edge_vertex(d, x, y, z, eg));
     }
     for (int l = 0; l < ci.nloops; ++l) {
       const int s0 = ci.start[l], kk = ci.start[l + 1] - s0;
@@ -900,12 +905,7 @@ void Engine::fill_direct(std::size_t b, Scratch& s) {
     const CaseInfo& ci = kCases[cs];
     for (int i = 0; i < ci.nedges; ++i) {
       const EdgeGeom& eg = kEdges[ci.edges[i]];
-      const int q[3] = {x + eg.offset[0], y + eg.offset[1], z + eg.offset[2]};
-      const int bo[3] = {q[0] >> 3, q[1] >> 3, q[2] >> 3};
-      const std::size_t nb = d.nb[nb_index(bo[0], bo[1], bo[2])];
-      const BlockData& od = *data_[nb];
-      const int oc = cidx(q[0] - 8 * bo[0], q[1] - 8 * bo[1], q[2] - 8 * bo[2]);
-      ids[i] = static_cast<std::uint32_t>(nverts_[nb] + edge_rank(od, eg.axis, oc));
+      ids[i] = static_cast<std::uint32_t>(edge_vertex(d, x, y, z, eg));
       // The segment of step i, from its owner: this cell (low face) or the
       // cell above along the face's axis.
       const int fa = ci.step_face[i] >> 1, side = ci.step_face[i] & 1;
