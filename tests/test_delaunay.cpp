@@ -241,10 +241,7 @@ TEST(FromPoints, SameBytesWithOneAndTwoThreads) {
 
 TEST(FromPoints, VerticesOfEveryDataMesh) {
   HMESH_REQUIRE_DATA();
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(test::data_path("meshes")))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  const std::vector<std::filesystem::path> files = test::data_files();
   ASSERT_FALSE(files.empty());
   for (const auto& file : files) {
     SCOPED_TRACE(file.string());

@@ -156,10 +156,7 @@ TEST(FaceLoops, ExtrudeKeepsAttributesAndChecksIds) {
 
 TEST(FaceLoops, EveryDataMeshStaysValid) {
   HMESH_REQUIRE_DATA();
-  std::vector<fs::path> files;
-  for (const auto& e : fs::recursive_directory_iterator(test::data_path("meshes")))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  const std::vector<fs::path> files = test::data_files();
   ASSERT_FALSE(files.empty());
   for (const fs::path& file : files) {
     SCOPED_TRACE(file.string());

@@ -106,16 +106,6 @@ double valency_energy(const Manifold& m) {
   return s;
 }
 
-std::vector<fs::path> shared_meshes() {
-  std::vector<fs::path> r;
-  const std::string d = test::data_path("meshes");
-  if (d.empty() || !fs::is_directory(d)) return r;
-  for (const auto& e : fs::recursive_directory_iterator(d))
-    if (e.is_regular_file()) r.push_back(e.path());
-  std::sort(r.begin(), r.end());
-  return r;
-}
-
 /// A randomised (so improvable) icosphere.
 Manifold scrambled_sphere(int level) {
   Manifold m = shapes::icosphere(level);
@@ -262,7 +252,7 @@ TEST(Determinism, FlipsAreIdenticalForOneAndTwoThreads) {
 
 TEST(RealMeshes, FlipsKeepEverySharedMeshValid) {
   HMESH_REQUIRE_DATA();
-  const auto files = shared_meshes();
+  const auto files = test::data_files();
   if (files.empty()) GTEST_SKIP() << "no shared meshes";
   const auto ops = flip_ops();
   for (const auto& f : files) {

@@ -21,15 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<fs::path> data_meshes(const std::string& sub = "meshes") {
-  std::vector<fs::path> r;
-  if (test::data_dir().empty()) return r;
-  for (const auto& e : fs::recursive_directory_iterator(test::data_path(sub)))
-    if (e.is_regular_file()) r.push_back(e.path());
-  std::sort(r.begin(), r.end());
-  return r;
-}
-
 // Lengths of the boundary loops.
 std::vector<int> hole_sizes(const Manifold& m) {
   std::vector<int> r;
@@ -178,7 +169,7 @@ TEST(CloseHoles, FillsHolesBelowMaxSize) {
 
 TEST(CloseHoles, EveryBoundaryDataMesh) {
   HMESH_REQUIRE_DATA();
-  const auto files = data_meshes("meshes/boundary");
+  const auto files = test::data_files("meshes/boundary");
   ASSERT_FALSE(files.empty());
   for (const fs::path& file : files) {
     SCOPED_TRACE(file.string());
@@ -204,7 +195,7 @@ TEST(CloseHoles, EveryBoundaryDataMesh) {
 
 TEST(Repair, EveryDataMeshStaysValidAndClosed) {
   HMESH_REQUIRE_DATA();
-  const auto files = data_meshes();
+  const auto files = test::data_files();
   ASSERT_FALSE(files.empty());
   for (const fs::path& file : files) {
     SCOPED_TRACE(file.string());

@@ -162,16 +162,6 @@ double diagonal(const Manifold& m) {
   return (hi - lo).norm();
 }
 
-std::vector<fs::path> shared_meshes() {
-  std::vector<fs::path> r;
-  const std::string d = test::data_path("meshes");
-  if (d.empty() || !fs::is_directory(d)) return r;
-  for (const auto& e : fs::recursive_directory_iterator(d))
-    if (e.is_regular_file()) r.push_back(e.path());
-  std::sort(r.begin(), r.end());
-  return r;
-}
-
 std::size_t expected_vertices(std::size_t n, double keep) {
   const double dn = static_cast<double>(n);
   return n - static_cast<std::size_t>(dn - keep * dn);
@@ -328,7 +318,7 @@ TEST(Determinism, SimplifyIsIdenticalForOneAndTwoThreads) {
 
 TEST(RealMeshes, SimplifyKeepsEverySharedMeshValid) {
   HMESH_REQUIRE_DATA();
-  const auto files = shared_meshes();
+  const auto files = test::data_files();
   if (files.empty()) GTEST_SKIP() << "no shared meshes";
   for (const auto& f : files) {
     Manifold m;

@@ -51,14 +51,6 @@ Manifold polygon(const std::vector<Vec3>& pts) {
   m.add_face(pts);
   return m;
 }
-std::vector<fs::path> data_meshes() {
-  std::vector<fs::path> r;
-  if (test::data_dir().empty()) return r;
-  for (const auto& e : fs::recursive_directory_iterator(test::data_path("meshes")))
-    if (e.is_regular_file()) r.push_back(e.path());
-  std::sort(r.begin(), r.end());
-  return r;
-}
 
 // Planar test polygons in the xy plane, counter-clockwise.
 std::vector<std::vector<Vec3>> planar_polygons() {
@@ -254,7 +246,7 @@ TEST(Triangulate, SameBytesWithOneAndTwoThreads) {
 
 TEST(Triangulate, EveryDataMeshAndGelParity) {
   HMESH_REQUIRE_DATA();
-  const auto files = data_meshes();
+  const auto files = test::data_files();
   ASSERT_FALSE(files.empty());
   int compared = 0;
   for (const fs::path& file : files) {

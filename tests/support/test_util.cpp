@@ -25,6 +25,17 @@ std::string data_path(const std::string& rel) {
   return d.empty() ? d : d + "/" + rel;
 }
 
+std::vector<std::filesystem::path> data_files(const std::string& sub) {
+  std::vector<std::filesystem::path> r;
+  const std::string d = data_path(sub);
+  std::error_code ec;
+  if (d.empty() || !std::filesystem::is_directory(d, ec)) return r;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(d))
+    if (e.is_regular_file()) r.push_back(e.path());
+  std::sort(r.begin(), r.end());
+  return r;
+}
+
 namespace {
 struct TempRoot {
   std::filesystem::path root;

@@ -13,6 +13,9 @@ namespace hmesh::test {
 std::string data_dir();
 /// data_dir()/rel, or "" when the data folder is absent.
 std::string data_path(const std::string& rel);
+/// The regular files below data_dir()/sub, sorted; empty when the data
+/// folder or sub is absent.
+std::vector<std::filesystem::path> data_files(const std::string& sub = "meshes");
 /// A fresh empty folder under the system temp directory, removed at exit.
 std::filesystem::path temp_dir();
 
