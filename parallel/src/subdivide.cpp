@@ -24,6 +24,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include "hmesh/errors.h"
 #include "huge_pages.h"
@@ -42,16 +43,17 @@ inline std::uint32_t first_half(std::uint32_t h) { return (h & 1u) ? 2 * h + 1 :
 inline std::uint32_t second_half(std::uint32_t h) { return (h & 1u) ? 2 * h - 1 : 2 * h + 2; }
 
 /// Arrays for a mesh of nh halfedges, nv vertices and nf faces (contents to
-/// be written), with the huge-page hint.
+/// be written), with the huge-page hint. resize() zero-fills the index arrays
+/// on the calling thread (hundreds of megabytes for a large result), so the
+/// arrays are sized in tasks of their own, which the threads share.
 MeshArrays new_arrays(std::size_t nh, std::size_t nv, std::size_t nf) {
   MeshArrays a;
-  resize_huge(a.he_next, nh);
-  resize_huge(a.he_prev, nh);
-  resize_huge(a.he_vert, nh);
-  resize_huge(a.he_face, nh);
-  resize_huge(a.v_out, nv);
-  resize_huge(a.f_last, nf);
-  resize_huge(a.pos, nv);
+  tbb::parallel_invoke([&] { resize_huge(a.he_next, nh); },
+                       [&] { resize_huge(a.he_prev, nh); },
+                       [&] { resize_huge(a.he_vert, nh); },
+                       [&] { resize_huge(a.he_face, nh); },
+                       [&] { resize_huge(a.v_out, nv); resize_huge(a.f_last, nf); },
+                       [&] { resize_huge(a.pos, nv); });
   return a;
 }
 
@@ -172,12 +174,17 @@ void carry_attributes(const Manifold& m, Manifold& r, NewPoints np) {
   }
 }
 
+Vec3 butterfly_point(const Manifold& m, std::uint32_t e, const std::vector<int>& val);
+
 /// Build the split mesh of m (compact) under scheme s. With smooth, positions
 /// follow the subdivision rules (for CC: GEL's cc_smooth mask applied to the
 /// split mesh, written out in terms of the old mesh; face points stay at the
 /// centroids, since the mask maps a face point to its face's centroid); otherwise old vertices stay, edge points are
-/// midpoints and face points centroids.
-Manifold refine(const Manifold& m, Scheme s, bool smooth) {
+/// midpoints and face points centroids. With butterfly_valence (Loop, not
+/// smooth: butterfly_subdivide's table of interior valences) the edge points
+/// are the butterfly points instead, computed in the same pass.
+Manifold refine(const Manifold& m, Scheme s, bool smooth,
+                const std::vector<int>* butterfly_valence = nullptr) {
   const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   const std::uint32_t nf = static_cast<std::uint32_t>(m.no_allocated_faces());
@@ -281,7 +288,9 @@ Manifold refine(const Manifold& m, Scheme s, bool smooth) {
     a.v_out[nv + e] = m.face(h1).valid() ? second_half(h0.index()) : second_half(h1.index());
     const Vec3& pa = p[m.vert(h0).index()];
     const Vec3& pb = p[m.vert(h1).index()];
-    if (!smooth || boundary) {
+    if (butterfly_valence) {
+      P[nv + e] = butterfly_point(m, e, *butterfly_valence);
+    } else if (!smooth || boundary) {
       P[nv + e] = 0.5 * (pa + pb);
     } else if (s == Scheme::Loop) {
       P[nv + e] = 0.375 * (pa + pb) +
@@ -709,16 +718,10 @@ void butterfly_subdivide(Manifold& m) {
   compact(m);
   require_triangles(m, "butterfly_subdivide");
   const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  const std::uint32_t ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   std::vector<int> val;
   resize_huge(val, nv);
   par(nv, [&](std::uint32_t v) { val[v] = m.out(VertexID{v}).valid() ? interior_valence(m, VertexID{v}) : 0; });
-  std::vector<Vec3> ep;
-  resize_huge(ep, ne);
-  par(ne, [&](std::uint32_t e) { ep[e] = butterfly_point(m, e, val); }, 2048);
-  Manifold r = refine(m, Scheme::Loop, false);
-  par(ne, [&](std::uint32_t e) { r.pos(VertexID{nv + e}) = ep[e]; });
-  m = std::move(r);
+  m = refine(m, Scheme::Loop, false, &val);
 }
 
 void volume_preserving_cc_smooth(Manifold& m, int iter) {
