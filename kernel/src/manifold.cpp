@@ -129,13 +129,23 @@ Manifold Manifold::from_arrays(MeshArrays&& a) {
   m.pos_ = std::move(a.pos);
   m.f_last_ = std::move(a.f_last);
   // Alive flags: huge-page hint before the first touch (page faults dominate
-  // on virtual machines).
-  detail::io::reserve_huge(m.e_alive_, nh / 2);
-  detail::io::reserve_huge(m.v_alive_, m.pos_.size());
-  detail::io::reserve_huge(m.f_alive_, m.f_last_.size());
-  m.e_alive_.assign(nh / 2, 1);
-  m.v_alive_.assign(m.pos_.size(), 1);
-  m.f_alive_.assign(m.f_last_.size(), 1);
+  // on virtual machines); the edges' flags (about as many bytes as the
+  // vertices' and faces' together) are filled beside the others.
+  auto all_alive = [](std::vector<std::uint8_t>& flags, std::size_t n) {
+    detail::io::reserve_huge(flags, n);
+    flags.assign(n, 1);
+  };
+  auto edges = [&] { all_alive(m.e_alive_, nh / 2); };
+  auto others = [&] {
+    all_alive(m.v_alive_, m.pos_.size());
+    all_alive(m.f_alive_, m.f_last_.size());
+  };
+  if (nh >= (std::size_t{1} << 21)) {
+    tbb::parallel_invoke(edges, others);
+  } else {
+    edges();
+    others();
+  }
   m.n_edges_ = nh / 2;
   m.n_vertices_ = m.pos_.size();
   m.n_faces_ = m.f_last_.size();
