@@ -295,7 +295,12 @@ std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
                      m.pos(VertexID{v[3]})};
   int allowed[2] = {-1, -1};  // per diagonal: unknown, no, yes
   auto may = [&](std::uint32_t s) {
-    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, v[s], v[s + 2]) ? 1 : 0;
+    // diagonal_allowed(f, u, v) is symmetric in u and v; walk around the
+    // larger id: subdivision numbers its new vertices last, and those have
+    // short rings numbered close together (a Catmull-Clark face point has its
+    // faces' halfedges side by side), so that ring is the cheaper one.
+    const std::uint32_t a = v[s], b = v[s + 2];
+    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, std::max(a, b), std::min(a, b)) ? 1 : 0;
     return allowed[s] == 1;
   };
   if (!clip_ear) {
@@ -307,23 +312,39 @@ std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
   }
   const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
   auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
-  int level[4];
-  double score[4];
-  for (int i = 0; i < 4; ++i) {
+  // Ear i: corner i with its neighbours a, b and the opposite corner o; level
+  // 2 for a strict ear (convex, o not in its triangle), else 1.
+  auto level_of = [&](int i) {
     const int a = (i + 3) & 3, b = (i + 1) & 3, o = (i + 2) & 3;
-    score[i] = quality(p[a], p[i], p[b]);
     const bool strict = orient(a, i, b) > 0 &&
                         !(orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0);
-    level[i] = strict ? 2 : 1;
-  }
+    return strict ? 2 : 1;
+  };
+  double score[4];
+  for (int i = 0; i < 4; ++i) score[i] = quality(p[(i + 3) & 3], p[i], p[(i + 1) & 3]);
   // Ear i cuts the diagonal between corners i - 1 and i + 1, i.e. s = 1 - (i & 1).
+  auto diagonal_of = [](int i) { return 1u - (static_cast<std::uint32_t>(i) & 1u); };
+  // The usual case first: the best-shaped corner (ties by order) is a strict
+  // ear whose diagonal may be inserted. It is then also the best strict ear,
+  // the first the full search below would try. (Only for ordered scores: with
+  // a NaN the scan is not a maximum.)
+  int top = 0;
+  bool ordered = score[0] == score[0];
+  for (int i = 1; i < 4; ++i) {
+    ordered = ordered && score[i] == score[i];
+    if (score[i] > score[top]) top = i;
+  }
+  if (ordered && level_of(top) == 2 && may(diagonal_of(top)))
+    return static_cast<std::uint8_t>(diagonal_of(top));
+  int level[4];
+  for (int i = 0; i < 4; ++i) level[i] = level_of(i);
   for (int want = 2; want >= 1; --want) {
     for (;;) {
       int cand = -1;
       for (int i = 0; i < 4; ++i)
         if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
       if (cand < 0) break;
-      const std::uint32_t s = 1u - (static_cast<std::uint32_t>(cand) & 1u);
+      const std::uint32_t s = diagonal_of(cand);
       if (may(s)) return static_cast<std::uint8_t>(s);
       level[cand] = 0;
     }
