@@ -16,8 +16,11 @@
 // dto[j] in its first direction.
 #include "hmesh/triangulate.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
 #include <string>
@@ -370,6 +373,41 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
 }
 
+/// Grow v to n elements (n >= v.size(), new ones zero) into new storage that
+/// reuses v's pages: the new tail (fresh memory in any case) is faulted in
+/// from all threads, then the old values are appended 2 MiB at a time, and
+/// each 2 MiB-aligned stretch of the old storage that has been copied is given
+/// back to the kernel at once (madvise MADV_DONTNEED), so the next pages the
+/// copy touches can be those. On virtual machines a page the guest used a
+/// moment ago faults several times faster than a fresh one, so this needs
+/// fresh memory only for the growth itself, not for a whole second copy.
+/// The first 2 MiB of the old storage (where the allocator keeps its
+/// bookkeeping) is left alone and freed with the rest at the end.
+template <class V>
+void grow_reusing(V& v, std::size_t n) {
+  using T = typename V::value_type;
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  constexpr std::size_t kStep = kHuge / sizeof(T);
+  V w;
+  detail::reserve_hinted(w, n);
+  const std::size_t old_n = v.size();
+  detail::touch_reserved(w, old_n * sizeof(T), n * sizeof(T));
+  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
+  std::uintptr_t released = (base & ~(kHuge - 1)) + kHuge;  // first page kept
+  for (std::size_t i = 0; i < old_n; i += kStep) {
+    const std::size_t e = std::min(old_n, i + kStep);
+    w.insert(w.end(), v.begin() + static_cast<std::ptrdiff_t>(i), v.begin() + static_cast<std::ptrdiff_t>(e));
+    const std::uintptr_t done = (base + e * sizeof(T)) & ~(kHuge - 1);
+    if (done > released) {
+      ::madvise(reinterpret_cast<void*>(released), done - released, MADV_DONTNEED);
+      released = done;
+    }
+  }
+  V().swap(v);
+  w.resize(n);
+  v.swap(w);
+}
+
 }  // namespace
 
 void triangulate(Manifold& m, bool clip_ear) {
@@ -441,11 +479,11 @@ void triangulate(Manifold& m, bool clip_ear) {
   // the links of cut faces change.
   MeshArrays a = detail_access::take_arrays(m);
   try {
-    detail::grow_huge(a.he_vert, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_next, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_prev, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_face, std::size_t(2) * ne2);
-    detail::grow_huge(a.f_last, nf2);
+    grow_reusing(a.he_vert, std::size_t(2) * ne2);
+    grow_reusing(a.he_next, std::size_t(2) * ne2);
+    grow_reusing(a.he_prev, std::size_t(2) * ne2);
+    grow_reusing(a.he_face, std::size_t(2) * ne2);
+    grow_reusing(a.f_last, nf2);
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
     for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
     a.f_last.resize(nf);
