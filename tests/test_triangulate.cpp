@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -84,6 +86,42 @@ std::vector<std::vector<Vec3>> planar_polygons() {
   return r;
 }
 
+// The rule a quad is cut by (ear clipping on four corners), spelled out in
+// full as GEL's loop runs it: every corner's level (2 strict ear, 1 other),
+// then the best-shaped strict ear, else the best-shaped corner, ties by corner
+// order. p: the corners from last(f). Returns 0 for the diagonal between
+// corners 0 and 2, 1 for corners 1 and 3.
+int ear_clip_quad_rule(const std::array<Vec3, 4>& p) {
+  const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
+  auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
+  int level[4];
+  double score[4];
+  for (int i = 0; i < 4; ++i) {
+    const int a = (i + 3) % 4, b = (i + 1) % 4, o = (i + 2) % 4;
+    const Vec3 e0 = p[i] - p[a], e1 = p[b] - p[i], e2 = p[a] - p[b];
+    const double s = e0.squaredNorm() + e1.squaredNorm() + e2.squaredNorm();
+    score[i] = s > 0 ? 2.0 * std::sqrt(3.0) * e0.cross(e2).norm() / s : 0.0;
+    const bool inside = orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0;
+    level[i] = orient(a, i, b) > 0 && !inside ? 2 : 1;
+  }
+  for (int want = 2; want >= 1; --want) {
+    int cand = -1;
+    for (int i = 0; i < 4; ++i)
+      if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
+    if (cand >= 0) return 1 - (cand & 1);
+  }
+  return -1;
+}
+
+// Counter-based hash to [0, 1).
+double hash01(std::uint64_t x) {
+  x = x * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+  x ^= x >> 31;
+  x *= 0x94D049BB133111EBull;
+  x ^= x >> 29;
+  return static_cast<double>(x >> 11) * 0x1p-53;
+}
+
 }  // namespace
 
 class TriangulateShapes : public ::testing::TestWithParam<ShapeCase> {};
@@ -156,6 +194,69 @@ TEST(Triangulate, EarClipPrefersWellShapedTriangles) {
   Manifold m = polygon({{0, 0, 0}, {1.5, -0.5, 0}, {3, 0, 0}, {1.5, 0.5, 0}});
   triangulate(m, true);
   EXPECT_TRUE(m.connected(VertexID{1}, VertexID{3}));
+}
+
+TEST(Triangulate, QuadsFollowTheEarClippingRule) {
+  // Separate quads (every diagonal may be inserted): hashed corners in a cube
+  // (non-planar, often not convex), nearly planar ones, darts, repeated and
+  // collinear corners, rectangles (equal scores), and coordinates so large
+  // that the shape scores are NaN or so small that they are all 0. Each must get the rule's diagonal.
+  Manifold m;
+  std::uint64_t k = 0;
+  auto u = [&] { return hash01(k++); };
+  for (int q = 0; q < 4000; ++q) {
+    std::array<Vec3, 4> p;
+    for (Vec3& x : p) x = Vec3(u(), u(), u());
+    switch (q % 8) {
+      case 1:  // nearly planar square
+        p = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0, 1, 0)};
+        for (Vec3& x : p) x += 0.05 * Vec3(u(), u(), 0.1 * u());
+        break;
+      case 2:  // dart: one corner pulled inside
+        p = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0.2 + 0.3 * u(), 0.2 + 0.3 * u(), 0), Vec3(0, 1, 0)};
+        break;
+      case 3: p[2] = p[1]; break;                          // repeated corner
+      case 4: for (int i = 0; i < 4; ++i) p[i] = p[0] + (u() + i) * (p[1] - p[0]); break;  // collinear
+      case 5: for (Vec3& x : p) x *= 1e160; break;         // squared lengths overflow
+      case 6: for (Vec3& x : p) x *= 1e-170; break;        // squared lengths underflow
+      case 7: {  // rectangle with integer corners: four equal scores (ties by order)
+        const Vec3 o(std::floor(10 * u()), std::floor(10 * u()), std::floor(10 * u()));
+        const double w = 1 + std::floor(5 * u()), h = 1 + std::floor(5 * u());
+        p = {o, o + Vec3(w, 0, 0), o + Vec3(w, h, 0), o + Vec3(0, h, 0)};
+        break;
+      }
+      default: break;
+    }
+    m.add_face(p);
+  }
+  std::vector<std::array<VertexID, 4>> corners;
+  std::vector<int> want;
+  for (FaceID f : m.faces()) {
+    std::array<VertexID, 4> c;
+    std::array<Vec3, 4> p;
+    int i = 0;
+    m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
+      c[i] = m.source(h);
+      p[i] = m.pos(c[i]);
+      ++i;
+    });
+    ASSERT_EQ(i, 4);
+    corners.push_back(c);
+    want.push_back(ear_clip_quad_rule(p));
+  }
+  triangulate(m, true);
+  ASSERT_TRUE(valid(m));
+  EXPECT_EQ(m.no_faces(), 2 * corners.size());
+  int first_diagonal = 0;
+  for (std::size_t q = 0; q < corners.size(); ++q) {
+    const auto& c = corners[q];
+    ASSERT_GE(want[q], 0);
+    EXPECT_EQ(m.connected(c[0], c[2]), want[q] == 0) << "quad " << q;
+    EXPECT_EQ(m.connected(c[1], c[3]), want[q] == 1) << "quad " << q;
+    first_diagonal += want[q] == 0;
+  }
+  EXPECT_GT(first_diagonal, 100);  // both diagonals occur
+  EXPECT_LT(first_diagonal, 3900);
 }
 
 TEST(Triangulate, NeverDoublesAnExistingEdge) {
