@@ -4,7 +4,9 @@
 // Manifold declares `friend struct detail_access;` for this kind of internal
 // use. Only this header defines it; keep every use inside the parallel
 // component's sources.
+#include <cstdint>
 #include <utility>
+#include <vector>
 
 #include "hmesh/manifold.h"
 
@@ -25,6 +27,22 @@ struct detail_access {
     a.f_last = std::exchange(m.f_last_, {});
     return a;
   }
+  /// Give back arrays taken by take_arrays() and grown by new elements, all
+  /// alive, with the grown alive flags (edge_alive.size() edges, face_alive.size()
+  /// faces; vertices unchanged). For a mesh without attributes: those would
+  /// not grow with it.
+  static void restore_grown_arrays(Manifold& m, MeshArrays&& a, std::vector<std::uint8_t>&& edge_alive,
+                                   std::vector<std::uint8_t>&& face_alive) noexcept {
+    restore_arrays(m, std::move(a));
+    m.e_alive_ = std::move(edge_alive);
+    m.f_alive_ = std::move(face_alive);
+    m.n_edges_ = m.e_alive_.size();
+    m.n_faces_ = m.f_alive_.size();
+  }
+  /// Move out m's edge and face alive flags (to grow them; see
+  /// restore_grown_arrays()).
+  static std::vector<std::uint8_t> take_edge_alive(Manifold& m) { return std::exchange(m.e_alive_, {}); }
+  static std::vector<std::uint8_t> take_face_alive(Manifold& m) { return std::exchange(m.f_alive_, {}); }
   /// Give back arrays taken by take_arrays(), with their original sizes.
   static void restore_arrays(Manifold& m, MeshArrays&& a) noexcept {
     m.he_next_ = std::move(a.he_next);

@@ -373,7 +373,7 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
 }
 
-/// Grow v to n elements (n >= v.size(), new ones zero) into new storage that
+/// Grow v to n elements (n >= v.size(), new ones = fill) into new storage that
 /// reuses v's pages: the new tail (fresh memory in any case) is faulted in
 /// from all threads, then the old values are appended 2 MiB at a time, and
 /// each 2 MiB-aligned stretch of the old storage that has been copied is given
@@ -384,7 +384,7 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
 /// The first 2 MiB of the old storage (where the allocator keeps its
 /// bookkeeping) is left alone and freed with the rest at the end.
 template <class V>
-void grow_reusing(V& v, std::size_t n) {
+void grow_reusing(V& v, std::size_t n, typename V::value_type fill = {}) {
   using T = typename V::value_type;
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   constexpr std::size_t kStep = kHuge / sizeof(T);
@@ -404,7 +404,7 @@ void grow_reusing(V& v, std::size_t n) {
     }
   }
   V().swap(v);
-  w.resize(n);
+  w.resize(n, fill);
   v.swap(w);
 }
 
@@ -555,6 +555,24 @@ void triangulate(Manifold& m, bool clip_ear) {
     }
   });
 
+  if (m.vertex_attributes().empty() && m.halfedge_attributes().empty() &&
+      m.edge_attributes().empty() && m.face_attributes().empty()) {
+    // No attributes to carry: the alive flags grow in place too (the vertices'
+    // stay as they are).
+    std::vector<std::uint8_t> ea = detail_access::take_edge_alive(m);
+    std::vector<std::uint8_t> fa = detail_access::take_face_alive(m);
+    try {
+      grow_reusing(ea, ne2, std::uint8_t{1});
+      grow_reusing(fa, nf2, std::uint8_t{1});
+    } catch (...) {  // out of memory: fall back to a new mesh below
+      ea.clear();
+      fa.clear();
+    }
+    if (ea.size() == ne2 && fa.size() == nf2) {
+      detail_access::restore_grown_arrays(m, std::move(a), std::move(ea), std::move(fa));
+      return;
+    }
+  }
   Manifold r = Manifold::from_arrays(std::move(a));
   using detail::AttrKind;
   if (!m.vertex_attributes().empty())
