@@ -39,9 +39,10 @@ namespace hmesh {
 /// @throws hmesh::InvalidArgument if the result would exceed 32-bit ids; on
 ///         this or std::bad_alloc m is unchanged
 /// Cost O(#halfedges) for meshes of small faces; a d-gon costs O(d^2) (ear
-/// clipping) or O(d^3) (shortest diagonal). Extra memory: while growing, one
-/// connectivity array at a time exists twice; the cuts of faces with more
-/// than four corners are kept until they are applied.
+/// clipping) or O(d^3) (shortest diagonal). Extra memory: one connectivity
+/// array at a time is copied into grown storage, its old pages given back as
+/// the copy proceeds; 5 bytes per face of scratch; the cuts of faces with
+/// more than four corners are kept until they are applied.
 void triangulate(Manifold& m, bool clip_ear = true);
 
 }  // namespace hmesh
