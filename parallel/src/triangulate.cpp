@@ -29,6 +29,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_scan.h>
 
@@ -479,11 +480,12 @@ void triangulate(Manifold& m, bool clip_ear) {
   // the links of cut faces change.
   MeshArrays a = detail_access::take_arrays(m);
   try {
-    grow_reusing(a.he_vert, std::size_t(2) * ne2);
-    grow_reusing(a.he_next, std::size_t(2) * ne2);
-    grow_reusing(a.he_prev, std::size_t(2) * ne2);
-    grow_reusing(a.he_face, std::size_t(2) * ne2);
-    grow_reusing(a.f_last, nf2);
+    // Each array's copy runs on one thread (its released pages are reused by
+    // that thread's next faults); the arrays grow side by side.
+    const std::size_t nh2 = std::size_t(2) * ne2;
+    tbb::parallel_invoke([&] { grow_reusing(a.he_vert, nh2); }, [&] { grow_reusing(a.he_next, nh2); },
+                         [&] { grow_reusing(a.he_prev, nh2); }, [&] { grow_reusing(a.he_face, nh2); },
+                         [&] { grow_reusing(a.f_last, nf2); });
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
     for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
     a.f_last.resize(nf);
