@@ -16,8 +16,11 @@
 // dto[j] in its first direction.
 #include "hmesh/triangulate.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
 #include <string>
@@ -26,6 +29,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_scan.h>
 
@@ -295,7 +299,12 @@ std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
                      m.pos(VertexID{v[3]})};
   int allowed[2] = {-1, -1};  // per diagonal: unknown, no, yes
   auto may = [&](std::uint32_t s) {
-    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, v[s], v[s + 2]) ? 1 : 0;
+    // diagonal_allowed(f, u, v) is symmetric in u and v; walk around the
+    // larger id: subdivision numbers its new vertices last, and those have
+    // short rings numbered close together (a Catmull-Clark face point has its
+    // faces' halfedges side by side), so that ring is the cheaper one.
+    const std::uint32_t a = v[s], b = v[s + 2];
+    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, std::max(a, b), std::min(a, b)) ? 1 : 0;
     return allowed[s] == 1;
   };
   if (!clip_ear) {
@@ -307,23 +316,39 @@ std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
   }
   const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
   auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
-  int level[4];
-  double score[4];
-  for (int i = 0; i < 4; ++i) {
+  // Ear i: corner i with its neighbours a, b and the opposite corner o; level
+  // 2 for a strict ear (convex, o not in its triangle), else 1.
+  auto level_of = [&](int i) {
     const int a = (i + 3) & 3, b = (i + 1) & 3, o = (i + 2) & 3;
-    score[i] = quality(p[a], p[i], p[b]);
     const bool strict = orient(a, i, b) > 0 &&
                         !(orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0);
-    level[i] = strict ? 2 : 1;
-  }
+    return strict ? 2 : 1;
+  };
+  double score[4];
+  for (int i = 0; i < 4; ++i) score[i] = quality(p[(i + 3) & 3], p[i], p[(i + 1) & 3]);
   // Ear i cuts the diagonal between corners i - 1 and i + 1, i.e. s = 1 - (i & 1).
+  auto diagonal_of = [](int i) { return 1u - (static_cast<std::uint32_t>(i) & 1u); };
+  // The usual case first: the best-shaped corner (ties by order) is a strict
+  // ear whose diagonal may be inserted. It is then also the best strict ear,
+  // the first the full search below would try. (Only for ordered scores: with
+  // a NaN the scan is not a maximum.)
+  int top = 0;
+  bool ordered = score[0] == score[0];
+  for (int i = 1; i < 4; ++i) {
+    ordered = ordered && score[i] == score[i];
+    if (score[i] > score[top]) top = i;
+  }
+  if (ordered && level_of(top) == 2 && may(diagonal_of(top)))
+    return static_cast<std::uint8_t>(diagonal_of(top));
+  int level[4];
+  for (int i = 0; i < 4; ++i) level[i] = level_of(i);
   for (int want = 2; want >= 1; --want) {
     for (;;) {
       int cand = -1;
       for (int i = 0; i < 4; ++i)
         if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
       if (cand < 0) break;
-      const std::uint32_t s = 1u - (static_cast<std::uint32_t>(cand) & 1u);
+      const std::uint32_t s = diagonal_of(cand);
       if (may(s)) return static_cast<std::uint8_t>(s);
       level[cand] = 0;
     }
@@ -347,6 +372,41 @@ struct Polygon {
 
 Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
+}
+
+/// Grow v to n elements (n >= v.size(), new ones = fill) into new storage that
+/// reuses v's pages: the new tail (fresh memory in any case) is faulted in
+/// from all threads, then the old values are appended 2 MiB at a time, and
+/// each 2 MiB-aligned stretch of the old storage that has been copied is given
+/// back to the kernel at once (madvise MADV_DONTNEED), so the next pages the
+/// copy touches can be those. On virtual machines a page the guest used a
+/// moment ago faults several times faster than a fresh one, so this needs
+/// fresh memory only for the growth itself, not for a whole second copy.
+/// The first 2 MiB of the old storage (where the allocator keeps its
+/// bookkeeping) is left alone and freed with the rest at the end.
+template <class V>
+void grow_reusing(V& v, std::size_t n, typename V::value_type fill = {}) {
+  using T = typename V::value_type;
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  constexpr std::size_t kStep = kHuge / sizeof(T);
+  V w;
+  detail::reserve_hinted(w, n);
+  const std::size_t old_n = v.size();
+  detail::touch_reserved(w, old_n * sizeof(T), n * sizeof(T));
+  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
+  std::uintptr_t released = (base & ~(kHuge - 1)) + kHuge;  // first page kept
+  for (std::size_t i = 0; i < old_n; i += kStep) {
+    const std::size_t e = std::min(old_n, i + kStep);
+    w.insert(w.end(), v.begin() + static_cast<std::ptrdiff_t>(i), v.begin() + static_cast<std::ptrdiff_t>(e));
+    const std::uintptr_t done = (base + e * sizeof(T)) & ~(kHuge - 1);
+    if (done > released) {
+      ::madvise(reinterpret_cast<void*>(released), done - released, MADV_DONTNEED);
+      released = done;
+    }
+  }
+  V().swap(v);
+  w.resize(n, fill);
+  v.swap(w);
 }
 
 }  // namespace
@@ -420,11 +480,12 @@ void triangulate(Manifold& m, bool clip_ear) {
   // the links of cut faces change.
   MeshArrays a = detail_access::take_arrays(m);
   try {
-    detail::grow_huge(a.he_vert, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_next, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_prev, std::size_t(2) * ne2);
-    detail::grow_huge(a.he_face, std::size_t(2) * ne2);
-    detail::grow_huge(a.f_last, nf2);
+    // Each array's copy runs on one thread (its released pages are reused by
+    // that thread's next faults); the arrays grow side by side.
+    const std::size_t nh2 = std::size_t(2) * ne2;
+    tbb::parallel_invoke([&] { grow_reusing(a.he_vert, nh2); }, [&] { grow_reusing(a.he_next, nh2); },
+                         [&] { grow_reusing(a.he_prev, nh2); }, [&] { grow_reusing(a.he_face, nh2); },
+                         [&] { grow_reusing(a.f_last, nf2); });
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
     for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
     a.f_last.resize(nf);
@@ -496,6 +557,24 @@ void triangulate(Manifold& m, bool clip_ear) {
     }
   });
 
+  if (m.vertex_attributes().empty() && m.halfedge_attributes().empty() &&
+      m.edge_attributes().empty() && m.face_attributes().empty()) {
+    // No attributes to carry: the alive flags grow in place too (the vertices'
+    // stay as they are).
+    std::vector<std::uint8_t> ea = detail_access::take_edge_alive(m);
+    std::vector<std::uint8_t> fa = detail_access::take_face_alive(m);
+    try {
+      grow_reusing(ea, ne2, std::uint8_t{1});
+      grow_reusing(fa, nf2, std::uint8_t{1});
+    } catch (...) {  // out of memory: fall back to a new mesh below
+      ea.clear();
+      fa.clear();
+    }
+    if (ea.size() == ne2 && fa.size() == nf2) {
+      detail_access::restore_grown_arrays(m, std::move(a), std::move(ea), std::move(fa));
+      return;
+    }
+  }
   Manifold r = Manifold::from_arrays(std::move(a));
   using detail::AttrKind;
   if (!m.vertex_attributes().empty())
