@@ -62,3 +62,14 @@ if(TARGET hmesh_cli)
                          SKIP_REGULAR_EXPRESSION "SKIP: ")
   endforeach()
 endif()
+
+# issue 7 (start-up): only distance, isocontour and level-set load OpenVDB and
+# Embree, through hmesh_cli_module.so (tests/cli_test.cmake, case lazy_module).
+if(TARGET hmesh_cli)
+  add_test(NAME cli_lazy_module
+           COMMAND ${CMAKE_COMMAND} -DHMESH=$<TARGET_FILE:hmesh_cli> -DCASE=lazy_module
+                   -DSAMPLE=${PROJECT_SOURCE_DIR}/data/sample/gel-torus.obj
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_work
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+  set_tests_properties(cli_lazy_module PROPERTIES LABELS cli TIMEOUT 120)
+endif()

@@ -388,6 +388,43 @@ elseif(CASE STREQUAL "bad_corpus")
   endforeach()
   message("bad corpus: ${nfiles} files, ${refused} refused with exit 3, the rest repaired")
 
+elseif(CASE STREQUAL "lazy_module")
+  # distance, isocontour and level-set run in hmesh_cli_module.so (cli/src/module.h):
+  # the other commands must not load OpenVDB or Embree at all.
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env LD_DEBUG=libs "${HMESH}" info "${SAMPLE}"
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
+  if(NOT rc STREQUAL "0")
+    fail("LD_DEBUG=libs hmesh info: exit ${rc}\n${err}")
+  endif()
+  expect_contains("${err}" "libtbb" "LD_DEBUG=libs output of hmesh info")  # LD_DEBUG works here
+  foreach(lib libopenvdb libembree)
+    string(FIND "${err}" "${lib}" pos)
+    if(NOT pos EQUAL -1)
+      fail("hmesh info loads ${lib}")
+    endif()
+  endforeach()
+  # help and usage errors of the module's commands need no module.
+  get_filename_component(exe_name "${HMESH}" NAME)
+  set(alone "${work}/alone/${exe_name}")
+  file(MAKE_DIRECTORY "${work}/alone")
+  file(COPY_FILE "${HMESH}" "${alone}")
+  set(HMESH "${alone}")
+  run(0 --help)
+  expect_contains("${out}" "isocontour" "hmesh --help without the module")
+  expect_contains("${out}" "distance" "hmesh --help without the module")
+  run(0 level-set --help)
+  expect_contains("${out}" "--voxel" "hmesh level-set --help without the module")
+  run(2 distance "${SAMPLE}")
+  run(0 info --json "${SAMPLE}")
+  # Running one without the module: exit 1 and one line naming it.
+  file(WRITE "${work}/p.txt" "0 0 0\n")
+  run(1 distance "${SAMPLE}" "${work}/p.txt" -o "${work}/d.txt")
+  expect_one_error_line("${err}")
+  expect_contains("${err}" "hmesh_cli_module.so" "the error without the module")
+  if(EXISTS "${work}/d.txt")
+    fail("distance without the module wrote an output")
+  endif()
+
 else()
   message(FATAL_ERROR "cli_test.cmake: unknown CASE '${CASE}'")
 endif()

@@ -15,5 +15,6 @@ add_test(NAME install_find_package
                  -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
                  -DGENERATOR=${CMAKE_GENERATOR}
                  "-DEXTRA_FLAGS=${_hmesh_consumer_flags}"
+                 -DSAMPLE=${PROJECT_SOURCE_DIR}/data/sample/gel-torus.obj
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_find_package PROPERTIES LABELS install TIMEOUT 900)

@@ -36,3 +36,15 @@ step("configure consumer" ${CMAKE_COMMAND} -S "${CONSUMER_SRC}" -B "${consumer_b
 step("build consumer" ${CMAKE_COMMAND} --build "${consumer_build}")
 step("run consumer" "${consumer_build}/app")
 step("run installed hmesh" "${prefix}/bin/hmesh" --version)
+# The installed hmesh finds its module (<libdir>/hmesh/hmesh_cli_module.so,
+# cli/src/module.h) for the commands that need Embree or OpenVDB.
+if(SAMPLE AND EXISTS "${SAMPLE}")
+  file(WRITE "${WORK}/points.txt" "0 0 0\n10 0 0\n")
+  step("run installed hmesh distance" "${prefix}/bin/hmesh" distance "${SAMPLE}" "${WORK}/points.txt"
+       -o "${WORK}/distances.txt")
+  file(STRINGS "${WORK}/distances.txt" distances)
+  list(LENGTH distances n)
+  if(NOT n EQUAL 2)
+    message(FATAL_ERROR "installed hmesh distance wrote ${n} lines, expected 2")
+  endif()
+endif()

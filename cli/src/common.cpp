@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
+#include <exception>
 #include <new>
 
 #include "hmesh/errors.h"
 #include "hmesh/io.h"
+#include "module.h"
 
 namespace hmesh::cli {
 
@@ -64,6 +67,39 @@ Json report_json(const BuildReport& r) {
   j["messages"] = r.messages;
   j["changed"] = r.changed();
   return j;
+}
+
+namespace {
+// Exactly one line, whatever the message holds.
+void error_line(std::string msg) {
+  for (char& c : msg)
+    if (c == '\n' || c == '\r') c = ' ';
+  std::fprintf(stderr, "hmesh: %s\n", msg.c_str());
+}
+}  // namespace
+
+int report_current_exception() {
+  try {
+    throw;
+  } catch (const UsageError& e) {
+    error_line(e.what());
+    return kExitUsage;
+  } catch (const InputError& e) {
+    error_line(e.what());
+    return kExitInput;
+  } catch (const Failure& e) {
+    error_line(e.what());
+    return kExitFailure;
+  } catch (const std::bad_alloc&) {
+    error_line("out of memory");
+    return kExitFailure;
+  } catch (const std::exception& e) {
+    error_line(e.what());
+    return kExitFailure;
+  } catch (...) {
+    error_line("unknown error");
+    return kExitFailure;
+  }
 }
 
 }  // namespace hmesh::cli

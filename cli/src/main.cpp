@@ -23,17 +23,11 @@
 #include "commands.h"
 #include "common.h"
 #include "hmesh/threads.h"
+#include "module.h"
 
 namespace {
 
 using namespace hmesh::cli;
-
-// Exactly one line, whatever the message holds.
-void error_line(std::string msg) {
-  for (char& c : msg)
-    if (c == '\n' || c == '\r') c = ' ';
-  std::fprintf(stderr, "hmesh: %s\n", msg.c_str());
-}
 
 int run(int argc, char** argv) {
   const hmesh::OperationRegistry registry = make_registry();
@@ -137,7 +131,7 @@ int run(int argc, char** argv) {
   if (*convert_cmd) return run_convert(convert);
   if (*process_cmd) return run_process(process, registry);
   if (*ops_cmd) return run_ops(registry, ops_json);
-  if (*distance_cmd) return run_distance(distance);
+  if (*distance_cmd) return run_module_command("distance", &distance);  // module.h
   if (const int rc = run_volume(); rc >= 0) return rc;
   return kExitUsage;  // unreachable: require_subcommand(1)
 }
@@ -147,23 +141,7 @@ int run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return run(argc, argv);
-  } catch (const UsageError& e) {
-    error_line(e.what());
-    return kExitUsage;
-  } catch (const InputError& e) {
-    error_line(e.what());
-    return kExitInput;
-  } catch (const Failure& e) {
-    error_line(e.what());
-    return kExitFailure;
-  } catch (const std::bad_alloc&) {
-    error_line("out of memory");
-    return kExitFailure;
-  } catch (const std::exception& e) {
-    error_line(e.what());
-    return kExitFailure;
   } catch (...) {
-    error_line("unknown error");
-    return kExitFailure;
+    return report_current_exception();
   }
 }

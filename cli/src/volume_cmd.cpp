@@ -9,7 +9,12 @@
 // grid is negative inside, so for it the low side is inside unless --high-inside
 // is given; raw volumes follow pygel3d's default (high values inside) unless
 // --low-inside is given.
+//
+// This file is part of hmesh_cli_module.so (see module.h); the command line of
+// both commands is defined in volume_cli.cpp, in the hmesh binary.
+#include <array>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -20,26 +25,14 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "commands.h"
 #include "common.h"
 #include "hmesh/errors.h"
 #include "hmesh/volume.h"
+#include "module.h"
 
 namespace hmesh::cli {
 namespace {
-
-struct IsoOptions {
-  std::string input, output, dims, dtype;
-  double tau = 0.0;
-  bool dual = false, quads = false, low_inside = false, high_inside = false;
-};
-
-struct LevelSetOptions {
-  std::string input, output;
-  double voxel = 0.0, half_width = 3.0;
-};
 
 bool ends_with_vdb(const std::string& p) {
   if (p.size() < 4) return false;
@@ -123,6 +116,8 @@ RawVolume read_raw(const std::string& path, const std::array<std::size_t, 3>& di
   return v;
 }
 
+}  // namespace
+
 int run_isocontour(const IsoOptions& o) {
   check_output_extension(o.output);
   if (!std::isfinite(o.tau)) throw UsageError("--tau must be finite");
@@ -181,37 +176,6 @@ int run_level_set(const LevelSetOptions& o) {
   std::fprintf(stderr, "hmesh: level-set %s: %zu active voxels in %zu leaves in %.3f s -> %s\n", o.input.c_str(),
                g.active_voxel_count(), g.leaf_count(), secs, o.output.c_str());
   return kExitOk;
-}
-
-}  // namespace
-
-std::function<int()> add_volume_commands(CLI::App& app, const std::function<void(CLI::App*)>& add_threads) {
-  auto iso = std::make_shared<IsoOptions>();
-  CLI::App* iso_cmd = app.add_subcommand("isocontour", "Polygonize an isosurface of a volume (.vdb or raw)");
-  iso_cmd->add_option("volume", iso->input, "A .vdb file, or a raw file with --dims and --dtype")->required();
-  iso_cmd->add_option("-o,--output", iso->output, "Output mesh; format from its extension")->required();
-  iso_cmd->add_option("--tau", iso->tau, "Isovalue (default 0)");
-  iso_cmd->add_flag("--dual", iso->dual, "Dual connectivity (one vertex per cell) instead of marching cubes");
-  iso_cmd->add_flag("--quads", iso->quads, "Keep polygons (quads in --dual mode) instead of triangles");
-  iso_cmd->add_flag("--low-inside", iso->low_inside, "Values below tau are inside (default for level sets)");
-  iso_cmd->add_flag("--high-inside", iso->high_inside, "Values above tau are inside (default for raw volumes)");
-  iso_cmd->add_option("--dims", iso->dims, "Raw volume size X,Y,Z (x fastest)");
-  iso_cmd->add_option("--dtype", iso->dtype, "Raw voxel type: uint8, uint16, float32 or float64 (little-endian)");
-  add_threads(iso_cmd);
-
-  auto ls = std::make_shared<LevelSetOptions>();
-  CLI::App* ls_cmd = app.add_subcommand("level-set", "Make a narrow-band signed distance .vdb of a closed mesh");
-  ls_cmd->add_option("mesh", ls->input, "Input mesh file")->required();
-  ls_cmd->add_option("-o,--output", ls->output, "Output .vdb file")->required();
-  ls_cmd->add_option("--voxel", ls->voxel, "Voxel size in mesh units")->required();
-  ls_cmd->add_option("--half-width", ls->half_width, "Band half width in voxels (default 3)");
-  add_threads(ls_cmd);
-
-  return [iso, iso_cmd, ls, ls_cmd]() -> int {
-    if (*iso_cmd) return run_isocontour(*iso);
-    if (*ls_cmd) return run_level_set(*ls);
-    return -1;
-  };
 }
 
 }  // namespace hmesh::cli
