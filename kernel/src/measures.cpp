@@ -469,7 +469,7 @@ namespace {
 
 // Union-find over face indices, path halving, the smaller root wins (so the
 // result does not depend on the order of the unions, only the count matters).
-std::uint32_t uf_find(std::vector<std::uint32_t>& parent, std::uint32_t x) {
+inline std::uint32_t uf_find(std::uint32_t* parent, std::uint32_t x) {
   while (parent[x] != x) {
     parent[x] = parent[parent[x]];
     x = parent[x];
@@ -477,89 +477,110 @@ std::uint32_t uf_find(std::vector<std::uint32_t>& parent, std::uint32_t x) {
   return x;
 }
 
+// Buffers of the fused pass, kept per thread between calls: hmesh batch
+// summarizes two small meshes per item, and fresh vectors would be allocated
+// and first-touched each time. Only the serial path uses them, so they stay
+// below kSerialBelow entries each unless one thread is forced on a larger
+// mesh (then they hold what that mesh needed, like the single call would).
+struct SummaryScratch {
+  std::vector<std::uint32_t> parent;  // union-find over faces
+  std::vector<std::uint32_t> mark;    // per vertex: the last fan centre that reached it
+};
+SummaryScratch& summary_scratch() {
+  thread_local SummaryScratch s;
+  return s;
+}
+
 // The serial fused summary; false (s partly filled) where the mesh is not
 // valid. Pass order: halfedges, vertices, faces. valid() runs the three
 // checks as halfedges, faces, vertices; the vertex and face checks each rely
 // only on the halfedge checks having passed (next a permutation of the live
 // halfedges with prev its inverse), so the verdict is the same.
+//
+// The checks of each pass are or-ed into one flag rather than each being an
+// early return (a valid mesh, the common case, fails none of them), and the
+// vertex fans find a repeated neighbour through a per-vertex mark instead of
+// comparing each neighbour with the earlier ones: about 2x faster on a 3.5 k
+// vertex mesh than the checks one by one.
 bool fused_summary(const Manifold& m, MeshSummary& s) {
   const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
                     nf = m.no_allocated_faces();
+  if (nh > kNone || nv > kNone || nf > kNone) return false;  // ids would not fit: the general path
   const std::uint32_t* next = m.next_array().data();
   const std::uint32_t* prev = m.prev_array().data();
   const std::uint32_t* vert = m.vert_array().data();
   const std::uint32_t* face = m.face_array().data();
-  auto h_ok = [&](std::uint32_t h) { return h < nh && m.halfedge_in_use(HalfEdgeID{h}); };
+  const std::uint32_t* out = m.out_array().data();
+  const std::uint32_t* last = m.last_array().data();
+  const Vec3* pos = m.position_array().data();
+  const auto nh32 = static_cast<std::uint32_t>(nh), nv32 = static_cast<std::uint32_t>(nv),
+             nf32 = static_cast<std::uint32_t>(nf);
+  auto h_live = [&](std::uint32_t h) { return m.halfedge_in_use(HalfEdgeID{h}); };  // h < nh
+  auto v_live = [&](std::uint32_t v) { return m.vertex_in_use(VertexID{v}); };
+  auto f_live = [&](std::uint32_t f) { return m.face_in_use(FaceID{f}); };
+
+  SummaryScratch& scratch = summary_scratch();
+  scratch.parent.resize(nf);
+  std::uint32_t* parent = scratch.parent.data();
+  for (std::uint32_t i = 0; i < nf32; ++i) parent[i] = i;
 
   // Halfedges: valid()'s per-halfedge checks; faces joined across each edge.
-  std::vector<std::uint32_t> parent(nf);
-  for (std::size_t i = 0; i < nf; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  // The range checks stay branches (they guard the loads after them).
   std::size_t with_face = 0, boundary = 0;
-  for (std::size_t i = 0; i < nh; ++i) {
-    const auto h = static_cast<std::uint32_t>(i);
-    if (!m.halfedge_in_use(HalfEdgeID{h})) continue;
-    const std::uint32_t n = next[h];
-    if (!h_ok(n) || prev[n] != h) return false;
-    const std::uint32_t v = vert[h];
-    if (!m.vertex_in_use(VertexID{v}) || v == vert[h ^ 1u] || vert[n ^ 1u] != v) return false;
-    const std::uint32_t f = face[h];
-    if (face[n] != f) return false;
+  bool bad = false;
+  for (std::uint32_t h = 0; h < nh32; ++h) {
+    if (!h_live(h)) continue;
+    const std::uint32_t n = next[h], v = vert[h], f = face[h];
+    if (n >= nh32 || v >= nv32 || (f != kNone && f >= nf32)) return false;
+    bad |= !h_live(n) | (prev[n] != h) | !v_live(v) | (v == vert[h ^ 1u]) | (vert[n ^ 1u] != v) |
+           (face[n] != f);
     if (f != kNone) {
-      if (!m.face_in_use(FaceID{f})) return false;
+      bad |= !f_live(f);
       ++with_face;
       // The pair's other half (h - 1) was checked in the previous turn.
       if ((h & 1u) && face[h - 1] != kNone) {
         const std::uint32_t a = uf_find(parent, f), b = uf_find(parent, face[h - 1]);
         if (a != b) parent[std::max(a, b)] = std::min(a, b);
       }
-    } else if (face[h ^ 1u] == kNone) {
-      return false;  // an edge with no face on either side
     } else {
+      bad |= face[h ^ 1u] == kNone;  // an edge with no face on either side
       ++boundary;
     }
   }
+  if (bad) return false;
+  // From here on next and prev are inverse permutations of the live
+  // halfedges, and every live halfedge's vertex and face are in range.
 
   // Vertices: valid()'s fan checks, the used count and the box (bbox()'s
-  // serial loop: the same min/max in the same order).
+  // serial loop: the same min/max in the same order). A neighbour w repeats
+  // around v exactly when mark[w] already says v.
   const std::size_t live_h = m.no_halfedges();
+  scratch.mark.assign(nv, kNone);
+  std::uint32_t* mark = scratch.mark.data();
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
   std::size_t cycles = 0, used = 0;
-  std::uint32_t small[32];
-  std::vector<std::uint32_t> big;
-  for (std::size_t i = 0; i < nv; ++i) {
-    const VertexID v{static_cast<std::uint32_t>(i)};
-    if (!m.vertex_in_use(v)) continue;
-    lo = lo.cwiseMin(m.pos(v));
-    hi = hi.cwiseMax(m.pos(v));
-    const HalfEdgeID h0 = m.out(v);
-    if (!h0.valid()) continue;  // isolated
+  for (std::uint32_t v = 0; v < nv32; ++v) {
+    if (!v_live(v)) continue;
+    lo = lo.cwiseMin(pos[v]);
+    hi = hi.cwiseMax(pos[v]);
+    const std::uint32_t h0 = out[v];
+    if (h0 == kNone) continue;  // isolated
     ++used;
-    if (!h_ok(h0.index()) || m.source(h0) != v) return false;
+    if (h0 >= nh32 || !h_live(h0) || vert[h0 ^ 1u] != v) return false;
     std::size_t k = 0;
     bool on_boundary = false;
-    big.clear();
-    HalfEdgeID h = h0;
+    std::uint32_t h = h0;
     do {
-      if (m.source(h) != v) return false;
-      const std::uint32_t w = vert[h.index()];
-      if (k < 32) {
-        for (std::size_t j = 0; j < k; ++j)
-          if (small[j] == w) return false;
-        small[k] = w;
-      } else {
-        if (big.empty()) big.assign(small, small + 32);
-        big.push_back(w);
-      }
-      on_boundary |= face[h.index()] == kNone;
-      h = HalfEdgeID{prev[h.index()] ^ 1u};
+      const std::uint32_t w = vert[h];
+      bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
+      mark[w] = v;
+      on_boundary |= face[h] == kNone;
+      h = prev[h] ^ 1u;
       ++k;
     } while (h != h0 && k <= live_h);
-    if (h != h0 || (on_boundary && face[h0.index()] != kNone)) return false;
-    if (!big.empty()) {
-      std::sort(big.begin(), big.end());
-      if (std::adjacent_find(big.begin(), big.end()) != big.end()) return false;
-    }
+    bad |= (h != h0) | (on_boundary && face[h0] != kNone);
+    if (bad) return false;
     cycles += k;
   }
   if (cycles != live_h) return false;
@@ -572,42 +593,51 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
     double area = 0, volume = 0;
   };
   const Vec3 c = 0.5 * (lo + hi);
-  std::vector<std::size_t> degrees;
+  constexpr std::size_t kSmallDegree = 16;
+  std::size_t small_degrees[kSmallDegree] = {};
+  std::vector<std::size_t> degrees;  // from kSmallDegree on, where any
   std::size_t loops = 0;
-  bool ok = true;
   auto leaf = [&](std::size_t b, std::size_t e) {
     Sums sum;
-    for (std::size_t i = b; i != e && ok; ++i) {
-      const FaceID f{static_cast<std::uint32_t>(i)};
-      if (!m.face_in_use(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
-      const std::uint32_t h0 = m.last(f).index();
-      if (!h_ok(h0) || face[h0] != f.index()) {
-        ok = false;
+    std::size_t leaf_loops = 0;
+    bool leaf_bad = false;
+    for (std::size_t i = b; i != e; ++i) {
+      const auto f = static_cast<std::uint32_t>(i);
+      if (!f_live(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+      const std::uint32_t h0 = last[f];
+      if (h0 >= nh32 || !h_live(h0) || face[h0] != f) {
+        leaf_bad = true;
         break;
       }
       Vec3 nrm = Vec3::Zero(), cen = Vec3::Zero();
       std::size_t k = 0;
       std::uint32_t h = h0;
       do {
-        const Vec3& pa = m.pos(VertexID{vert[h ^ 1u]});
-        const Vec3& pb = m.pos(VertexID{vert[h]});
+        const Vec3& pa = pos[vert[h ^ 1u]];
+        const Vec3& pb = pos[vert[h]];
         nrm += pa.cross(pb);
         cen += pb;
         h = next[h];
         ++k;
       } while (h != h0 && k <= nh);
       if (h != h0 || k < 3) {
-        ok = false;
+        leaf_bad = true;
         break;
       }
-      loops += k;
-      if (k >= degrees.size()) degrees.resize(k + 1, 0);
-      ++degrees[k];
+      leaf_loops += k;
+      if (k < kSmallDegree) {
+        ++small_degrees[k];
+      } else {
+        if (k >= degrees.size()) degrees.resize(k + 1, 0);
+        ++degrees[k];
+      }
       const Vec3 centroid = cen / static_cast<int>(k);
       const Vec3 a = 0.5 * nrm;
       sum.area += a.norm();
       sum.volume += (centroid - c).dot(a);
     }
+    loops += leaf_loops;
+    bad |= leaf_bad;
     return sum;
   };
   auto join = [](Sums a, const Sums& b) {
@@ -616,10 +646,20 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
     return a;
   };
   const Sums sums = nf == 0 ? Sums{} : det_tree<Sums>(0, nf, kGrain, leaf, join);
-  if (!ok || loops != with_face) return false;
+  if (bad || loops != with_face) return false;
+
+  std::size_t top = degrees.size();  // one past the largest degree present
+  if (top == 0)
+    for (std::size_t k = kSmallDegree; k-- > 0;)
+      if (small_degrees[k]) {
+        top = k + 1;
+        break;
+      }
+  degrees.resize(top, 0);
+  for (std::size_t k = 0; k < std::min(top, kSmallDegree); ++k) degrees[k] = small_degrees[k];
 
   std::size_t components = 0;
-  for (FaceID f : m.faces()) components += parent[f.index()] == f.index();
+  for (std::uint32_t f = 0; f < nf32; ++f) components += f_live(f) && parent[f] == f;
   s.valid = true;
   s.used_vertices = used;
   s.components = components;
