@@ -374,26 +374,32 @@ bool read_exact(int fd, void* data, std::size_t n) {
   return true;
 }
 
+// The worker's two /proc files, opened once (after the fork, so "self" is the
+// worker) and reused for every item: a read from offset 0 formats the status
+// afresh, a write to clear_refs acts each time. -1 where unavailable.
+struct ProcFiles {
+  int status = -1, clear_refs = -1;
+};
+
 // The "VmHWM:" (peak) and "VmRSS:" (current) lines of /proc/self/status in
 // bytes, from one read of the file (the kernel formats all of it on every
 // read); -1 where unknown.
 struct Rss {
   long long peak = -1, current = -1;
 };
-Rss proc_rss() {
+Rss proc_rss(const ProcFiles& files) {
   Rss r;
-  const int fd = ::open("/proc/self/status", O_RDONLY | O_CLOEXEC);
+  const int fd = files.status;
   if (fd < 0) return r;
   char buf[4096];
   std::size_t len = 0;
   for (;;) {  // the whole file (about 1.5 KB), so no line is cut
-    const ssize_t got = ::read(fd, buf + len, sizeof buf - 1 - len);
+    const ssize_t got = ::pread(fd, buf + len, sizeof buf - 1 - len, static_cast<off_t>(len));
     if (got < 0 && errno == EINTR) continue;
     if (got <= 0) break;
     len += static_cast<std::size_t>(got);
     if (len == sizeof buf - 1) break;
   }
-  ::close(fd);
   buf[len] = '\0';
   auto field = [&](const char* key) -> long long {
     for (const char* p = buf; (p = std::strstr(p, key)) != nullptr; p += std::strlen(key))
@@ -411,12 +417,8 @@ Rss proc_rss() {
 // Reset the peak-RSS mark (VmHWM) to the current RSS, so that it measures one
 // item. false where the kernel does not offer it (then VmHWM is the worker's
 // peak so far).
-bool reset_peak_rss() {
-  const int fd = ::open("/proc/self/clear_refs", O_WRONLY | O_CLOEXEC);
-  if (fd < 0) return false;
-  const bool ok = ::write(fd, "5", 1) == 1;
-  ::close(fd);
-  return ok;
+bool reset_peak_rss(const ProcFiles& files) {
+  return files.clear_refs >= 0 && ::write(files.clear_refs, "5", 1) == 1;
 }
 
 // A worker retires (exits after its answer) once it holds this much memory, so
@@ -431,6 +433,9 @@ constexpr long long kRetireRssBytes = 1LL << 30;
   // is a TLB flush, and a first touch costs a page fault).
   ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
   if (threads >= 0) set_num_threads(threads);
+  ProcFiles proc;
+  proc.status = ::open("/proc/self/status", O_RDONLY | O_CLOEXEC);
+  proc.clear_refs = ::open("/proc/self/clear_refs", O_WRONLY | O_CLOEXEC);
   for (;;) {
     std::uint32_t pos = 0;
     if (!read_exact(in, &pos, sizeof pos)) ::_exit(0);  // parent closed: no more items
@@ -438,9 +443,9 @@ constexpr long long kRetireRssBytes = 1LL << 30;
     std::string text;
     bool retire = false, ok = false;
     try {
-      reset_peak_rss();
+      reset_peak_rss(proc);
       Json r = run_item(*todo[pos], registry);
-      const Rss rss = proc_rss();
+      const Rss rss = proc_rss(proc);
       if (rss.peak >= 0) r["peak_rss_bytes"] = rss.peak;
       retire = r["error"] == "out of memory" || rss.current > kRetireRssBytes;
       ok = r["status"] == "ok";
