@@ -378,23 +378,26 @@ elseif(CASE STREQUAL "jobs")
   endif()
 
 elseif(CASE STREQUAL "summary_threads")
-  # A worker with two threads (parallel measures, summary beside the save) must
-  # log exactly what a one-thread worker (serial measures) writes.
+  # A worker with two threads (parallel measures, the input's summary beside
+  # the operations on a copy, the output's beside the save) must log exactly
+  # what a one-thread worker (serial measures, one after the other) writes,
+  # also where an operation fails while it runs (the 6th item).
   make_inputs(3)
   file(APPEND "${work}/manifest.jsonl"
        "{\"input\": \"in/m0.off\", \"ops\": [\"flip_orientation\", \"no_such_op\"]}\n"
-       "{\"input\": \"in/m1.off\", \"ops\": []}\n")
+       "{\"input\": \"in/m1.off\", \"ops\": []}\n"
+       "{\"input\": \"in/m2.off\", \"ops\": [\"cc_split\", \"loop_subdivide\"]}\n")
   run(1 batch "${work}/manifest.jsonl" --log "${work}/t1.jsonl" --jobs 1 --threads 1)
   run(1 batch "${work}/manifest.jsonl" --log "${work}/t2.jsonl" --jobs 1 --threads 2)
   read_log(t1 "${work}/t1.jsonl")
   read_log(t2 "${work}/t2.jsonl")
   list(LENGTH t1 n1)
   list(LENGTH t2 n2)
-  if(NOT n1 EQUAL 5 OR NOT n2 EQUAL 5)
-    fail("${n1} and ${n2} lines, expected 5")
+  if(NOT n1 EQUAL 6 OR NOT n2 EQUAL 6)
+    fail("${n1} and ${n2} lines, expected 6")
   endif()
   set(checked 0)
-  foreach(i RANGE 4)
+  foreach(i RANGE 5)
     list(GET t1 ${i} a)
     list(GET t2 ${i} b)
     decode(a "${a}")
@@ -413,9 +416,13 @@ elseif(CASE STREQUAL "summary_threads")
       endif()
     endforeach()
   endforeach()
-  if(NOT checked EQUAL 8)  # m0..m2 and the no-ops item: before and after
+  if(NOT checked EQUAL 9)  # m0..m2 and the no-ops item: before and after; the failing one: before
     fail("only ${checked} summaries compared")
   endif()
+  list(GET t2 5 last)
+  decode(last "${last}")
+  string(JSON err GET "${last}" error)
+  expect_contains("${err}" "operation 2 (loop_subdivide) failed" "the failing item's error")
 
 elseif(CASE STREQUAL "timeout")
   make_inputs(2)
