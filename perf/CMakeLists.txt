@@ -41,3 +41,5 @@ target_sources(hmesh_bench PRIVATE bench_volume.cpp)
 target_link_libraries(hmesh_bench PRIVATE hmesh::volume OpenVDB::openvdb)
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
 target_sources(hmesh_bench PRIVATE bench_simplify.cpp)
+# What hmesh batch adds per item on small meshes: summarize() (issue 7).
+target_sources(hmesh_bench PRIVATE bench_batch.cpp)

@@ -1,0 +1,86 @@
+// Benchmarks of what `hmesh batch` adds per item on small meshes (issue 7):
+// summarize(m), the `hmesh info` summary the log holds twice per item.
+//
+// Arguments are (threads, mesh): threads 1 and 2 (hmesh::set_num_threads);
+// mesh 0 = a generated closed triangle torus of 60 x 58 (3480 vertices, 6960
+// triangles, the size of the batch benchmark's bunny), 1 = the shared
+// igl-bunny.off (3485 vertices) from HMESH_DATA_DIR, skipped with a message
+// where it is absent. Both are below summarize()'s serial threshold, so the
+// thread count should not matter. Wall time; items = halfedges.
+#include <deque>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <benchmark/benchmark.h>
+
+#include <hmesh/io.h>
+#include <hmesh/manifold.h>
+#include <hmesh/measures.h>
+#include <hmesh/threads.h>
+
+#include "perf_support.h"
+
+namespace {
+
+using hmesh::Manifold;
+namespace perf = hmesh::perf;
+
+std::string bunny_path() { return std::string(HMESH_DATA_DIR) + "/meshes/closed/igl-bunny.off"; }
+
+// The benchmark mesh for id, built once; null where the file is absent.
+const Manifold* small_mesh(int id) {
+  static std::unique_ptr<Manifold> torus, bunny;
+  if (id == 0) {
+    if (!torus) {
+      const perf::TriangleSoup s = perf::torus_soup(60, 58);
+      torus = std::make_unique<Manifold>(Manifold::from_triangles(s.xyz, s.tri));
+    }
+    return torus.get();
+  }
+  if (!bunny) {
+    std::error_code ec;
+    if (std::string(HMESH_DATA_DIR).empty() || !std::filesystem::is_regular_file(bunny_path(), ec))
+      return nullptr;
+    bunny = std::make_unique<Manifold>(hmesh::load(bunny_path()));
+  }
+  return bunny.get();
+}
+
+void BM_summarize(benchmark::State& st) {
+  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
+  hmesh::set_num_threads(static_cast<int>(st.range(0)));
+  const Manifold* m = nullptr;
+  try {
+    m = small_mesh(static_cast<int>(st.range(1)));
+  } catch (const std::exception& e) {
+    messages.push_back(std::string("setup failed: ") + e.what());
+    st.SkipWithError(messages.back().c_str());
+    return;
+  }
+  if (!m) {
+    messages.push_back(bunny_path() + " not found (set HMESH_DATA_DIR)");
+    st.SkipWithError(messages.back().c_str());
+    return;
+  }
+  bool ok = false;
+  for (auto _ : st) {
+    const hmesh::MeshSummary s = hmesh::summarize(*m);
+    ok = s.valid;
+    benchmark::DoNotOptimize(s.area);
+  }
+  if (!ok) st.SkipWithError("summarize() found the benchmark mesh invalid");
+  st.SetLabel(st.range(1) == 0 ? "torus 60x58" : "igl-bunny.off");
+  st.counters["threads"] = hmesh::num_threads();
+  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_halfedges()));
+}
+
+}  // namespace
+
+BENCHMARK(BM_summarize)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
