@@ -69,7 +69,9 @@ struct MeshSummary {
 /// vertices: the fan checks and the box; faces: the loop checks, degrees, area
 /// and volume) instead of the dozen of the separate calls; otherwise, and for a
 /// mesh that turns out invalid, it calls the separate functions. Never throws
-/// except std::bad_alloc. O(halfedges); extra memory one index per face.
+/// except std::bad_alloc. O(halfedges); extra memory one index per face and
+/// one per vertex, kept per calling thread between calls (so repeated calls on
+/// small meshes, as in hmesh batch, do not allocate).
 MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
