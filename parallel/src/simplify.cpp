@@ -19,8 +19,10 @@
 // A checked proposal that fails is blocked until a collapse next to one of
 // its end points changes the neighbourhood. Every step is a function of the
 // mesh alone, never of the schedule, hence bit-identical for any thread count.
-// Steps 1 and 2 share the leader scan (the region minimum is lowered there),
-// and a collapse is checked and applied in one go except in the last round,
+// Step 1 is the leader scan: it lowers the region minima and records each
+// proposal's region, so that step 2 reads the minima of the recorded vertices
+// instead of walking the region again; steps 2 and 3 then run as one pass
+// (test, check and apply each proposal in one go) except in the last round,
 // which applies only the cheapest still needed.
 //
 // The rounds are bound by the latency of dependent loads (ring walks), so
@@ -330,8 +332,9 @@ void remove_if_two_gon(Manifold& m, HalfEdgeID h, Kills& k) {
 }
 
 /// The kernel's collapse_edge (removes source(h), keeps vert(h) at x), with
-/// the element kills deferred into k.
-void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
+/// the element kills deferred into k. On a mesh without holes (`closed`) no
+/// vertex has a boundary halfedge to point at, so the fix_out walks are skipped.
+void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, bool closed, Kills& k) {
   const HalfEdgeID ho = Manifold::opp(h);
   const VertexID v0 = m.source(h), v1 = m.vert(h);
   const HalfEdgeID hn = m.next(h), hp = m.prev(h), hon = m.next(ho), hop = m.prev(ho);
@@ -352,6 +355,7 @@ void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
   remove_if_two_gon(m, hn, k);
   if (!k.edge_killed(hon)) remove_if_two_gon(m, hon, k);
   m.set_out(v1, !k.edge_killed(hn) ? hn : hon);
+  if (closed) return;
   m.fix_out(v1);
   m.fix_out(a0);
   m.fix_out(a1);
@@ -444,6 +448,15 @@ struct Simplifier {
           return acc;
         },
         [](bool a, bool b) { return a && b; });
+    // Without holes (collapses make none) no vertex needs fix_out.
+    const bool closed = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, 2 * ne, 8192), true,
+        [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
+          for (std::uint32_t h = r.begin(); acc && h != r.end(); ++h)
+            if (m.edge_in_use(EdgeID{h >> 1})) acc = m.face(HalfEdgeID{h}).valid();
+          return acc;
+        },
+        [](bool a, bool b) { return a && b; });
     init_quadrics();
     detail::assign_huge(ekey, ne, kNoKey);
     detail::assign_huge(blocked, ne, std::uint8_t{0});
@@ -477,12 +490,13 @@ struct Simplifier {
                           }
                       });
 
-    std::vector<std::uint32_t> cands, chosen, dirty_m, touched;
+    std::vector<std::uint32_t> cands, chosen, dirty_m, touched, rec;
+    std::vector<std::size_t> roff;
     std::vector<std::uint8_t> win;
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> lists, mlists, tlists;
+    detail::ThreadLists<std::uint32_t> rlists, mlists, tlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -536,7 +550,7 @@ struct Simplifier {
     auto apply = [&](std::size_t i, Kills& k) {
       const HalfEdgeID h{2 * chosen[i]};
       const VertexID v1 = m.vert(h);
-      collapse(m, h, target[i], k);
+      collapse(m, h, target[i], closed, k);
       q[v1.index()] = merged[i];
       best[k.v] = kNoKey;
       lead[k.v] = 0;
@@ -546,7 +560,10 @@ struct Simplifier {
       // collapse's region or on an edge with an end in it that no other
       // region reaches.
       m.for_each_outgoing(v1, [&](HalfEdgeID y) { ekey[y.index() >> 1] = edge_key(y.index() >> 1); });
-      auto refresh = [&](VertexID v) {
+      // refresh(v, true) also marks v's ring; refresh(v, false) marks it
+      // only if best[v] changed (v's ring is unchanged: the ring minima of
+      // its neighbours depend on best[v] alone from here).
+      auto refresh = [&](VertexID v, bool ring_changed) {
         std::uint64_t b = kNoKey;
         hasblk[v.index()] = 0;
         mark_m(v.index());
@@ -554,11 +571,13 @@ struct Simplifier {
           const std::uint32_t e = y.index() >> 1;
           std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
           b = std::min(b, ekey[e]);
-          mark_m(m.vert(y).index());
+          if (ring_changed) mark_m(m.vert(y).index());
         });
+        if (!ring_changed && b != best[v.index()])
+          m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
         best[v.index()] = b;
       };
-      refresh(v1);
+      refresh(v1, true);
       // A neighbour w whose cheapest edge neither moved nor died and that
       // has no blocked edge only compares it with its new edge to v1.
       m.for_each_outgoing(v1, [&](HalfEdgeID y) {
@@ -567,7 +586,7 @@ struct Simplifier {
         const std::uint64_t old = best[w.index()];
         const auto eo = static_cast<std::uint32_t>(old);
         if (hasblk[w.index()] || old == kNoKey || eo == ey || k.has_edge(eo)) {
-          refresh(w);
+          refresh(w, false);
           return;
         }
         mark_m(w.index());
@@ -581,11 +600,11 @@ struct Simplifier {
 
     while (done < work) {
       // 1. the leaders' proposals, once per edge; each lowers the per-vertex
-      // minimum over its region R(e) right away.
-      cands.clear();
+      // minimum over its region R(e) right away and records itself as
+      // [e, key low, key high, n, the n region vertices].
       tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                         [&](const tbb::blocked_range<std::uint32_t>& r) {
-                          auto& l = lists.local();
+                          auto& l = rlists.local();
                           auto& t = tlists.local();
                           for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
                             if (!lead[v]) continue;
@@ -595,52 +614,66 @@ struct Simplifier {
                             // The other end's ring must not hold a cheaper
                             // proposal either (that one would conflict).
                             if (m1[w] < best[v]) continue;
-                            l.push_back(e);
                             const std::uint64_t k = best[v];
-                            for_region(m, VertexID{v}, VertexID{w}, all_tri,
-                                       [&](std::uint32_t u) { lower(u, k, t); });
+                            const std::size_t at = l.size();
+                            l.insert(l.end(), {e, static_cast<std::uint32_t>(k),
+                                               static_cast<std::uint32_t>(k >> 32), 0});
+                            for_region(m, VertexID{v}, VertexID{w}, all_tri, [&](std::uint32_t u) {
+                              lower(u, k, t);
+                              l.push_back(u);
+                            });
+                            l[at + 3] = static_cast<std::uint32_t>(l.size() - at - 4);
                           }
                         });
-      lists.flatten_into(cands);
+      rec.clear();
+      rlists.flatten_into(rec);
       touched.clear();
       tlists.flatten_into(touched);
+      cands.clear();
+      roff.clear();
+      for (std::size_t p = 0; p < rec.size(); p += 4 + rec[p + 3]) {
+        roff.push_back(p);
+        cands.push_back(rec[p]);
+      }
       if (cands.empty()) break;
-      // 2. keep the proposals that are the smallest over their whole region,
-      // then clear the minima.
+      // 2. a proposal wins if it is the smallest over its whole region: read
+      // from its record, no walk (and no read of anything step 3 writes).
+      auto wins = [&](std::size_t i) {
+        const std::uint32_t* x = rec.data() + roff[i];
+        const std::uint64_t k = x[1] | std::uint64_t{x[2]} << 32;
+        for (std::uint32_t j = 0; j < x[3]; ++j)
+          if (vmin[x[4 + j]] != k) return false;
+        return true;
+      };
+      // 3. check and apply. While the round cannot overshoot `work` each
+      // winner is found, checked and applied in one go (the winners' regions
+      // are disjoint, and the test of a loser reads only its record and the
+      // minima); the last round checks all winners first and applies only
+      // the cheapest still needed.
       const std::size_t ns = cands.size();
-      win.assign(ns, 0);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = cands[i];
-                            const auto [v0, v1] = ends(e);
-                            bool w = true;
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
-                            win[i] = w;
-                          }
-                        });
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
-                        });
-      chosen.clear();
-      for (std::size_t i = 0; i < ns; ++i)
-        if (win[i]) chosen.push_back(cands[i]);
-      // 3. check and apply. Every round but the last checks and applies each
-      // collapse in one go (its region is still in cache); the last one
-      // checks all first and applies only the cheapest still needed.
-      const std::size_t nc = chosen.size();
-      target.resize(nc);
-      merged.resize(nc);
-      kills.assign(nc, Kills{});
-      if (nc <= work - done) {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+      if (ns <= work - done) {
+        chosen.swap(cands);
+        target.resize(ns);
+        merged.resize(ns);
+        kills.assign(ns, Kills{});
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 256),
                           [&](const tbb::blocked_range<std::size_t>& r) {
                             for (std::size_t i = r.begin(); i != r.end(); ++i)
-                              if (check(i)) apply(i, kills[i]);
+                              if (wins(i) && check(i)) apply(i, kills[i]);
                           });
       } else {
+        win.assign(ns, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) win[i] = wins(i);
+                          });
+        chosen.clear();
+        for (std::size_t i = 0; i < ns; ++i)
+          if (win[i]) chosen.push_back(cands[i]);
+        const std::size_t nc = chosen.size();
+        target.resize(nc);
+        merged.resize(nc);
+        kills.assign(nc, Kills{});
         win.assign(nc, 0);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
                           [&](const tbb::blocked_range<std::size_t>& r) {
@@ -660,6 +693,10 @@ struct Simplifier {
                               apply(order[j], kills[order[j]]);
                           });
       }
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
+                        });
       // 4. kills, then refresh costs, proposals, ring minima and leaders.
       std::size_t applied = 0;
       for (const Kills& k : kills) {
