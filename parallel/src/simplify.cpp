@@ -743,21 +743,28 @@ struct Renumbering {
   std::vector<std::uint32_t> vnew, vold, enew, eold, fnew, fold;
 };
 
-/// Count (count(u)) and fill (fill(u, slot)) items per new vertex in new
-/// vertex order: a parallel count, a scan, a parallel fill. Returns the total.
-template <class Count, class Fill>
-std::size_t per_vertex(std::uint32_t nlive, Count&& count, Fill&& fill) {
-  std::vector<std::uint32_t> off(std::size_t(nlive) + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+/// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
+/// id (a counting sort: bucket() in parallel, two sequential passes), written
+/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
+template <class Bucket>
+std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
+                              std::vector<std::uint32_t>& out) {
+  std::vector<std::uint32_t> b;
+  detail::resize_huge(b, n);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) off[u + 1] = count(u);
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
                     });
-  for (std::uint32_t u = 0; u < nlive; ++u) off[u + 1] += off[u];
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) fill(u, off[u]);
-                    });
-  return off[nlive];
+  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) {
+      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
+      ++off[b[i] + 1];
+    }
+  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) out[off[b[i]]++] = i;
+  return off[nb];
 }
 
 /// The renumbering, or false if the mesh's counts do not add up (then the
@@ -797,44 +804,41 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   for (std::uint32_t v = 0; v < nv; ++v)
     if (!m.vertex_in_use(VertexID{v})) r.vold[u++] = v;
   for (std::uint32_t i = 0; i < nv; ++i) r.vnew[r.vold[i]] = i;
-  // Edges: each at its end with the smaller new id, in ring order.
+  // Edges by their end with the smaller new id, faces by their corner with
+  // the smallest new id (ties by old id). A halfedge pointing at a dead or
+  // out-of-range vertex, or a face loop longer than all halfedges, makes the
+  // bucket nlive: the mesh is then taken as it is.
+  auto vnew_of = [&](HalfEdgeID h) {
+    const std::uint32_t x = m.vert(h).index();
+    return x < nv ? r.vnew[x] : nlive;
+  };
   r.eold.resize(ne);
   r.enew.resize(ne);
-  auto smaller_end = [&](std::uint32_t w, HalfEdgeID h) { return r.vnew[m.vert(h).index()] > w; };
-  const std::size_t nle = per_vertex(
-      nlive,
-      [&](std::uint32_t w) {
-        std::uint32_t c = 0;
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += smaller_end(w, h); });
-        return c;
+  const std::size_t nle = sort_into_buckets(
+      ne, nlive,
+      [&](std::uint32_t e) {
+        if (!m.edge_in_use(EdgeID{e})) return kNone;
+        return std::min(vnew_of(HalfEdgeID{2 * e}), vnew_of(HalfEdgeID{2 * e + 1}));
       },
-      [&](std::uint32_t w, std::uint32_t k) {
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
-          if (smaller_end(w, h)) r.eold[k++] = h.index() >> 1;
-        });
-      });
+      r.eold);
   if (nle != m.no_edges()) return false;
-  // Faces: each at its corner with the smallest new id.
-  auto min_corner = [&](std::uint32_t w, HalfEdgeID h) {
-    if (!m.face(h).valid()) return false;
-    for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
-      if (r.vnew[m.source(x).index()] < w) return false;
-    return true;
-  };
   r.fold.resize(nf);
   r.fnew.resize(nf);
-  const std::size_t nlf = per_vertex(
-      nlive,
-      [&](std::uint32_t w) {
-        std::uint32_t c = 0;
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += min_corner(w, h); });
+  const std::size_t nlf = sort_into_buckets(
+      nf, nlive,
+      [&](std::uint32_t f) {
+        if (!m.face_in_use(FaceID{f})) return kNone;
+        const HalfEdgeID h0 = m.last(FaceID{f});
+        if (h0.index() >= 2 * std::size_t(ne)) return nlive;
+        std::uint32_t c = vnew_of(h0);
+        std::size_t guard = 2 * std::size_t(ne);
+        for (HalfEdgeID h = m.next(h0); h != h0; h = m.next(h)) {
+          if (h.index() >= 2 * std::size_t(ne) || --guard == 0) return nlive;
+          c = std::min(c, vnew_of(h));
+        }
         return c;
       },
-      [&](std::uint32_t w, std::uint32_t k) {
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
-          if (min_corner(w, h)) r.fold[k++] = m.face(h).index();
-        });
-      });
+      r.fold);
   if (nlf != m.no_faces()) return false;
   std::uint32_t k = static_cast<std::uint32_t>(nle);
   for (std::uint32_t e = 0; e < ne; ++e)
