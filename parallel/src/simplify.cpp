@@ -367,7 +367,7 @@ struct Simplifier {
   double limit2;  // (error_thresh x radius)^2 on cost / weight
   std::vector<Quadric> q;
   std::vector<std::uint64_t> ekey, best, m1, vmin;
-  std::vector<std::uint8_t> blocked, mdirty, lead, hasblk;  // hasblk: may have a blocked edge
+  std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
 
   std::uint64_t edge_key(std::uint32_t e) const {
     const HalfEdgeID h{2 * e};
@@ -464,6 +464,7 @@ struct Simplifier {
     detail::assign_huge(m1, nv, kNoKey);
     detail::assign_huge(vmin, nv, kNoKey);
     detail::assign_huge(mdirty, nv, std::uint8_t{0});
+    detail::assign_huge(ldirty, nv, std::uint8_t{0});
     detail::assign_huge(lead, nv, std::uint8_t{0});
     detail::assign_huge(hasblk, nv, std::uint8_t{0});
     auto m1_of = [&](std::uint32_t v) {
@@ -496,7 +497,7 @@ struct Simplifier {
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> rlists, mlists, tlists;
+    detail::ThreadLists<std::uint32_t> rlists, mlists, llists, tlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -509,6 +510,26 @@ struct Simplifier {
     };
     auto mark_m = [&](std::uint32_t v) {
       if (detail::claim(mdirty[v])) mlists.local().push_back(v);
+    };
+    // best[w] went from old to b (w's ring unchanged or w marked): the ring
+    // minimum of a neighbour u only needs a new walk if old was it and b is
+    // larger; a smaller b is lowered into it directly (only its leader flag
+    // is then refreshed). Whatever order other threads lower m1[u] in, the
+    // result after the round is the exact ring minimum: if another lowering
+    // hides old here, that one is below everything u's ring held before.
+    auto spread = [&](VertexID w, std::uint64_t old, std::uint64_t b) {
+      m.for_each_outgoing(w, [&](HalfEdgeID z) {
+        const std::uint32_t u = m.vert(z).index();
+        if (std::atomic_ref<std::uint8_t>(mdirty[u]).load(std::memory_order_relaxed)) return;
+        std::atomic_ref<std::uint64_t> r(m1[u]);
+        const std::uint64_t cur = r.load(std::memory_order_relaxed);
+        if (b < cur) {
+          detail::atomic_min(m1[u], b);
+          if (detail::claim(ldirty[u])) llists.local().push_back(u);
+        } else if (cur == old) {
+          mark_m(u);
+        }
+      });
     };
     // Lower vmin[v] to k; the one writer that replaces kNoKey lists v, so the
     // reset visits each touched slot once without walking regions again.
@@ -573,8 +594,7 @@ struct Simplifier {
           b = std::min(b, ekey[e]);
           if (ring_changed) mark_m(m.vert(y).index());
         });
-        if (!ring_changed && b != best[v.index()])
-          m.for_each_outgoing(v, [&](HalfEdgeID y) { mark_m(m.vert(y).index()); });
+        if (!ring_changed && b != best[v.index()]) spread(v, best[v.index()], b);
         best[v.index()] = b;
       };
       refresh(v1, true);
@@ -593,7 +613,7 @@ struct Simplifier {
         const std::uint64_t b = std::min(old, ekey[ey]);
         if (b != old) {
           best[w.index()] = b;
-          m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+          spread(w, old, b);
         }
       });
     };
@@ -658,8 +678,9 @@ struct Simplifier {
         kills.assign(ns, Kills{});
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 256),
                           [&](const tbb::blocked_range<std::size_t>& r) {
-                            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) {
                               if (wins(i) && check(i)) apply(i, kills[i]);
+                            }
                           });
       } else {
         win.assign(ns, 0);
@@ -717,6 +738,16 @@ struct Simplifier {
                             const bool alive = m.vertex_in_use(VertexID{v});
                             m1[v] = alive ? m1_of(v) : kNoKey;
                             lead[v] = alive && best[v] != kNoKey && m1[v] == best[v];
+                          }
+                        });
+      dirty_m.clear();
+      llists.flatten_into(dirty_m);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 2048),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t v = dirty_m[i];
+                            ldirty[v] = 0;
+                            lead[v] = m.vertex_in_use(VertexID{v}) && best[v] != kNoKey && m1[v] == best[v];
                           }
                         });
     }
