@@ -1029,13 +1029,13 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
   // does not depend on the thread count.
   Renumbering r;
   if (!renumber(m, box.first, box.second, r)) {
-    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     s.run(work);
     return;
   }
   Manifold w = renumbered(m, r);
   {
-    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     s.run(work);
   }
   write_back(m, w, r);
