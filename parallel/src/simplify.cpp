@@ -19,8 +19,10 @@
 // A checked proposal that fails is blocked until a collapse next to one of
 // its end points changes the neighbourhood. Every step is a function of the
 // mesh alone, never of the schedule, hence bit-identical for any thread count.
-// Steps 1 and 2 share the leader scan (the region minimum is lowered there),
-// and a collapse is checked and applied in one go except in the last round,
+// Step 1 is the leader scan: it lowers the region minima and records each
+// proposal's region, so that step 2 reads the minima of the recorded vertices
+// instead of walking the region again; steps 2 and 3 then run as one pass
+// (test, check and apply each proposal in one go) except in the last round,
 // which applies only the cheapest still needed.
 //
 // The rounds are bound by the latency of dependent loads (ring walks), so
@@ -330,8 +332,9 @@ void remove_if_two_gon(Manifold& m, HalfEdgeID h, Kills& k) {
 }
 
 /// The kernel's collapse_edge (removes source(h), keeps vert(h) at x), with
-/// the element kills deferred into k.
-void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
+/// the element kills deferred into k. On a mesh without holes (`closed`) no
+/// vertex has a boundary halfedge to point at, so the fix_out walks are skipped.
+void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, bool closed, Kills& k) {
   const HalfEdgeID ho = Manifold::opp(h);
   const VertexID v0 = m.source(h), v1 = m.vert(h);
   const HalfEdgeID hn = m.next(h), hp = m.prev(h), hon = m.next(ho), hop = m.prev(ho);
@@ -352,6 +355,7 @@ void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, Kills& k) {
   remove_if_two_gon(m, hn, k);
   if (!k.edge_killed(hon)) remove_if_two_gon(m, hon, k);
   m.set_out(v1, !k.edge_killed(hn) ? hn : hon);
+  if (closed) return;
   m.fix_out(v1);
   m.fix_out(a0);
   m.fix_out(a1);
@@ -363,7 +367,7 @@ struct Simplifier {
   double limit2;  // (error_thresh x radius)^2 on cost / weight
   std::vector<Quadric> q;
   std::vector<std::uint64_t> ekey, best, m1, vmin;
-  std::vector<std::uint8_t> blocked, mdirty, lead, hasblk;  // hasblk: may have a blocked edge
+  std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
 
   std::uint64_t edge_key(std::uint32_t e) const {
     const HalfEdgeID h{2 * e};
@@ -444,6 +448,15 @@ struct Simplifier {
           return acc;
         },
         [](bool a, bool b) { return a && b; });
+    // Without holes (collapses make none) no vertex needs fix_out.
+    const bool closed = tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, 2 * ne, 8192), true,
+        [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
+          for (std::uint32_t h = r.begin(); acc && h != r.end(); ++h)
+            if (m.edge_in_use(EdgeID{h >> 1})) acc = m.face(HalfEdgeID{h}).valid();
+          return acc;
+        },
+        [](bool a, bool b) { return a && b; });
     init_quadrics();
     detail::assign_huge(ekey, ne, kNoKey);
     detail::assign_huge(blocked, ne, std::uint8_t{0});
@@ -451,6 +464,7 @@ struct Simplifier {
     detail::assign_huge(m1, nv, kNoKey);
     detail::assign_huge(vmin, nv, kNoKey);
     detail::assign_huge(mdirty, nv, std::uint8_t{0});
+    detail::assign_huge(ldirty, nv, std::uint8_t{0});
     detail::assign_huge(lead, nv, std::uint8_t{0});
     detail::assign_huge(hasblk, nv, std::uint8_t{0});
     auto m1_of = [&](std::uint32_t v) {
@@ -477,12 +491,13 @@ struct Simplifier {
                           }
                       });
 
-    std::vector<std::uint32_t> cands, chosen, dirty_m, touched;
+    std::vector<std::uint32_t> cands, chosen, dirty_m, touched, rec;
+    std::vector<std::size_t> roff;
     std::vector<std::uint8_t> win;
     std::vector<Vec3> target;
     std::vector<Quadric> merged;
     std::vector<Kills> kills;
-    detail::ThreadLists<std::uint32_t> lists, mlists, tlists;
+    detail::ThreadLists<std::uint32_t> rlists, mlists, llists, tlists;
     std::size_t done = 0;
 
     auto other_end = [&](std::uint32_t e, std::uint32_t v) {
@@ -495,6 +510,26 @@ struct Simplifier {
     };
     auto mark_m = [&](std::uint32_t v) {
       if (detail::claim(mdirty[v])) mlists.local().push_back(v);
+    };
+    // best[w] went from old to b (w's ring unchanged or w marked): the ring
+    // minimum of a neighbour u only needs a new walk if old was it and b is
+    // larger; a smaller b is lowered into it directly (only its leader flag
+    // is then refreshed). Whatever order other threads lower m1[u] in, the
+    // result after the round is the exact ring minimum: if another lowering
+    // hides old here, that one is below everything u's ring held before.
+    auto spread = [&](VertexID w, std::uint64_t old, std::uint64_t b) {
+      m.for_each_outgoing(w, [&](HalfEdgeID z) {
+        const std::uint32_t u = m.vert(z).index();
+        if (std::atomic_ref<std::uint8_t>(mdirty[u]).load(std::memory_order_relaxed)) return;
+        std::atomic_ref<std::uint64_t> r(m1[u]);
+        const std::uint64_t cur = r.load(std::memory_order_relaxed);
+        if (b < cur) {
+          detail::atomic_min(m1[u], b);
+          if (detail::claim(ldirty[u])) llists.local().push_back(u);
+        } else if (cur == old) {
+          mark_m(u);
+        }
+      });
     };
     // Lower vmin[v] to k; the one writer that replaces kNoKey lists v, so the
     // reset visits each touched slot once without walking regions again.
@@ -536,7 +571,7 @@ struct Simplifier {
     auto apply = [&](std::size_t i, Kills& k) {
       const HalfEdgeID h{2 * chosen[i]};
       const VertexID v1 = m.vert(h);
-      collapse(m, h, target[i], k);
+      collapse(m, h, target[i], closed, k);
       q[v1.index()] = merged[i];
       best[k.v] = kNoKey;
       lead[k.v] = 0;
@@ -546,7 +581,10 @@ struct Simplifier {
       // collapse's region or on an edge with an end in it that no other
       // region reaches.
       m.for_each_outgoing(v1, [&](HalfEdgeID y) { ekey[y.index() >> 1] = edge_key(y.index() >> 1); });
-      auto refresh = [&](VertexID v) {
+      // refresh(v, true) also marks v's ring; refresh(v, false) marks it
+      // only if best[v] changed (v's ring is unchanged: the ring minima of
+      // its neighbours depend on best[v] alone from here).
+      auto refresh = [&](VertexID v, bool ring_changed) {
         std::uint64_t b = kNoKey;
         hasblk[v.index()] = 0;
         mark_m(v.index());
@@ -554,11 +592,12 @@ struct Simplifier {
           const std::uint32_t e = y.index() >> 1;
           std::atomic_ref<std::uint8_t>(blocked[e]).store(0, std::memory_order_relaxed);
           b = std::min(b, ekey[e]);
-          mark_m(m.vert(y).index());
+          if (ring_changed) mark_m(m.vert(y).index());
         });
+        if (!ring_changed && b != best[v.index()]) spread(v, best[v.index()], b);
         best[v.index()] = b;
       };
-      refresh(v1);
+      refresh(v1, true);
       // A neighbour w whose cheapest edge neither moved nor died and that
       // has no blocked edge only compares it with its new edge to v1.
       m.for_each_outgoing(v1, [&](HalfEdgeID y) {
@@ -567,25 +606,25 @@ struct Simplifier {
         const std::uint64_t old = best[w.index()];
         const auto eo = static_cast<std::uint32_t>(old);
         if (hasblk[w.index()] || old == kNoKey || eo == ey || k.has_edge(eo)) {
-          refresh(w);
+          refresh(w, false);
           return;
         }
         mark_m(w.index());
         const std::uint64_t b = std::min(old, ekey[ey]);
         if (b != old) {
           best[w.index()] = b;
-          m.for_each_outgoing(w, [&](HalfEdgeID z) { mark_m(m.vert(z).index()); });
+          spread(w, old, b);
         }
       });
     };
 
     while (done < work) {
       // 1. the leaders' proposals, once per edge; each lowers the per-vertex
-      // minimum over its region R(e) right away.
-      cands.clear();
+      // minimum over its region R(e) right away and records itself as
+      // [e, key low, key high, n, the n region vertices].
       tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                         [&](const tbb::blocked_range<std::uint32_t>& r) {
-                          auto& l = lists.local();
+                          auto& l = rlists.local();
                           auto& t = tlists.local();
                           for (std::uint32_t v = r.begin(); v != r.end(); ++v) {
                             if (!lead[v]) continue;
@@ -595,52 +634,67 @@ struct Simplifier {
                             // The other end's ring must not hold a cheaper
                             // proposal either (that one would conflict).
                             if (m1[w] < best[v]) continue;
-                            l.push_back(e);
                             const std::uint64_t k = best[v];
-                            for_region(m, VertexID{v}, VertexID{w}, all_tri,
-                                       [&](std::uint32_t u) { lower(u, k, t); });
+                            const std::size_t at = l.size();
+                            l.insert(l.end(), {e, static_cast<std::uint32_t>(k),
+                                               static_cast<std::uint32_t>(k >> 32), 0});
+                            for_region(m, VertexID{v}, VertexID{w}, all_tri, [&](std::uint32_t u) {
+                              lower(u, k, t);
+                              l.push_back(u);
+                            });
+                            l[at + 3] = static_cast<std::uint32_t>(l.size() - at - 4);
                           }
                         });
-      lists.flatten_into(cands);
+      rec.clear();
+      rlists.flatten_into(rec);
       touched.clear();
       tlists.flatten_into(touched);
+      cands.clear();
+      roff.clear();
+      for (std::size_t p = 0; p < rec.size(); p += 4 + rec[p + 3]) {
+        roff.push_back(p);
+        cands.push_back(rec[p]);
+      }
       if (cands.empty()) break;
-      // 2. keep the proposals that are the smallest over their whole region,
-      // then clear the minima.
+      // 2. a proposal wins if it is the smallest over its whole region: read
+      // from its record, no walk (and no read of anything step 3 writes).
+      auto wins = [&](std::size_t i) {
+        const std::uint32_t* x = rec.data() + roff[i];
+        const std::uint64_t k = x[1] | std::uint64_t{x[2]} << 32;
+        for (std::uint32_t j = 0; j < x[3]; ++j)
+          if (vmin[x[4 + j]] != k) return false;
+        return true;
+      };
+      // 3. check and apply. While the round cannot overshoot `work` each
+      // winner is found, checked and applied in one go (the winners' regions
+      // are disjoint, and the test of a loser reads only its record and the
+      // minima); the last round checks all winners first and applies only
+      // the cheapest still needed.
       const std::size_t ns = cands.size();
-      win.assign(ns, 0);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                            const std::uint32_t e = cands[i];
-                            const auto [v0, v1] = ends(e);
-                            bool w = true;
-                            for_region(m, v0, v1, all_tri,
-                                       [&](std::uint32_t v) { w = w && vmin[v] == ekey[e]; });
-                            win[i] = w;
-                          }
-                        });
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
-                        });
-      chosen.clear();
-      for (std::size_t i = 0; i < ns; ++i)
-        if (win[i]) chosen.push_back(cands[i]);
-      // 3. check and apply. Every round but the last checks and applies each
-      // collapse in one go (its region is still in cache); the last one
-      // checks all first and applies only the cheapest still needed.
-      const std::size_t nc = chosen.size();
-      target.resize(nc);
-      merged.resize(nc);
-      kills.assign(nc, Kills{});
-      if (nc <= work - done) {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
+      if (ns <= work - done) {
+        chosen.swap(cands);
+        target.resize(ns);
+        merged.resize(ns);
+        kills.assign(ns, Kills{});
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 256),
                           [&](const tbb::blocked_range<std::size_t>& r) {
-                            for (std::size_t i = r.begin(); i != r.end(); ++i)
-                              if (check(i)) apply(i, kills[i]);
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              if (wins(i) && check(i)) apply(i, kills[i]);
+                            }
                           });
       } else {
+        win.assign(ns, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ns, 512),
+                          [&](const tbb::blocked_range<std::size_t>& r) {
+                            for (std::size_t i = r.begin(); i != r.end(); ++i) win[i] = wins(i);
+                          });
+        chosen.clear();
+        for (std::size_t i = 0; i < ns; ++i)
+          if (win[i]) chosen.push_back(cands[i]);
+        const std::size_t nc = chosen.size();
+        target.resize(nc);
+        merged.resize(nc);
+        kills.assign(nc, Kills{});
         win.assign(nc, 0);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 256),
                           [&](const tbb::blocked_range<std::size_t>& r) {
@@ -660,6 +714,10 @@ struct Simplifier {
                               apply(order[j], kills[order[j]]);
                           });
       }
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[touched[i]] = kNoKey;
+                        });
       // 4. kills, then refresh costs, proposals, ring minima and leaders.
       std::size_t applied = 0;
       for (const Kills& k : kills) {
@@ -680,6 +738,16 @@ struct Simplifier {
                             const bool alive = m.vertex_in_use(VertexID{v});
                             m1[v] = alive ? m1_of(v) : kNoKey;
                             lead[v] = alive && best[v] != kNoKey && m1[v] == best[v];
+                          }
+                        });
+      dirty_m.clear();
+      llists.flatten_into(dirty_m);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty_m.size(), 2048),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                            const std::uint32_t v = dirty_m[i];
+                            ldirty[v] = 0;
+                            lead[v] = m.vertex_in_use(VertexID{v}) && best[v] != kNoKey && m1[v] == best[v];
                           }
                         });
     }
@@ -706,21 +774,28 @@ struct Renumbering {
   std::vector<std::uint32_t> vnew, vold, enew, eold, fnew, fold;
 };
 
-/// Count (count(u)) and fill (fill(u, slot)) items per new vertex in new
-/// vertex order: a parallel count, a scan, a parallel fill. Returns the total.
-template <class Count, class Fill>
-std::size_t per_vertex(std::uint32_t nlive, Count&& count, Fill&& fill) {
-  std::vector<std::uint32_t> off(std::size_t(nlive) + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
+/// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
+/// id (a counting sort: bucket() in parallel, two sequential passes), written
+/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
+template <class Bucket>
+std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
+                              std::vector<std::uint32_t>& out) {
+  std::vector<std::uint32_t> b;
+  detail::resize_huge(b, n);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) off[u + 1] = count(u);
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
                     });
-  for (std::uint32_t u = 0; u < nlive; ++u) off[u + 1] += off[u];
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) fill(u, off[u]);
-                    });
-  return off[nlive];
+  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) {
+      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
+      ++off[b[i] + 1];
+    }
+  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) out[off[b[i]]++] = i;
+  return off[nb];
 }
 
 /// The renumbering, or false if the mesh's counts do not add up (then the
@@ -760,44 +835,41 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   for (std::uint32_t v = 0; v < nv; ++v)
     if (!m.vertex_in_use(VertexID{v})) r.vold[u++] = v;
   for (std::uint32_t i = 0; i < nv; ++i) r.vnew[r.vold[i]] = i;
-  // Edges: each at its end with the smaller new id, in ring order.
+  // Edges by their end with the smaller new id, faces by their corner with
+  // the smallest new id (ties by old id). A halfedge pointing at a dead or
+  // out-of-range vertex, or a face loop longer than all halfedges, makes the
+  // bucket nlive: the mesh is then taken as it is.
+  auto vnew_of = [&](HalfEdgeID h) {
+    const std::uint32_t x = m.vert(h).index();
+    return x < nv ? r.vnew[x] : nlive;
+  };
   r.eold.resize(ne);
   r.enew.resize(ne);
-  auto smaller_end = [&](std::uint32_t w, HalfEdgeID h) { return r.vnew[m.vert(h).index()] > w; };
-  const std::size_t nle = per_vertex(
-      nlive,
-      [&](std::uint32_t w) {
-        std::uint32_t c = 0;
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += smaller_end(w, h); });
-        return c;
+  const std::size_t nle = sort_into_buckets(
+      ne, nlive,
+      [&](std::uint32_t e) {
+        if (!m.edge_in_use(EdgeID{e})) return kNone;
+        return std::min(vnew_of(HalfEdgeID{2 * e}), vnew_of(HalfEdgeID{2 * e + 1}));
       },
-      [&](std::uint32_t w, std::uint32_t k) {
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
-          if (smaller_end(w, h)) r.eold[k++] = h.index() >> 1;
-        });
-      });
+      r.eold);
   if (nle != m.no_edges()) return false;
-  // Faces: each at its corner with the smallest new id.
-  auto min_corner = [&](std::uint32_t w, HalfEdgeID h) {
-    if (!m.face(h).valid()) return false;
-    for (HalfEdgeID x = m.next(h); x != h; x = m.next(x))
-      if (r.vnew[m.source(x).index()] < w) return false;
-    return true;
-  };
   r.fold.resize(nf);
   r.fnew.resize(nf);
-  const std::size_t nlf = per_vertex(
-      nlive,
-      [&](std::uint32_t w) {
-        std::uint32_t c = 0;
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) { c += min_corner(w, h); });
+  const std::size_t nlf = sort_into_buckets(
+      nf, nlive,
+      [&](std::uint32_t f) {
+        if (!m.face_in_use(FaceID{f})) return kNone;
+        const HalfEdgeID h0 = m.last(FaceID{f});
+        if (h0.index() >= 2 * std::size_t(ne)) return nlive;
+        std::uint32_t c = vnew_of(h0);
+        std::size_t guard = 2 * std::size_t(ne);
+        for (HalfEdgeID h = m.next(h0); h != h0; h = m.next(h)) {
+          if (h.index() >= 2 * std::size_t(ne) || --guard == 0) return nlive;
+          c = std::min(c, vnew_of(h));
+        }
         return c;
       },
-      [&](std::uint32_t w, std::uint32_t k) {
-        m.for_each_outgoing(VertexID{r.vold[w]}, [&](HalfEdgeID h) {
-          if (min_corner(w, h)) r.fold[k++] = m.face(h).index();
-        });
-      });
+      r.fold);
   if (nlf != m.no_faces()) return false;
   std::uint32_t k = static_cast<std::uint32_t>(nle);
   for (std::uint32_t e = 0; e < ne; ++e)
@@ -957,13 +1029,13 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
   // does not depend on the thread count.
   Renumbering r;
   if (!renumber(m, box.first, box.second, r)) {
-    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     s.run(work);
     return;
   }
   Manifold w = renumbered(m, r);
   {
-    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     s.run(work);
   }
   write_back(m, w, r);
