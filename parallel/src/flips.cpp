@@ -25,6 +25,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "flip_rounds.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
@@ -110,6 +114,52 @@ Vec3 face_unit_normal(const Manifold& m, FaceID f) {
 
 double clamp_cos(double c) { return std::max(-1.0, std::min(1.0, c)); }
 
+// Square roots and quotients two at a time. IEEE 754 rounds both correctly,
+// so every lane holds exactly the bits std::sqrt or operator/ would give:
+// the packing changes the speed, never a result.
+
+/// x[i] = sqrt(x[i]) for i < n; n is even.
+inline void sqrt_pairs(double* x, int n) {
+#if defined(__SSE2__)
+  for (int i = 0; i < n; i += 2) _mm_storeu_pd(x + i, _mm_sqrt_pd(_mm_loadu_pd(x + i)));
+#else
+  for (int i = 0; i < n; ++i) x[i] = std::sqrt(x[i]);
+#endif
+}
+
+/// x[i] = x[i] > 0 ? 1 / x[i] : 0 for i < n; n is even.
+inline void inverse_pairs(double* x, int n) {
+#if defined(__SSE2__)
+  const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
+  for (int i = 0; i < n; i += 2) {
+    const __m128d v = _mm_loadu_pd(x + i);
+    _mm_storeu_pd(x + i, _mm_and_pd(_mm_div_pd(one, v), _mm_cmpgt_pd(v, zero)));
+  }
+#else
+  for (int i = 0; i < n; ++i) x[i] = x[i] > 0 ? 1.0 / x[i] : 0.0;
+#endif
+}
+
+/// u1, u2 = tri_normal(p0, p1, p2), tri_normal(q0, q1, q2), bit for bit.
+inline void tri_normals(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& q0,
+                        const Vec3& q1, const Vec3& q2, Vec3& u1, Vec3& u2) {
+  const Vec3 n1 = (p1 - p0).cross(p2 - p0), n2 = (q1 - q0).cross(q2 - q0);
+  alignas(16) double l[2] = {n1.squaredNorm(), n2.squaredNorm()};
+  sqrt_pairs(l, 2);
+#if defined(__SSE2__)
+  // The six component quotients n / l, two at a time.
+  alignas(16) double q[6];
+  _mm_store_pd(q, _mm_div_pd(_mm_set_pd(n1.y(), n1.x()), _mm_set1_pd(l[0])));
+  _mm_store_pd(q + 2, _mm_div_pd(_mm_set_pd(n2.x(), n1.z()), _mm_set_pd(l[1], l[0])));
+  _mm_store_pd(q + 4, _mm_div_pd(_mm_set_pd(n2.z(), n2.y()), _mm_set1_pd(l[1])));
+  u1 = l[0] > 0 ? Vec3(q[0], q[1], q[2]) : Vec3(Vec3::Zero());
+  u2 = l[1] > 0 ? Vec3(q[3], q[4], q[5]) : Vec3(Vec3::Zero());
+#else
+  u1 = l[0] > 0 ? Vec3(n1 / l[0]) : Vec3(Vec3::Zero());
+  u2 = l[1] > 0 ? Vec3(n2 / l[1]) : Vec3(Vec3::Zero());
+#endif
+}
+
 struct EvalResult {
   double delta = 0;      // energy after - before
   double tol = 0;        // changes above -tol count as no improvement
@@ -140,11 +190,12 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   if (p.energy == Energy::MinAngle) {
     // The four triangles share six edges: one length each, twelve corners.
     const Vec3 ab = pb - pa, ac = pc - pa, bc = pc - pb, bd = pd - pb, ad = pd - pa, cd = pd - pc;
-    const double lab = ab.norm(), lac = ac.norm(), lbc = bc.norm(), lbd = bd.norm(),
-                 lad = ad.norm(), lcd = cd.norm();
-    auto inv = [](double l) { return l > 0 ? 1.0 / l : 0.0; };
-    const double iab = inv(lab), iac = inv(lac), ibc = inv(lbc), ibd = inv(lbd), iad = inv(lad),
-                 icd = inv(lcd);
+    // Inverse lengths (0 for a zero length), two at a time.
+    alignas(16) double il[6] = {ab.squaredNorm(), ac.squaredNorm(), bc.squaredNorm(),
+                                bd.squaredNorm(), ad.squaredNorm(), cd.squaredNorm()};
+    sqrt_pairs(il, 6);
+    inverse_pairs(il, 6);
+    const double iab = il[0], iac = il[1], ibc = il[2], ibd = il[3], iad = il[4], icd = il[5];
     // Largest corner cosine of a triangle; 1 (angle 0) if an edge is zero.
     auto tri = [](double i0, double i1, double i2, double c0, double c1, double c2) {
       if (i0 == 0 || i1 == 0 || i2 == 0) return 1.0;
@@ -169,7 +220,8 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
     r.ok = true;
     if (!want_min_cos) return r;
   }
-  const Vec3 g1 = tri_normal(pa, pc, pd), g2 = tri_normal(pb, pd, pc);
+  Vec3 g1, g2;
+  tri_normals(pa, pc, pd, pb, pd, pc, g1, g2);
   // Normals of the outer faces across the quad edges (zero across a boundary).
   auto outer = [&](HalfEdgeID x) {
     const FaceID f = m.face(Manifold::opp(x));
@@ -189,33 +241,48 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   }
   if (p.energy != Energy::Curvature && p.energy != Energy::Dihedral) return r;
   const Vec3 &n1 = s.fn[q.f1.index()], &n2 = s.fn[q.f2.index()];
-  auto term = [&](double len, double c) {
-    c = clamp_cos(c);
-    if (p.energy == Energy::Curvature) return len * std::acos(c);
-    const double x = p.alpha ? len * std::acos(c) : len * (1.0 - c);
-    if (p.inv_gamma == 0.25) return std::sqrt(std::sqrt(x));
-    if (p.inv_gamma == 0.5) return std::sqrt(x);
-    if (p.inv_gamma == 1.0) return x;
-    return std::pow(x, p.inv_gamma);
-  };
-  const double lab = (pa - pb).norm(), lcd = (pc - pd).norm(), lac = (pa - pc).norm(),
-               lcb = (pc - pb).norm(), lbd = (pb - pd).norm(), lda = (pd - pa).norm();
-  double before = term(lab, n1.dot(n2)), after = term(lcd, g1.dot(g2));
+  // Ten terms len * f(cos): before in x[0, 5), after in x[5, 10), for the
+  // edges ab | ac, cb, bd, da before and cd | ac, cb, bd, da after (the outer
+  // four only where a face lies across; the others are computed and unused).
+  alignas(16) double len[6] = {(pa - pb).squaredNorm(), (pc - pd).squaredNorm(),
+                               (pa - pc).squaredNorm(), (pc - pb).squaredNorm(),
+                               (pb - pd).squaredNorm(), (pd - pa).squaredNorm()};
+  sqrt_pairs(len, 6);
+  const double lab = len[0], lcd = len[1], lac = len[2], lcb = len[3], lbd = len[4], lda = len[5];
+  alignas(16) double x[10] = {n1.dot(n2), n1.dot(na), n1.dot(nb), n2.dot(nc), n2.dot(nd),
+                              g1.dot(g2), g1.dot(na), g2.dot(nb), g2.dot(nc), g1.dot(nd)};
+  const double xl[10] = {lab, lac, lcb, lbd, lda, lcd, lac, lcb, lbd, lda};
+  const bool angle = p.energy == Energy::Curvature || p.alpha;
+  for (int i = 0; i < 10; ++i) {
+    const double c = clamp_cos(x[i]);
+    x[i] = angle ? xl[i] * std::acos(c) : xl[i] * (1.0 - c);
+  }
+  if (p.energy == Energy::Dihedral) {
+    if (p.inv_gamma == 0.25) {
+      sqrt_pairs(x, 10);
+      sqrt_pairs(x, 10);
+    } else if (p.inv_gamma == 0.5) {
+      sqrt_pairs(x, 10);
+    } else if (p.inv_gamma != 1.0) {
+      for (double& t : x) t = std::pow(t, p.inv_gamma);
+    }
+  }
+  double before = x[0], after = x[5];
   if (ha) {
-    before += term(lac, n1.dot(na));
-    after += term(lac, g1.dot(na));
+    before += x[1];
+    after += x[6];
   }
   if (hb) {
-    before += term(lcb, n1.dot(nb));
-    after += term(lcb, g2.dot(nb));
+    before += x[2];
+    after += x[7];
   }
   if (hc) {
-    before += term(lbd, n2.dot(nc));
-    after += term(lbd, g2.dot(nc));
+    before += x[3];
+    after += x[8];
   }
   if (hd) {
-    before += term(lda, n2.dot(nd));
-    after += term(lda, g1.dot(nd));
+    before += x[4];
+    after += x[9];
   }
   r.delta = after - before;
   r.tol = 1e-12 * (before + after) + std::numeric_limits<double>::min();
@@ -294,6 +361,47 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
                         ahead(i);
                         for (std::uint32_t v : cands[i].v) detail::atomic_store(vmin[v], kNoKey);
+                      }
+                    });
+}
+
+/// select_independent for the greedy rounds, which keep vmin from round to
+/// round: on entry vmin[v] is the smallest key of the candidates at v for
+/// every vertex whose candidate set is unchanged since the last selection
+/// (vchg[v] == 0), and kNoKey at the others (all of them when `all`). Only
+/// the candidates at a changed vertex are looked at: the others were not
+/// selected last time, and the vertex that blocked each of them still holds
+/// the same candidates, so they are not selected now either. The selected
+/// set is therefore exactly select_independent's. On exit vmin[v] is the
+/// smallest key at every v.
+void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
+                    const std::vector<std::uint8_t>& vchg, bool all,
+                    std::vector<std::uint8_t>& selected) {
+  const std::size_t n = cands.size();
+  selected.assign(n, 0);
+  auto active = [&](const Cand& c) {
+    return all || (vchg[c.v[0]] | vchg[c.v[1]] | vchg[c.v[2]] | vchg[c.v[3]]) != 0;
+  };
+  constexpr std::size_t kAhead = 16;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        if (i + kAhead < n)
+                          for (std::uint32_t v : cands[i + kAhead].v) __builtin_prefetch(vchg.data() + v);
+                        const Cand& c = cands[i];
+                        if (!active(c)) continue;
+                        for (std::uint32_t v : c.v)
+                          if (all || vchg[v]) detail::atomic_min(vmin[v], c.key);
+                      }
+                    });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                        const Cand& c = cands[i];
+                        if (!active(c)) continue;
+                        bool best = true;
+                        for (std::uint32_t v : c.v) best = best && vmin[v] == c.key;
+                        selected[i] = best;
                       }
                     });
 }
@@ -407,6 +515,68 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   }
 }
 
+/// Selected candidates applied together, their reads prefetched level by
+/// level as in evaluate_batch.
+constexpr std::size_t kApplyBatch = 16;
+
+/// Check and apply the selected candidates cands[idx[0, n)] (n <=
+/// kApplyBatch), setting applied[] for those flipped. Taken flips have
+/// disjoint quads, and the test reads only the rings of the quad's vertices,
+/// so the outcome is that of doing them one by one in any order.
+void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* idx,
+                 std::size_t n, std::vector<std::uint8_t>& applied) {
+  const Manifold& m = s.m;
+  const std::uint32_t* nx = m.next_array().data();
+  const std::uint32_t* pv = m.prev_array().data();
+  const std::uint32_t* vt = m.vert_array().data();
+  const std::uint32_t* fc = m.face_array().data();
+  const std::uint32_t* out = m.out_array().data();
+  const Vec3* pos = m.position_array().data();
+  auto pf = [](const void* p) { __builtin_prefetch(p); };
+  // Level 0: the edge's halfedges, the four corners' valencies and out().
+  for (std::size_t i = 0; i < n; ++i) {
+    const Cand& c = cands[idx[i]];
+    const std::uint32_t h = 2 * c.e;
+    pf(nx + h);
+    pf(pv + h);
+    pf(vt + h);
+    pf(fc + h);
+    for (std::uint32_t v : c.v) {
+      pf(s.val.data() + v);
+      pf(out + v);
+      if (s.need_normals) pf(pos + v);
+    }
+  }
+  // Level 1: the four other halfedges of the quad, the faces' flags, the
+  // first step of the ring walks from c and d.
+  for (std::size_t i = 0; i < n; ++i) {
+    const Cand& c = cands[idx[i]];
+    const std::uint32_t h = 2 * c.e;
+    for (std::uint32_t x : {nx[h], pv[h], nx[h + 1], pv[h + 1]}) {
+      pf(nx + x);
+      pf(pv + x);
+      pf(vt + x);
+      pf(fc + x);
+    }
+    const std::uint32_t f1 = fc[h], f2 = fc[h + 1];
+    if (f1 != Manifold::kNone) pf(s.tri.data() + f1);
+    if (f2 != Manifold::kNone) pf(s.tri.data() + f2);
+    for (std::uint32_t v : {c.v[2], c.v[3]})
+      if (const std::uint32_t o = out[v]; o != Manifold::kNone) {
+        pf(pv + o);
+        pf(vt + o);
+      }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    Quad q;
+    s.get_quad(cands[idx[i]].e, q);
+    if (s.flippable(q)) {
+      apply_flip(s, q);
+      applied[idx[i]] = 1;
+    }
+  }
+}
+
 void init_state(State& s) {
   Manifold& m = s.m;
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
@@ -502,31 +672,74 @@ void greedy(State& s) {
   evaluate_edges(true);
   found.flatten_into(cands);
 
+  // Vertices whose candidate set changed since the last selection: flagged
+  // in vchg and listed in `changed` (every vertex before the first round).
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  std::vector<std::uint8_t> vchg;
+  detail::assign_huge(vchg, nv, std::uint8_t{0});
+  std::vector<std::uint32_t> changed;
+  detail::ThreadLists<std::uint32_t> flagged;
+  detail::ThreadLists<Cand> kept;
+  auto flag = [&](const Cand& c, std::vector<std::uint32_t>& l) {
+    for (std::uint32_t v : c.v)
+      if (detail::claim(vchg[v])) l.push_back(v);
+  };
+  bool all = true;
+
   std::vector<std::uint8_t> applied;
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
-    select_independent(cands, vmin, selected);
+    select_changed(cands, vmin, vchg, all, selected);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) vchg[changed[i]] = 0;
+                      });
+    changed.clear();
+    all = false;
     applied.assign(cands.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
                       [&](const tbb::blocked_range<std::size_t>& r) {
+                        std::uint32_t idx[kApplyBatch];
+                        std::size_t n = 0;
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
                           if (!selected[i]) continue;
-                          Quad q;
-                          s.get_quad(cands[i].e, q);
-                          // Taken flips have disjoint quads: the test reads
-                          // only the rings of this one's vertices.
-                          if (s.flippable(q)) {
-                            apply_flip(s, q);
-                            applied[i] = 1;
+                          idx[n++] = static_cast<std::uint32_t>(i);
+                          if (n == kApplyBatch) {
+                            apply_batch(s, cands, idx, n, applied);
+                            n = 0;
                           }
                         }
+                        if (n) apply_batch(s, cands, idx, n, applied);
                       });
     mark_dirty(s, cands, applied, dirty);
-    // Survivors: unselected candidates whose quad did not change.
+    // Survivors: unselected candidates whose quad did not change. The
+    // vertices of the others (taken or stale) get a changed candidate set.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 2048),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& k = kept.local();
+                        auto& l = flagged.local();
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                          if (!selected[i] && !dirty[cands[i].e])
+                            k.push_back(cands[i]);
+                          else
+                            flag(cands[i], l);
+                        }
+                      });
     next.clear();
-    for (std::size_t i = 0; i < cands.size(); ++i)
-      if (!selected[i] && !dirty[cands[i].e]) next.push_back(cands[i]);
+    kept.flatten_into(next);
     evaluate_edges(false);
+    const std::size_t old_size = next.size();
     found.flatten_into(next);
+    // So do the vertices of the new candidates.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(old_size, next.size(), 2048),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& l = flagged.local();
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) flag(next[i], l);
+                      });
+    flagged.flatten_into(changed);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[changed[i]] = kNoKey;
+                      });
     cands.swap(next);
   }
 }
