@@ -19,6 +19,7 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <tbb/blocked_range.h>
@@ -365,45 +366,88 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                     });
 }
 
+/// One flag bit per element. set() and claim() may run concurrently with
+/// each other; test(), take_word() and clear_all() run in phases of their own.
+class Bits {
+ public:
+  void reset(std::size_t n) { detail::assign_huge(w_, (n + 63) / 64, std::uint64_t{0}); }
+  void clear_all() {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, w_.size(), 1 << 14),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        std::memset(w_.data() + r.begin(), 0, r.size() * sizeof(std::uint64_t));
+                      });
+  }
+  bool test(std::uint32_t i) const { return (w_[i >> 6] >> (i & 63)) & 1u; }
+  void set(std::uint32_t i) {
+    std::atomic_ref<std::uint64_t>(w_[i >> 6]).fetch_or(bit(i), std::memory_order_relaxed);
+  }
+  /// Set bit i; true if this call changed it.
+  bool claim(std::uint32_t i) {
+    std::atomic_ref<std::uint64_t> r(w_[i >> 6]);
+    if (r.load(std::memory_order_relaxed) & bit(i)) return false;
+    return (r.fetch_or(bit(i), std::memory_order_relaxed) & bit(i)) == 0;
+  }
+  std::size_t words() const { return w_.size(); }
+  /// Word k (bits 64k ...), cleared.
+  std::uint64_t take_word(std::size_t k) { return std::exchange(w_[k], 0); }
+  const std::uint64_t* data() const { return w_.data(); }
+
+ private:
+  static std::uint64_t bit(std::uint32_t i) { return std::uint64_t{1} << (i & 63); }
+  std::vector<std::uint64_t> w_;
+};
+
 /// select_independent for the greedy rounds, which keep vmin from round to
 /// round: on entry vmin[v] is the smallest key of the candidates at v for
 /// every vertex whose candidate set is unchanged since the last selection
-/// (vchg[v] == 0), and kNoKey at the others (all of them when `all`). Only
-/// the candidates at a changed vertex are looked at: the others were not
+/// (bit v of vchg clear), and kNoKey at the others (all of them when `all`).
+/// Only the candidates at a changed vertex are looked at: the others were not
 /// selected last time, and the vertex that blocked each of them still holds
 /// the same candidates, so they are not selected now either. The selected
 /// set is therefore exactly select_independent's. On exit vmin[v] is the
-/// smallest key at every v.
+/// smallest key at every v, selected[i] flags the selected candidates and
+/// `taken` lists them (in no particular order).
 void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
-                    const std::vector<std::uint8_t>& vchg, bool all,
-                    std::vector<std::uint8_t>& selected) {
+                    const Bits& vchg, bool all, std::vector<std::uint8_t>& selected,
+                    std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken) {
   const std::size_t n = cands.size();
   selected.assign(n, 0);
-  auto active = [&](const Cand& c) {
-    return all || (vchg[c.v[0]] | vchg[c.v[1]] | vchg[c.v[2]] | vchg[c.v[3]]) != 0;
-  };
-  constexpr std::size_t kAhead = 16;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+  detail::ThreadLists<std::uint32_t> lists;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
                     [&](const tbb::blocked_range<std::size_t>& r) {
+                      auto& l = lists.local();
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        if (i + kAhead < n)
-                          for (std::uint32_t v : cands[i + kAhead].v) __builtin_prefetch(vchg.data() + v);
                         const Cand& c = cands[i];
-                        if (!active(c)) continue;
+                        bool any = all;
                         for (std::uint32_t v : c.v)
-                          if (all || vchg[v]) detail::atomic_min(vmin[v], c.key);
+                          if (all || vchg.test(v)) {
+                            detail::atomic_min(vmin[v], c.key);
+                            any = true;
+                          }
+                        if (any) l.push_back(static_cast<std::uint32_t>(i));
                       }
                     });
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+  active.clear();
+  lists.flatten_into(active);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, active.size(), 1024),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        const Cand& c = cands[i];
-                        if (!active(c)) continue;
+                      auto& l = lists.local();
+                      constexpr std::size_t kAhead = 8;
+                      for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                        if (k + kAhead < r.end())
+                          for (std::uint32_t v : cands[active[k + kAhead]].v)
+                            __builtin_prefetch(vmin.data() + v);
+                        const Cand& c = cands[active[k]];
                         bool best = true;
                         for (std::uint32_t v : c.v) best = best && vmin[v] == c.key;
-                        selected[i] = best;
+                        if (best) {
+                          selected[active[k]] = 1;
+                          l.push_back(active[k]);
+                        }
                       }
                     });
+  taken.clear();
+  lists.flatten_into(taken);
 }
 
 /// Flag the edges whose energy change may differ after the applied flips.
@@ -412,17 +456,15 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
 /// faces across the four quad edges (their quads contain a new triangle).
 /// Valency: every edge whose quad contains one of the four vertices.
 void mark_dirty(const State& s, const std::vector<Cand>& cands,
-                const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty) {
+                const std::vector<std::uint32_t>& taken, const std::vector<std::uint8_t>& applied,
+                Bits& dirty) {
   const Manifold& m = s.m;
   const Energy en = s.p.energy;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      // Several flips may flag one edge: same value, relaxed stores.
-                      auto mark = [&](HalfEdgeID h) {
-                        std::atomic_ref<std::uint8_t>(dirty[h.index() >> 1])
-                            .store(1, std::memory_order_relaxed);
-                      };
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                      auto mark = [&](HalfEdgeID h) { dirty.set(h.index() >> 1); };
+                      for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                        const std::size_t i = taken[k];
                         if (!applied[i]) continue;
                         if (en == Energy::Valency) {
                           for (std::uint32_t v : cands[i].v)
@@ -623,18 +665,20 @@ void init_state(State& s) {
 void greedy(State& s) {
   Manifold& m = s.m;
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   std::vector<std::uint64_t> vmin;
-  detail::assign_huge(vmin, m.no_allocated_vertices(), kNoKey);
-  std::vector<std::uint8_t> dirty, selected;
-  detail::assign_huge(dirty, ne, std::uint8_t{0});
+  detail::assign_huge(vmin, nv, kNoKey);
+  Bits dirty;  // edges to evaluate again
+  dirty.reset(ne);
+  std::vector<std::uint8_t> selected, applied;
   std::vector<Cand> cands, next;
   detail::ThreadLists<Cand> found;
 
   // Evaluate every edge (all) or the flagged ones (clearing the flags), in
   // id order and batches; add the improving ones to `found`.
   auto evaluate_edges = [&](bool all) {
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty.words(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
                         auto& l = found.local();
                         std::uint32_t es[kBatch];
                         std::size_t n = 0;
@@ -645,26 +689,14 @@ void greedy(State& s) {
                             n = 0;
                           }
                         };
-                        std::uint32_t e = r.begin();
-                        if (all) {
-                          for (; e != r.end(); ++e) add(e);
-                        } else {
-                          while (e != r.end()) {
-                            // Skip eight clear flags at a time.
-                            if (e + 8 <= r.end()) {
-                              std::uint64_t w;
-                              std::memcpy(&w, dirty.data() + e, 8);
-                              if (w == 0) {
-                                e += 8;
-                                continue;
-                              }
-                            }
-                            if (dirty[e]) {
-                              dirty[e] = 0;
-                              add(e);
-                            }
-                            ++e;
+                        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                          const auto e0 = static_cast<std::uint32_t>(64 * k);
+                          if (all) {
+                            for (std::uint32_t e = e0; e < std::min(ne, e0 + 64); ++e) add(e);
+                            continue;
                           }
+                          for (std::uint64_t w = dirty.take_word(k); w != 0; w &= w - 1)
+                            add(e0 + static_cast<std::uint32_t>(std::countr_zero(w)));
                         }
                         if (n) evaluate_batch(s, es, n, l);
                       });
@@ -672,45 +704,31 @@ void greedy(State& s) {
   evaluate_edges(true);
   found.flatten_into(cands);
 
-  // Vertices whose candidate set changed since the last selection: flagged
-  // in vchg and listed in `changed` (every vertex before the first round).
-  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  std::vector<std::uint8_t> vchg;
-  detail::assign_huge(vchg, nv, std::uint8_t{0});
-  std::vector<std::uint32_t> changed;
+  // Vertices whose candidate set changed since the last selection (every
+  // vertex before the first round).
+  Bits vchg;
+  vchg.reset(nv);
+  bool all = true;
+  std::vector<std::uint32_t> active, taken, changed;
   detail::ThreadLists<std::uint32_t> flagged;
   detail::ThreadLists<Cand> kept;
   auto flag = [&](const Cand& c, std::vector<std::uint32_t>& l) {
     for (std::uint32_t v : c.v)
-      if (detail::claim(vchg[v])) l.push_back(v);
+      if (vchg.claim(v)) l.push_back(v);
   };
-  bool all = true;
 
-  std::vector<std::uint8_t> applied;
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
-    select_changed(cands, vmin, vchg, all, selected);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed.size(), 4096),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i) vchg[changed[i]] = 0;
-                      });
-    changed.clear();
+    select_changed(cands, vmin, vchg, all, selected, active, taken);
+    vchg.clear_all();
     all = false;
     applied.assign(cands.size(), 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), kApplyBatch),
                       [&](const tbb::blocked_range<std::size_t>& r) {
-                        std::uint32_t idx[kApplyBatch];
-                        std::size_t n = 0;
-                        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                          if (!selected[i]) continue;
-                          idx[n++] = static_cast<std::uint32_t>(i);
-                          if (n == kApplyBatch) {
-                            apply_batch(s, cands, idx, n, applied);
-                            n = 0;
-                          }
-                        }
-                        if (n) apply_batch(s, cands, idx, n, applied);
+                        for (std::size_t k = r.begin(); k < r.end(); k += kApplyBatch)
+                          apply_batch(s, cands, taken.data() + k,
+                                      std::min(kApplyBatch, r.end() - k), applied);
                       });
-    mark_dirty(s, cands, applied, dirty);
+    mark_dirty(s, cands, taken, applied, dirty);
     // Survivors: unselected candidates whose quad did not change. The
     // vertices of the others (taken or stale) get a changed candidate set.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 2048),
@@ -718,7 +736,7 @@ void greedy(State& s) {
                         auto& k = kept.local();
                         auto& l = flagged.local();
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                          if (!selected[i] && !dirty[cands[i].e])
+                          if (!selected[i] && !dirty.test(cands[i].e))
                             k.push_back(cands[i]);
                           else
                             flag(cands[i], l);
@@ -735,6 +753,7 @@ void greedy(State& s) {
                         auto& l = flagged.local();
                         for (std::size_t i = r.begin(); i != r.end(); ++i) flag(next[i], l);
                       });
+    changed.clear();
     flagged.flatten_into(changed);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed.size(), 4096),
                       [&](const tbb::blocked_range<std::size_t>& r) {
