@@ -450,42 +450,36 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
   lists.flatten_into(taken);
 }
 
-/// Flag the edges whose energy change may differ after the applied flips.
-/// Min angle: only the five edges of the two new triangles (the change
-/// depends on the quad alone). Dihedral and curvature: also the edges of the
-/// faces across the four quad edges (their quads contain a new triangle).
-/// Valency: every edge whose quad contains one of the four vertices.
-void mark_dirty(const State& s, const std::vector<Cand>& cands,
-                const std::vector<std::uint32_t>& taken, const std::vector<std::uint8_t>& applied,
-                Bits& dirty) {
+/// Flag the edges whose energy change may differ after the flip of edge e
+/// (just applied). Min angle: only the five edges of the two new triangles
+/// (the change depends on the quad alone). Dihedral and curvature: also the
+/// edges of the faces across the four quad edges (their quads contain a new
+/// triangle). Valency: every edge whose quad contains one of the four
+/// vertices. Everything read lies in faces around the quad's vertices, which
+/// the other flips of the round (disjoint quad vertices) do not touch, so
+/// this may run while they are being applied.
+void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bits& dirty) {
   const Manifold& m = s.m;
   const Energy en = s.p.energy;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), 256),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      auto mark = [&](HalfEdgeID h) { dirty.set(h.index() >> 1); };
-                      for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                        const std::size_t i = taken[k];
-                        if (!applied[i]) continue;
-                        if (en == Energy::Valency) {
-                          for (std::uint32_t v : cands[i].v)
-                            m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
-                              mark(h);
-                              if (m.face(h).valid()) mark(m.next(h));
-                            });
-                          continue;
-                        }
-                        Quad q;
-                        s.get_quad(cands[i].e, q);  // the new quad of the flipped edge
-                        mark(q.h);
-                        for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
-                          mark(x);
-                          if (en == Energy::MinAngle) continue;
-                          const HalfEdgeID y = Manifold::opp(x);
-                          if (!m.face(y).valid()) continue;
-                          for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
-                        }
-                      }
-                    });
+  auto mark = [&](HalfEdgeID h) { dirty.set(h.index() >> 1); };
+  if (en == Energy::Valency) {
+    for (std::uint32_t x : v)
+      m.for_each_outgoing(VertexID{x}, [&](HalfEdgeID h) {
+        mark(h);
+        if (m.face(h).valid()) mark(m.next(h));
+      });
+    return;
+  }
+  Quad q;
+  s.get_quad(e, q);  // the new quad of the flipped edge
+  mark(q.h);
+  for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
+    mark(x);
+    if (en == Energy::MinAngle) continue;
+    const HalfEdgeID y = Manifold::opp(x);
+    if (!m.face(y).valid()) continue;
+    for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
+  }
 }
 
 /// Edges evaluated together: their memory reads are issued (prefetched) level
@@ -562,11 +556,12 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
 constexpr std::size_t kApplyBatch = 16;
 
 /// Check and apply the selected candidates cands[idx[0, n)] (n <=
-/// kApplyBatch), setting applied[] for those flipped. Taken flips have
-/// disjoint quads, and the test reads only the rings of the quad's vertices,
-/// so the outcome is that of doing them one by one in any order.
+/// kApplyBatch), setting applied[] for those flipped and flagging the edges
+/// to evaluate again in dirty. Taken flips have disjoint quads, and the test
+/// reads only the rings of the quad's vertices, so the outcome is that of
+/// doing them one by one in any order.
 void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* idx,
-                 std::size_t n, std::vector<std::uint8_t>& applied) {
+                 std::size_t n, std::vector<std::uint8_t>& applied, Bits& dirty) {
   const Manifold& m = s.m;
   const std::uint32_t* nx = m.next_array().data();
   const std::uint32_t* pv = m.prev_array().data();
@@ -615,6 +610,7 @@ void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* 
     if (s.flippable(q)) {
       apply_flip(s, q);
       applied[idx[i]] = 1;
+      mark_flip(s, cands[idx[i]].e, cands[idx[i]].v, dirty);
     }
   }
 }
@@ -726,9 +722,8 @@ void greedy(State& s) {
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t k = r.begin(); k < r.end(); k += kApplyBatch)
                           apply_batch(s, cands, taken.data() + k,
-                                      std::min(kApplyBatch, r.end() - k), applied);
+                                      std::min(kApplyBatch, r.end() - k), applied, dirty);
                       });
-    mark_dirty(s, cands, taken, applied, dirty);
     // Survivors: unselected candidates whose quad did not change. The
     // vertices of the others (taken or stale) get a changed candidate set.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 2048),
