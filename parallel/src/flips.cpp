@@ -406,13 +406,14 @@ class Bits {
 /// the same candidates, so they are not selected now either. The selected
 /// set is therefore exactly select_independent's. On exit vmin[v] is the
 /// smallest key at every v, selected[i] flags the selected candidates and
-/// `taken` lists them (in no particular order).
+/// `taken` lists them (in no particular order). `lists` is scratch space
+/// (empty on entry and exit), kept by the caller so its memory is reused.
 void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
                     const Bits& vchg, bool all, std::vector<std::uint8_t>& selected,
-                    std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken) {
+                    std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken,
+                    detail::ThreadLists<std::uint32_t>& lists) {
   const std::size_t n = cands.size();
   selected.assign(n, 0);
-  detail::ThreadLists<std::uint32_t> lists;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
                     [&](const tbb::blocked_range<std::size_t>& r) {
                       auto& l = lists.local();
@@ -714,7 +715,7 @@ void greedy(State& s) {
   };
 
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
-    select_changed(cands, vmin, vchg, all, selected, active, taken);
+    select_changed(cands, vmin, vchg, all, selected, active, taken, flagged);
     vchg.clear_all();
     all = false;
     applied.assign(cands.size(), 0);
