@@ -390,7 +390,6 @@ class Bits {
   std::size_t words() const { return w_.size(); }
   /// Word k (bits 64k ...), cleared.
   std::uint64_t take_word(std::size_t k) { return std::exchange(w_[k], 0); }
-  const std::uint64_t* data() const { return w_.data(); }
 
  private:
   static std::uint64_t bit(std::uint32_t i) { return std::uint64_t{1} << (i & 63); }
@@ -557,12 +556,11 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
 constexpr std::size_t kApplyBatch = 16;
 
 /// Check and apply the selected candidates cands[idx[0, n)] (n <=
-/// kApplyBatch), setting applied[] for those flipped and flagging the edges
-/// to evaluate again in dirty. Taken flips have disjoint quads, and the test
+/// kApplyBatch), flagging the edges to evaluate again in dirty. Taken flips have disjoint quads, and the test
 /// reads only the rings of the quad's vertices, so the outcome is that of
 /// doing them one by one in any order.
 void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* idx,
-                 std::size_t n, std::vector<std::uint8_t>& applied, Bits& dirty) {
+                 std::size_t n, Bits& dirty) {
   const Manifold& m = s.m;
   const std::uint32_t* nx = m.next_array().data();
   const std::uint32_t* pv = m.prev_array().data();
@@ -610,7 +608,6 @@ void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* 
     s.get_quad(cands[idx[i]].e, q);
     if (s.flippable(q)) {
       apply_flip(s, q);
-      applied[idx[i]] = 1;
       mark_flip(s, cands[idx[i]].e, cands[idx[i]].v, dirty);
     }
   }
@@ -667,7 +664,7 @@ void greedy(State& s) {
   detail::assign_huge(vmin, nv, kNoKey);
   Bits dirty;  // edges to evaluate again
   dirty.reset(ne);
-  std::vector<std::uint8_t> selected, applied;
+  std::vector<std::uint8_t> selected;
   std::vector<Cand> cands, next;
   detail::ThreadLists<Cand> found;
 
@@ -718,12 +715,11 @@ void greedy(State& s) {
     select_changed(cands, vmin, vchg, all, selected, active, taken, flagged);
     vchg.clear_all();
     all = false;
-    applied.assign(cands.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), kApplyBatch),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t k = r.begin(); k < r.end(); k += kApplyBatch)
                           apply_batch(s, cands, taken.data() + k,
-                                      std::min(kApplyBatch, r.end() - k), applied, dirty);
+                                      std::min(kApplyBatch, r.end() - k), dirty);
                       });
     // Survivors: unselected candidates whose quad did not change. The
     // vertices of the others (taken or stale) get a changed candidate set.
