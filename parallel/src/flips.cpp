@@ -19,11 +19,16 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "flip_rounds.h"
 #include "huge_pages.h"
@@ -110,6 +115,52 @@ Vec3 face_unit_normal(const Manifold& m, FaceID f) {
 
 double clamp_cos(double c) { return std::max(-1.0, std::min(1.0, c)); }
 
+// Square roots and quotients two at a time. IEEE 754 rounds both correctly,
+// so every lane holds exactly the bits std::sqrt or operator/ would give:
+// the packing changes the speed, never a result.
+
+/// x[i] = sqrt(x[i]) for i < n; n is even.
+inline void sqrt_pairs(double* x, int n) {
+#if defined(__SSE2__)
+  for (int i = 0; i < n; i += 2) _mm_storeu_pd(x + i, _mm_sqrt_pd(_mm_loadu_pd(x + i)));
+#else
+  for (int i = 0; i < n; ++i) x[i] = std::sqrt(x[i]);
+#endif
+}
+
+/// x[i] = x[i] > 0 ? 1 / x[i] : 0 for i < n; n is even.
+inline void inverse_pairs(double* x, int n) {
+#if defined(__SSE2__)
+  const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
+  for (int i = 0; i < n; i += 2) {
+    const __m128d v = _mm_loadu_pd(x + i);
+    _mm_storeu_pd(x + i, _mm_and_pd(_mm_div_pd(one, v), _mm_cmpgt_pd(v, zero)));
+  }
+#else
+  for (int i = 0; i < n; ++i) x[i] = x[i] > 0 ? 1.0 / x[i] : 0.0;
+#endif
+}
+
+/// u1, u2 = tri_normal(p0, p1, p2), tri_normal(q0, q1, q2), bit for bit.
+inline void tri_normals(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& q0,
+                        const Vec3& q1, const Vec3& q2, Vec3& u1, Vec3& u2) {
+  const Vec3 n1 = (p1 - p0).cross(p2 - p0), n2 = (q1 - q0).cross(q2 - q0);
+  alignas(16) double l[2] = {n1.squaredNorm(), n2.squaredNorm()};
+  sqrt_pairs(l, 2);
+#if defined(__SSE2__)
+  // The six component quotients n / l, two at a time.
+  alignas(16) double q[6];
+  _mm_store_pd(q, _mm_div_pd(_mm_set_pd(n1.y(), n1.x()), _mm_set1_pd(l[0])));
+  _mm_store_pd(q + 2, _mm_div_pd(_mm_set_pd(n2.x(), n1.z()), _mm_set_pd(l[1], l[0])));
+  _mm_store_pd(q + 4, _mm_div_pd(_mm_set_pd(n2.z(), n2.y()), _mm_set1_pd(l[1])));
+  u1 = l[0] > 0 ? Vec3(q[0], q[1], q[2]) : Vec3(Vec3::Zero());
+  u2 = l[1] > 0 ? Vec3(q[3], q[4], q[5]) : Vec3(Vec3::Zero());
+#else
+  u1 = l[0] > 0 ? Vec3(n1 / l[0]) : Vec3(Vec3::Zero());
+  u2 = l[1] > 0 ? Vec3(n2 / l[1]) : Vec3(Vec3::Zero());
+#endif
+}
+
 struct EvalResult {
   double delta = 0;      // energy after - before
   double tol = 0;        // changes above -tol count as no improvement
@@ -140,11 +191,12 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   if (p.energy == Energy::MinAngle) {
     // The four triangles share six edges: one length each, twelve corners.
     const Vec3 ab = pb - pa, ac = pc - pa, bc = pc - pb, bd = pd - pb, ad = pd - pa, cd = pd - pc;
-    const double lab = ab.norm(), lac = ac.norm(), lbc = bc.norm(), lbd = bd.norm(),
-                 lad = ad.norm(), lcd = cd.norm();
-    auto inv = [](double l) { return l > 0 ? 1.0 / l : 0.0; };
-    const double iab = inv(lab), iac = inv(lac), ibc = inv(lbc), ibd = inv(lbd), iad = inv(lad),
-                 icd = inv(lcd);
+    // Inverse lengths (0 for a zero length), two at a time.
+    alignas(16) double il[6] = {ab.squaredNorm(), ac.squaredNorm(), bc.squaredNorm(),
+                                bd.squaredNorm(), ad.squaredNorm(), cd.squaredNorm()};
+    sqrt_pairs(il, 6);
+    inverse_pairs(il, 6);
+    const double iab = il[0], iac = il[1], ibc = il[2], ibd = il[3], iad = il[4], icd = il[5];
     // Largest corner cosine of a triangle; 1 (angle 0) if an edge is zero.
     auto tri = [](double i0, double i1, double i2, double c0, double c1, double c2) {
       if (i0 == 0 || i1 == 0 || i2 == 0) return 1.0;
@@ -169,7 +221,8 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
     r.ok = true;
     if (!want_min_cos) return r;
   }
-  const Vec3 g1 = tri_normal(pa, pc, pd), g2 = tri_normal(pb, pd, pc);
+  Vec3 g1, g2;
+  tri_normals(pa, pc, pd, pb, pd, pc, g1, g2);
   // Normals of the outer faces across the quad edges (zero across a boundary).
   auto outer = [&](HalfEdgeID x) {
     const FaceID f = m.face(Manifold::opp(x));
@@ -189,33 +242,48 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   }
   if (p.energy != Energy::Curvature && p.energy != Energy::Dihedral) return r;
   const Vec3 &n1 = s.fn[q.f1.index()], &n2 = s.fn[q.f2.index()];
-  auto term = [&](double len, double c) {
-    c = clamp_cos(c);
-    if (p.energy == Energy::Curvature) return len * std::acos(c);
-    const double x = p.alpha ? len * std::acos(c) : len * (1.0 - c);
-    if (p.inv_gamma == 0.25) return std::sqrt(std::sqrt(x));
-    if (p.inv_gamma == 0.5) return std::sqrt(x);
-    if (p.inv_gamma == 1.0) return x;
-    return std::pow(x, p.inv_gamma);
-  };
-  const double lab = (pa - pb).norm(), lcd = (pc - pd).norm(), lac = (pa - pc).norm(),
-               lcb = (pc - pb).norm(), lbd = (pb - pd).norm(), lda = (pd - pa).norm();
-  double before = term(lab, n1.dot(n2)), after = term(lcd, g1.dot(g2));
+  // Ten terms len * f(cos): before in x[0, 5), after in x[5, 10), for the
+  // edges ab | ac, cb, bd, da before and cd | ac, cb, bd, da after (the outer
+  // four only where a face lies across; the others are computed and unused).
+  alignas(16) double len[6] = {(pa - pb).squaredNorm(), (pc - pd).squaredNorm(),
+                               (pa - pc).squaredNorm(), (pc - pb).squaredNorm(),
+                               (pb - pd).squaredNorm(), (pd - pa).squaredNorm()};
+  sqrt_pairs(len, 6);
+  const double lab = len[0], lcd = len[1], lac = len[2], lcb = len[3], lbd = len[4], lda = len[5];
+  alignas(16) double x[10] = {n1.dot(n2), n1.dot(na), n1.dot(nb), n2.dot(nc), n2.dot(nd),
+                              g1.dot(g2), g1.dot(na), g2.dot(nb), g2.dot(nc), g1.dot(nd)};
+  const double xl[10] = {lab, lac, lcb, lbd, lda, lcd, lac, lcb, lbd, lda};
+  const bool angle = p.energy == Energy::Curvature || p.alpha;
+  for (int i = 0; i < 10; ++i) {
+    const double c = clamp_cos(x[i]);
+    x[i] = angle ? xl[i] * std::acos(c) : xl[i] * (1.0 - c);
+  }
+  if (p.energy == Energy::Dihedral) {
+    if (p.inv_gamma == 0.25) {
+      sqrt_pairs(x, 10);
+      sqrt_pairs(x, 10);
+    } else if (p.inv_gamma == 0.5) {
+      sqrt_pairs(x, 10);
+    } else if (p.inv_gamma != 1.0) {
+      for (double& t : x) t = std::pow(t, p.inv_gamma);
+    }
+  }
+  double before = x[0], after = x[5];
   if (ha) {
-    before += term(lac, n1.dot(na));
-    after += term(lac, g1.dot(na));
+    before += x[1];
+    after += x[6];
   }
   if (hb) {
-    before += term(lcb, n1.dot(nb));
-    after += term(lcb, g2.dot(nb));
+    before += x[2];
+    after += x[7];
   }
   if (hc) {
-    before += term(lbd, n2.dot(nc));
-    after += term(lbd, g2.dot(nc));
+    before += x[3];
+    after += x[8];
   }
   if (hd) {
-    before += term(lda, n2.dot(nd));
-    after += term(lda, g1.dot(nd));
+    before += x[4];
+    after += x[9];
   }
   r.delta = after - before;
   r.tol = 1e-12 * (before + after) + std::numeric_limits<double>::min();
@@ -298,44 +366,120 @@ void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_
                     });
 }
 
-/// Flag the edges whose energy change may differ after the applied flips.
-/// Min angle: only the five edges of the two new triangles (the change
-/// depends on the quad alone). Dihedral and curvature: also the edges of the
-/// faces across the four quad edges (their quads contain a new triangle).
-/// Valency: every edge whose quad contains one of the four vertices.
-void mark_dirty(const State& s, const std::vector<Cand>& cands,
-                const std::vector<std::uint8_t>& applied, std::vector<std::uint8_t>& dirty) {
-  const Manifold& m = s.m;
-  const Energy en = s.p.energy;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+/// One flag bit per element. set() and claim() may run concurrently with
+/// each other; test(), take_word() and clear_all() run in phases of their own.
+class Bits {
+ public:
+  void reset(std::size_t n) { detail::assign_huge(w_, (n + 63) / 64, std::uint64_t{0}); }
+  void clear_all() {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, w_.size(), 1 << 14),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        std::memset(w_.data() + r.begin(), 0, r.size() * sizeof(std::uint64_t));
+                      });
+  }
+  bool test(std::uint32_t i) const { return (w_[i >> 6] >> (i & 63)) & 1u; }
+  void set(std::uint32_t i) {
+    std::atomic_ref<std::uint64_t>(w_[i >> 6]).fetch_or(bit(i), std::memory_order_relaxed);
+  }
+  /// Set bit i; true if this call changed it.
+  bool claim(std::uint32_t i) {
+    std::atomic_ref<std::uint64_t> r(w_[i >> 6]);
+    if (r.load(std::memory_order_relaxed) & bit(i)) return false;
+    return (r.fetch_or(bit(i), std::memory_order_relaxed) & bit(i)) == 0;
+  }
+  std::size_t words() const { return w_.size(); }
+  /// Word k (bits 64k ...), cleared.
+  std::uint64_t take_word(std::size_t k) { return std::exchange(w_[k], 0); }
+
+ private:
+  static std::uint64_t bit(std::uint32_t i) { return std::uint64_t{1} << (i & 63); }
+  std::vector<std::uint64_t> w_;
+};
+
+/// select_independent for the greedy rounds, which keep vmin from round to
+/// round: on entry vmin[v] is the smallest key of the candidates at v for
+/// every vertex whose candidate set is unchanged since the last selection
+/// (bit v of vchg clear), and kNoKey at the others (all of them when `all`).
+/// Only the candidates at a changed vertex are looked at: the others were not
+/// selected last time, and the vertex that blocked each of them still holds
+/// the same candidates, so they are not selected now either. The selected
+/// set is therefore exactly select_independent's. On exit vmin[v] is the
+/// smallest key at every v, selected[i] flags the selected candidates and
+/// `taken` lists them (in no particular order). `lists` is scratch space
+/// (empty on entry and exit), kept by the caller so its memory is reused.
+void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
+                    const Bits& vchg, bool all, std::vector<std::uint8_t>& selected,
+                    std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken,
+                    detail::ThreadLists<std::uint32_t>& lists) {
+  const std::size_t n = cands.size();
+  selected.assign(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      // Several flips may flag one edge: same value, relaxed stores.
-                      auto mark = [&](HalfEdgeID h) {
-                        std::atomic_ref<std::uint8_t>(dirty[h.index() >> 1])
-                            .store(1, std::memory_order_relaxed);
-                      };
+                      auto& l = lists.local();
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                        if (!applied[i]) continue;
-                        if (en == Energy::Valency) {
-                          for (std::uint32_t v : cands[i].v)
-                            m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
-                              mark(h);
-                              if (m.face(h).valid()) mark(m.next(h));
-                            });
-                          continue;
-                        }
-                        Quad q;
-                        s.get_quad(cands[i].e, q);  // the new quad of the flipped edge
-                        mark(q.h);
-                        for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
-                          mark(x);
-                          if (en == Energy::MinAngle) continue;
-                          const HalfEdgeID y = Manifold::opp(x);
-                          if (!m.face(y).valid()) continue;
-                          for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
+                        const Cand& c = cands[i];
+                        bool any = all;
+                        for (std::uint32_t v : c.v)
+                          if (all || vchg.test(v)) {
+                            detail::atomic_min(vmin[v], c.key);
+                            any = true;
+                          }
+                        if (any) l.push_back(static_cast<std::uint32_t>(i));
+                      }
+                    });
+  active.clear();
+  lists.flatten_into(active);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, active.size(), 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      auto& l = lists.local();
+                      constexpr std::size_t kAhead = 8;
+                      for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                        if (k + kAhead < r.end())
+                          for (std::uint32_t v : cands[active[k + kAhead]].v)
+                            __builtin_prefetch(vmin.data() + v);
+                        const Cand& c = cands[active[k]];
+                        bool best = true;
+                        for (std::uint32_t v : c.v) best = best && vmin[v] == c.key;
+                        if (best) {
+                          selected[active[k]] = 1;
+                          l.push_back(active[k]);
                         }
                       }
                     });
+  taken.clear();
+  lists.flatten_into(taken);
+}
+
+/// Flag the edges whose energy change may differ after the flip of edge e
+/// (just applied). Min angle: only the five edges of the two new triangles
+/// (the change depends on the quad alone). Dihedral and curvature: also the
+/// edges of the faces across the four quad edges (their quads contain a new
+/// triangle). Valency: every edge whose quad contains one of the four
+/// vertices. Everything read lies in faces around the quad's vertices, which
+/// the other flips of the round (disjoint quad vertices) do not touch, so
+/// this may run while they are being applied.
+void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bits& dirty) {
+  const Manifold& m = s.m;
+  const Energy en = s.p.energy;
+  auto mark = [&](HalfEdgeID h) { dirty.set(h.index() >> 1); };
+  if (en == Energy::Valency) {
+    for (std::uint32_t x : v)
+      m.for_each_outgoing(VertexID{x}, [&](HalfEdgeID h) {
+        mark(h);
+        if (m.face(h).valid()) mark(m.next(h));
+      });
+    return;
+  }
+  Quad q;
+  s.get_quad(e, q);  // the new quad of the flipped edge
+  mark(q.h);
+  for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop}) {
+    mark(x);
+    if (en == Energy::MinAngle) continue;
+    const HalfEdgeID y = Manifold::opp(x);
+    if (!m.face(y).valid()) continue;
+    for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
+  }
 }
 
 /// Edges evaluated together: their memory reads are issued (prefetched) level
@@ -407,6 +551,68 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   }
 }
 
+/// Selected candidates applied together, their reads prefetched level by
+/// level as in evaluate_batch.
+constexpr std::size_t kApplyBatch = 16;
+
+/// Check and apply the selected candidates cands[idx[0, n)] (n <=
+/// kApplyBatch), flagging the edges to evaluate again in dirty. Taken flips have disjoint quads, and the test
+/// reads only the rings of the quad's vertices, so the outcome is that of
+/// doing them one by one in any order.
+void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* idx,
+                 std::size_t n, Bits& dirty) {
+  const Manifold& m = s.m;
+  const std::uint32_t* nx = m.next_array().data();
+  const std::uint32_t* pv = m.prev_array().data();
+  const std::uint32_t* vt = m.vert_array().data();
+  const std::uint32_t* fc = m.face_array().data();
+  const std::uint32_t* out = m.out_array().data();
+  const Vec3* pos = m.position_array().data();
+  auto pf = [](const void* p) { __builtin_prefetch(p); };
+  // Level 0: the edge's halfedges, the four corners' valencies and out().
+  for (std::size_t i = 0; i < n; ++i) {
+    const Cand& c = cands[idx[i]];
+    const std::uint32_t h = 2 * c.e;
+    pf(nx + h);
+    pf(pv + h);
+    pf(vt + h);
+    pf(fc + h);
+    for (std::uint32_t v : c.v) {
+      pf(s.val.data() + v);
+      pf(out + v);
+      if (s.need_normals) pf(pos + v);
+    }
+  }
+  // Level 1: the four other halfedges of the quad, the faces' flags, the
+  // first step of the ring walks from c and d.
+  for (std::size_t i = 0; i < n; ++i) {
+    const Cand& c = cands[idx[i]];
+    const std::uint32_t h = 2 * c.e;
+    for (std::uint32_t x : {nx[h], pv[h], nx[h + 1], pv[h + 1]}) {
+      pf(nx + x);
+      pf(pv + x);
+      pf(vt + x);
+      pf(fc + x);
+    }
+    const std::uint32_t f1 = fc[h], f2 = fc[h + 1];
+    if (f1 != Manifold::kNone) pf(s.tri.data() + f1);
+    if (f2 != Manifold::kNone) pf(s.tri.data() + f2);
+    for (std::uint32_t v : {c.v[2], c.v[3]})
+      if (const std::uint32_t o = out[v]; o != Manifold::kNone) {
+        pf(pv + o);
+        pf(vt + o);
+      }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    Quad q;
+    s.get_quad(cands[idx[i]].e, q);
+    if (s.flippable(q)) {
+      apply_flip(s, q);
+      mark_flip(s, cands[idx[i]].e, cands[idx[i]].v, dirty);
+    }
+  }
+}
+
 void init_state(State& s) {
   Manifold& m = s.m;
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
@@ -453,18 +659,20 @@ void init_state(State& s) {
 void greedy(State& s) {
   Manifold& m = s.m;
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   std::vector<std::uint64_t> vmin;
-  detail::assign_huge(vmin, m.no_allocated_vertices(), kNoKey);
-  std::vector<std::uint8_t> dirty, selected;
-  detail::assign_huge(dirty, ne, std::uint8_t{0});
+  detail::assign_huge(vmin, nv, kNoKey);
+  Bits dirty;  // edges to evaluate again
+  dirty.reset(ne);
+  std::vector<std::uint8_t> selected;
   std::vector<Cand> cands, next;
   detail::ThreadLists<Cand> found;
 
   // Evaluate every edge (all) or the flagged ones (clearing the flags), in
   // id order and batches; add the improving ones to `found`.
   auto evaluate_edges = [&](bool all) {
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty.words(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
                         auto& l = found.local();
                         std::uint32_t es[kBatch];
                         std::size_t n = 0;
@@ -475,26 +683,14 @@ void greedy(State& s) {
                             n = 0;
                           }
                         };
-                        std::uint32_t e = r.begin();
-                        if (all) {
-                          for (; e != r.end(); ++e) add(e);
-                        } else {
-                          while (e != r.end()) {
-                            // Skip eight clear flags at a time.
-                            if (e + 8 <= r.end()) {
-                              std::uint64_t w;
-                              std::memcpy(&w, dirty.data() + e, 8);
-                              if (w == 0) {
-                                e += 8;
-                                continue;
-                              }
-                            }
-                            if (dirty[e]) {
-                              dirty[e] = 0;
-                              add(e);
-                            }
-                            ++e;
+                        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                          const auto e0 = static_cast<std::uint32_t>(64 * k);
+                          if (all) {
+                            for (std::uint32_t e = e0; e < std::min(ne, e0 + 64); ++e) add(e);
+                            continue;
                           }
+                          for (std::uint64_t w = dirty.take_word(k); w != 0; w &= w - 1)
+                            add(e0 + static_cast<std::uint32_t>(std::countr_zero(w)));
                         }
                         if (n) evaluate_batch(s, es, n, l);
                       });
@@ -502,31 +698,59 @@ void greedy(State& s) {
   evaluate_edges(true);
   found.flatten_into(cands);
 
-  std::vector<std::uint8_t> applied;
+  // Vertices whose candidate set changed since the last selection (every
+  // vertex before the first round).
+  Bits vchg;
+  vchg.reset(nv);
+  bool all = true;
+  std::vector<std::uint32_t> active, taken, changed;
+  detail::ThreadLists<std::uint32_t> flagged;
+  detail::ThreadLists<Cand> kept;
+  auto flag = [&](const Cand& c, std::vector<std::uint32_t>& l) {
+    for (std::uint32_t v : c.v)
+      if (vchg.claim(v)) l.push_back(v);
+  };
+
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
-    select_independent(cands, vmin, selected);
-    applied.assign(cands.size(), 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 512),
+    select_changed(cands, vmin, vchg, all, selected, active, taken, flagged);
+    vchg.clear_all();
+    all = false;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), kApplyBatch),
                       [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t k = r.begin(); k < r.end(); k += kApplyBatch)
+                          apply_batch(s, cands, taken.data() + k,
+                                      std::min(kApplyBatch, r.end() - k), dirty);
+                      });
+    // Survivors: unselected candidates whose quad did not change. The
+    // vertices of the others (taken or stale) get a changed candidate set.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cands.size(), 2048),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& k = kept.local();
+                        auto& l = flagged.local();
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                          if (!selected[i]) continue;
-                          Quad q;
-                          s.get_quad(cands[i].e, q);
-                          // Taken flips have disjoint quads: the test reads
-                          // only the rings of this one's vertices.
-                          if (s.flippable(q)) {
-                            apply_flip(s, q);
-                            applied[i] = 1;
-                          }
+                          if (!selected[i] && !dirty.test(cands[i].e))
+                            k.push_back(cands[i]);
+                          else
+                            flag(cands[i], l);
                         }
                       });
-    mark_dirty(s, cands, applied, dirty);
-    // Survivors: unselected candidates whose quad did not change.
     next.clear();
-    for (std::size_t i = 0; i < cands.size(); ++i)
-      if (!selected[i] && !dirty[cands[i].e]) next.push_back(cands[i]);
+    kept.flatten_into(next);
     evaluate_edges(false);
+    const std::size_t old_size = next.size();
     found.flatten_into(next);
+    // So do the vertices of the new candidates.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(old_size, next.size(), 2048),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& l = flagged.local();
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) flag(next[i], l);
+                      });
+    changed.clear();
+    flagged.flatten_into(changed);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, changed.size(), 4096),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) vmin[changed[i]] = kNoKey;
+                      });
     cands.swap(next);
   }
 }
