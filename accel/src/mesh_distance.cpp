@@ -38,8 +38,16 @@
 #include "hmesh/errors.h"
 #include "huge_alloc.h"
 
+#include <cstdio>
 namespace hmesh {
 namespace {
+struct Stats { std::atomic<long> fc{0}, fp{0}, q{0}, cb{0}, gpass{0}, filed{0}, tested{0}, exact{0}; ~Stats(){ if(q) std::fprintf(stderr,"STATS fc=%.2f fp=%.2f q=%ld cb=%.2f gpass=%.2f filed=%.2f tested=%.2f exact=%.2f\n",double(fc)/q,double(fp)/q,q.load(),double(cb)/q,double(gpass)/q,double(filed)/q,double(tested)/q,double(exact)/q);} };
+Stats g_stats;
+#ifdef HMESH_DIST_STATS
+#define DSTAT(x) g_stats.x.fetch_add(1, std::memory_order_relaxed)
+#else
+#define DSTAT(x) (void)0
+#endif
 
 using accel_detail::Buffer;
 using accel_detail::fill_parallel;
@@ -56,6 +64,9 @@ constexpr float kBaryEps = 1e-5f;
 constexpr float kCosEps = 1e-5f;
 // Triangles per cluster of the closest-point BVH (see Impl::Cluster).
 constexpr std::uint32_t kClusterSize = 16;
+// Clusters per group, the primitives of Embree's closest-point scene (see
+// Impl::Group).
+constexpr std::uint32_t kGroupSize = 16;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
 constexpr double kMaxCoord = 1e17;
@@ -395,6 +406,30 @@ void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float p
   }
 }
 
+// Fields of a group's float block of oriented cluster boxes (see
+// MeshDistance::Impl::GroupBlock): the box centre relative to the group
+// origin, the three unit axes and the three half extents.
+enum ObbLane { kOx, kOy, kOz, kU0x, kU0y, kU0z, kU1x, kU1y, kU1z, kU2x, kU2y, kU2z, kH0, kH1, kH2, kObbLanes };
+
+// Squared distances from p' (relative to the group origin) to the oriented
+// boxes of a group's clusters, in float and branch-free (as
+// block_dist2_lanes): the per-axis excess of |(p' - centre) . axis| over the
+// half extent. The caller allows for the rounding.
+__attribute__((target_clones("avx2", "default")))
+void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kGroupSize; ++i) {
+    const float qx = px - f[kOx][i], qy = py - f[kOy][i], qz = pz - f[kOz][i];
+    const float x0 = qx * f[kU0x][i] + qy * f[kU0y][i] + qz * f[kU0z][i];
+    const float x1 = qx * f[kU1x][i] + qy * f[kU1y][i] + qz * f[kU1z][i];
+    const float x2 = qx * f[kU2x][i] + qy * f[kU2y][i] + qz * f[kU2z][i];
+    const float e0 = std::max(std::fabs(x0) - f[kH0][i], 0.0f);
+    const float e1 = std::max(std::fabs(x1) - f[kH1][i], 0.0f);
+    const float e2 = std::max(std::fabs(x2) - f[kH2][i], 0.0f);
+    out[i] = e0 * e0 + e1 * e1 + e2 * e2;
+  }
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ Impl
@@ -412,7 +447,7 @@ struct MeshDistance::Impl {
     return (p.array() < lo_.array()).any() || (p.array() > hi_.array()).any();
   }
   RTCScene scene_ = nullptr;   // the triangles, for rays
-  RTCScene cscene_ = nullptr;  // the clusters, for closest points
+  RTCScene cscene_ = nullptr;  // the groups of clusters, for closest points
 
   // A run of kClusterSize consecutive triangles (consecutive along a Morton
   // curve of their centroids, so spatially compact) with an oriented box:
@@ -438,12 +473,32 @@ struct MeshDistance::Impl {
   };
   std::vector<Block> blk_;
 
+  // A run of kGroupSize consecutive clusters: the primitives of Embree's
+  // closest-point scene. With 16x fewer, 4x wider primitives, Embree's
+  // axis-aligned boxes reach a far query's sphere about 4x less often; the
+  // group's own oriented box (same construction as a cluster's) rejects
+  // most of those hits, and the survivors bound all their clusters' oriented
+  // boxes at once in float (group_lb2_lanes over a GroupBlock).
+  struct Group {
+    Vec3 ax[3];
+    double lo[3], hi[3];
+    Vec3 org;    // origin of the float block, the centre of the box
+    double rad;  // radius of the group about org
+    std::uint32_t begin, end;  // clusters
+  };
+  std::vector<Group> grp_;
+  struct alignas(64) GroupBlock {
+    float f[kObbLanes][kGroupSize];
+  };
+  std::vector<GroupBlock> gblk_;
+
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
     if (cscene_) rtcReleaseScene(cscene_);
   }
 
-  static double box_dist2(const Cluster& c, const Vec3& p) {
+  template <class Box>
+  static double box_dist2(const Box& c, const Vec3& p) {
     double s = 0;
     for (int k = 0; k < 3; ++k) {
       const double x = c.ax[k].dot(p);
@@ -481,6 +536,7 @@ struct MeshDistance::Impl {
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
+    DSTAT(tested);
     const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
@@ -490,6 +546,7 @@ struct MeshDistance::Impl {
       if (static_cast<double>(d2f[i]) > lim2) continue;
       const std::uint32_t t = cl.begin + i;
       const std::uint32_t* v = &tri_[3 * std::size_t{t}];
+      DSTAT(exact);
       const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
       if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
         q.best_d2 = c.d2;
@@ -510,44 +567,77 @@ struct MeshDistance::Impl {
     return static_cast<float>(r * (1.0 + 1e-6)) + slack;
   }
 
-  // Embree calls this for each cluster whose axis-aligned box reaches the
-  // query sphere, in its traversal order, which is not nearest first. So the
-  // callback only files the cluster with its oriented-box lower bound and
-  // shrinks the radius to the distance of the cluster's first vertex (a point
-  // of the surface, hence an upper bound); the exact tests run afterwards in
-  // increasing order of the lower bounds and stop at the first bound beyond
-  // the best distance. Only the clusters touching the nearest point's
-  // neighbourhood get their triangles tested.
-  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
-    Query& q = *static_cast<Query*>(args->userPtr);
-    const Impl& m = *q.impl;
-    const std::uint32_t ci = args->primID;
-    const Cluster& cl = m.cl_[ci];
-    // boxes are padded at construction, so this never rejects a triangle
-    // whose exact distance is within the bound
-    const double lb2 = box_dist2(cl, q.p);
-    if (lb2 > q.ub2) return false;
+  // File cluster ci for the exact tests of the query, unless its oriented
+  // box is beyond the bound; tightens q.ub2 with the float pass's upper
+  // bound. Returns whether q.ub2 shrank.
+  // lb2: a lower bound on the squared distance to the cluster's oriented box.
+  bool file_cluster(Query& q, std::uint32_t ci, double lb2) const {
+    const Cluster& cl = cl_[ci];
+    DSTAT(fc);
+    DSTAT(fp);
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
-      m.test_cluster(q, ci);
-      args->query->radius = pad(std::sqrt(q.ub2), q.slack);
-      return true;
+      const double before = q.ub2;
+      test_cluster(q, ci);
+      return q.ub2 < before;
     }
     // The float pass bounds the cluster's exact distance from both sides.
     const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
-    block_dist2(m.blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()),
-                d2f);
+    block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
     float fmin = d2f[0];
     for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
     const double margin = (pl.norm() + cl.rad) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
+    DSTAT(filed);
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
     q.ub2 = hi * hi;
-    args->query->radius = pad(hi, q.slack);
     return true;
+  }
+
+  // Embree calls this for each group whose axis-aligned box reaches the
+  // query sphere, in its traversal order, which is not nearest first. So the
+  // callback only files the group's clusters that its oriented boxes cannot
+  // rule out, with their lower bounds, and shrinks the radius to the float
+  // pass's upper bound; the exact tests run afterwards in increasing order
+  // of the lower bounds and stop at the first bound beyond the best
+  // distance. Only the clusters touching the nearest point's neighbourhood
+  // get their triangles tested.
+  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
+    Query& q = *static_cast<Query*>(args->userPtr);
+    const Impl& m = *q.impl;
+    const std::uint32_t gi = args->primID;
+    const Group& g = m.grp_[gi];
+    DSTAT(cb);
+    if (box_dist2(g, q.p) > q.ub2) return false;
+    DSTAT(gpass);
+    // The clusters' boxes in float: their error is far below the margin
+    // (coordinates of size |p'| + rad rounded at 2^-24, a few operations).
+    const Vec3 pl = q.p - g.org;
+    alignas(64) float lbf[kGroupSize];
+    group_lb2_lanes(m.gblk_[gi].f, static_cast<float>(pl.x()), static_cast<float>(pl.y()),
+                    static_cast<float>(pl.z()), lbf);
+    const double margin = (pl.norm() + g.rad) * 0x1p-16;
+    // A cluster is skipped when its float bound less the margin is beyond
+    // the bound: the threshold in float, rounded up.
+    auto threshold = [&] {
+      const double t = std::sqrt(q.ub2) + margin;
+      return static_cast<float>(t * t * (1 + 0x1p-20));
+    };
+    float thr = threshold();
+    bool shrunk = false;
+    for (std::uint32_t i = 0; i < g.end - g.begin; ++i) {
+      if (lbf[i] > thr) continue;
+      const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
+      if (m.file_cluster(q, g.begin + i, lb * lb)) {
+        shrunk = true;
+        thr = threshold();
+      }
+    }
+    if (shrunk) args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    return shrunk;
   }
 
   Closest closest_to(const Vec3& p, std::uint32_t t) const {
@@ -613,6 +703,7 @@ struct MeshDistance::Impl {
     RTCPointQueryContext ctx;
     rtcInitPointQueryContext(&ctx);
     q.ub2 = q.best_d2;
+    DSTAT(q);
     rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
@@ -932,40 +1023,46 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   resize_hinted(I.blk_, nc);
   std::vector<RTCBounds> cbox(nc);
   const double obb_pad = 1e-12 * I.max_abs_;
+  // The oriented box of triangles [t0, t1) (its axes: the mean normal and two
+  // directions across it) and their axis-aligned box [blo, bhi].
+  auto fit_box = [&](auto& B, std::size_t t0, std::size_t t1, Vec3& blo, Vec3& bhi) {
+    Vec3 n = Vec3::Zero();
+    for (std::size_t t = t0; t < t1; ++t) {
+      const Vec3 &a = I.pos_[I.tri_[3 * t]], &b = I.pos_[I.tri_[3 * t + 1]], &cc = I.pos_[I.tri_[3 * t + 2]];
+      n += (b - a).cross(cc - a);
+    }
+    const double nl = n.norm();
+    B.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+    B.ax[0] = (std::fabs(B.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(B.ax[2]).normalized();
+    B.ax[1] = B.ax[2].cross(B.ax[0]);
+    blo = Vec3::Constant(std::numeric_limits<double>::infinity());
+    bhi = -blo;
+    for (int k = 0; k < 3; ++k) {
+      B.lo[k] = std::numeric_limits<double>::infinity();
+      B.hi[k] = -B.lo[k];
+    }
+    for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+      const Vec3& v = I.pos_[I.tri_[j]];
+      blo = blo.cwiseMin(v);
+      bhi = bhi.cwiseMax(v);
+      for (int k = 0; k < 3; ++k) {
+        const double x = B.ax[k].dot(v);
+        B.lo[k] = std::min(B.lo[k], x);
+        B.hi[k] = std::max(B.hi[k], x);
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      B.lo[k] -= obb_pad;
+      B.hi[k] += obb_pad;
+    }
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       Impl::Cluster& C = I.cl_[c];
       C.begin = static_cast<std::uint32_t>(c * kClusterSize);
       C.end = static_cast<std::uint32_t>(std::min<std::size_t>(nt, (c + 1) * kClusterSize));
-      Vec3 n = Vec3::Zero();
-      for (std::uint32_t t = C.begin; t < C.end; ++t) {
-        const Vec3 &a = I.pos_[I.tri_[3 * std::size_t{t}]], &b = I.pos_[I.tri_[3 * std::size_t{t} + 1]],
-                   &cc = I.pos_[I.tri_[3 * std::size_t{t} + 2]];
-        n += (b - a).cross(cc - a);
-      }
-      const double nl = n.norm();
-      C.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
-      C.ax[0] = (std::fabs(C.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(C.ax[2]).normalized();
-      C.ax[1] = C.ax[2].cross(C.ax[0]);
-      Vec3 blo = Vec3::Constant(std::numeric_limits<double>::infinity()), bhi = -blo;
-      for (int k = 0; k < 3; ++k) {
-        C.lo[k] = std::numeric_limits<double>::infinity();
-        C.hi[k] = -C.lo[k];
-      }
-      for (std::size_t j = 3 * std::size_t{C.begin}; j < 3 * std::size_t{C.end}; ++j) {
-        const Vec3& v = I.pos_[I.tri_[j]];
-        blo = blo.cwiseMin(v);
-        bhi = bhi.cwiseMax(v);
-        for (int k = 0; k < 3; ++k) {
-          const double x = C.ax[k].dot(v);
-          C.lo[k] = std::min(C.lo[k], x);
-          C.hi[k] = std::max(C.hi[k], x);
-        }
-      }
-      for (int k = 0; k < 3; ++k) {
-        C.lo[k] -= obb_pad;
-        C.hi[k] += obb_pad;
-      }
+      Vec3 blo, bhi;
+      fit_box(C, C.begin, C.end, blo, bhi);
       const Vec3 o = 0.5 * (blo + bhi);
       C.org = o;
       C.rad = 0.5 * (bhi - blo).norm();
@@ -1009,6 +1106,56 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
   });
 
+  // Groups of consecutive clusters: an oriented box of their triangles, the
+  // union of the clusters' float boxes for Embree, and the clusters'
+  // oriented boxes in float relative to the group's centre, each half extent
+  // rounded up.
+  const std::size_t ng = (nc + kGroupSize - 1) / kGroupSize;
+  resize_hinted(I.grp_, ng);
+  resize_hinted(I.gblk_, ng);
+  std::vector<RTCBounds> gbox(ng);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ng, 64), [&](const auto& r) {
+    const float inf = std::numeric_limits<float>::infinity();
+    for (std::size_t gi = r.begin(); gi != r.end(); ++gi) {
+      Impl::Group& G = I.grp_[gi];
+      G.begin = static_cast<std::uint32_t>(gi * kGroupSize);
+      G.end = static_cast<std::uint32_t>(std::min<std::size_t>(nc, (gi + 1) * kGroupSize));
+      Vec3 blo, bhi;
+      fit_box(G, I.cl_[G.begin].begin, I.cl_[G.end - 1].end, blo, bhi);
+      G.org = 0.5 * (blo + bhi);
+      G.rad = 0.5 * (bhi - blo).norm();
+      RTCBounds& B = gbox[gi];
+      B = cbox[G.begin];
+      for (std::uint32_t c = G.begin + 1; c < G.end; ++c) {
+        B.lower_x = std::min(B.lower_x, cbox[c].lower_x);
+        B.lower_y = std::min(B.lower_y, cbox[c].lower_y);
+        B.lower_z = std::min(B.lower_z, cbox[c].lower_z);
+        B.upper_x = std::max(B.upper_x, cbox[c].upper_x);
+        B.upper_y = std::max(B.upper_y, cbox[c].upper_y);
+        B.upper_z = std::max(B.upper_z, cbox[c].upper_z);
+      }
+      Impl::GroupBlock& Gb = I.gblk_[gi];
+      for (std::uint32_t i = 0; i < kGroupSize; ++i) {
+        const std::uint32_t c = G.begin + i;
+        if (c >= G.end) {  // padding lane: a point box far away
+          for (int l = 0; l < kObbLanes; ++l) Gb.f[l][i] = 0.0f;
+          Gb.f[kOx][i] = Gb.f[kOy][i] = Gb.f[kOz][i] = 1e18f;
+          Gb.f[kU0x][i] = Gb.f[kU1y][i] = Gb.f[kU2z][i] = 1.0f;
+          continue;
+        }
+        const Impl::Cluster& C = I.cl_[c];
+        Vec3 centre = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          centre += 0.5 * (C.lo[k] + C.hi[k]) * C.ax[k];
+          Gb.f[kH0 + k][i] = std::nextafter(static_cast<float>(0.5 * (C.hi[k] - C.lo[k])), inf);
+          for (int j = 0; j < 3; ++j) Gb.f[kU0x + 3 * k + j][i] = static_cast<float>(C.ax[k][j]);
+        }
+        const Vec3 rel = centre - G.org;
+        for (int j = 0; j < 3; ++j) Gb.f[kOx + j][i] = static_cast<float>(rel[j]);
+      }
+    }
+  });
+
   // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
   // index array shared. ROBUST avoids traversal shortcuts that lose hits.
   RTCDevice dev = device();
@@ -1036,12 +1183,12 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   rtcCommitScene(I.scene_);
   check_embree("rtcCommitScene");
 
-  // The cluster scene: user primitives whose boxes Embree takes from cbox.
+  // The group scene: user primitives whose boxes Embree takes from gbox.
   RTCGeometry cg = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
   if (!cg) check_embree("rtcNewGeometry");
-  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(nc));
-  rtcSetGeometryUserData(cg, cbox.data());  // what the bounds callback sees
-  rtcSetGeometryBoundsFunction(cg, cluster_bounds, cbox.data());
+  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(ng));
+  rtcSetGeometryUserData(cg, gbox.data());  // what the bounds callback sees
+  rtcSetGeometryBoundsFunction(cg, cluster_bounds, gbox.data());
   rtcSetGeometryIntersectFunction(cg, no_intersect);
   rtcSetGeometryOccludedFunction(cg, no_occluded);
   rtcCommitGeometry(cg);
