@@ -63,7 +63,7 @@ constexpr int kMaxRays = 64;
 constexpr float kBaryEps = 1e-5f;
 constexpr float kCosEps = 1e-5f;
 // Triangles per cluster of the closest-point BVH (see Impl::Cluster).
-constexpr std::uint32_t kClusterSize = 16;
+constexpr std::uint32_t kClusterSize = 8;
 // Clusters per group, the primitives of Embree's closest-point scene (see
 // Impl::Group).
 constexpr std::uint32_t kGroupSize = 16;
@@ -460,13 +460,10 @@ struct MeshDistance::Impl {
   struct Cluster {
     Vec3 ax[3];
     double lo[3], hi[3];
-    Vec3 org;    // origin of the float block, the centre of the box
-    double rad;  // radius of the cluster about org
     std::uint32_t begin, end;
   };
   std::vector<Cluster> cl_;
-  // Per cluster, its triangles relative to the cluster origin `org` in
-  // float, field-major over kClusterSize lanes (see Lane): the cheap,
+  // Per cluster, its triangles relative to its group's origin in float, field-major over kClusterSize lanes (see Lane): the cheap,
   // vectorisable first pass of the exact test.
   struct alignas(64) Block {
     float f[kLanes][kClusterSize];
@@ -536,11 +533,12 @@ struct MeshDistance::Impl {
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
+    const Group& g = grp_[ci / kGroupSize];
     DSTAT(tested);
-    const Vec3 pl = q.p - cl.org;
+    const Vec3 pl = q.p - g.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
-    const double margin = (pl.norm() + cl.rad) * 0x1p-16;
+    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
     double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
     for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
       if (static_cast<double>(d2f[i]) > lim2) continue;
@@ -571,8 +569,9 @@ struct MeshDistance::Impl {
   // box is beyond the bound; tightens q.ub2 with the float pass's upper
   // bound. Returns whether q.ub2 shrank.
   // lb2: a lower bound on the squared distance to the cluster's oriented box.
-  bool file_cluster(Query& q, std::uint32_t ci, double lb2) const {
-    const Cluster& cl = cl_[ci];
+  // pl: p - the group's origin, in float; margin: the float pass's error
+  // bound (see point_query_cb).
+  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin) const {
     DSTAT(fc);
     DSTAT(fp);
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
@@ -581,12 +580,11 @@ struct MeshDistance::Impl {
       return q.ub2 < before;
     }
     // The float pass bounds the cluster's exact distance from both sides.
-    const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
-    block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
+    block_dist2(blk_[ci], pl[0], pl[1], pl[2], d2f);
     float fmin = d2f[0];
     for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
-    const double margin = (pl.norm() + cl.rad) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
+    const double df = std::sqrt(static_cast<double>(fmin));
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
@@ -616,10 +614,14 @@ struct MeshDistance::Impl {
     // The clusters' boxes in float: their error is far below the margin
     // (coordinates of size |p'| + rad rounded at 2^-24, a few operations).
     const Vec3 pl = q.p - g.org;
+    const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
     alignas(64) float lbf[kGroupSize];
-    group_lb2_lanes(m.gblk_[gi].f, static_cast<float>(pl.x()), static_cast<float>(pl.y()),
-                    static_cast<float>(pl.z()), lbf);
-    const double margin = (pl.norm() + g.rad) * 0x1p-16;
+    group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], lbf);
+    // The float passes of the group's clusters and the bounds above work on
+    // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
+    // clusters' boxes have centres within g.rad and half extents below
+    // g.rad): far below this margin.
+    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
     // A cluster is skipped when its float bound less the margin is beyond
     // the bound: the threshold in float, rounded up.
     auto threshold = [&] {
@@ -631,7 +633,7 @@ struct MeshDistance::Impl {
     for (std::uint32_t i = 0; i < g.end - g.begin; ++i) {
       if (lbf[i] > thr) continue;
       const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
-      if (m.file_cluster(q, g.begin + i, lb * lb)) {
+      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin)) {
         shrunk = true;
         thr = threshold();
       }
@@ -1035,6 +1037,29 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     B.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
     B.ax[0] = (std::fabs(B.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(B.ax[2]).normalized();
     B.ax[1] = B.ax[2].cross(B.ax[0]);
+    {
+      // In the plane, the principal directions of the vertices: the box
+      // then follows the patch's elongation.
+      double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+        const Vec3& v = I.pos_[I.tri_[j]];
+        const double x = B.ax[0].dot(v), y = B.ax[1].dot(v);
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+      }
+      const double cnt = static_cast<double>(3 * (t1 - t0));
+      const double cxx = sxx / cnt - (sx / cnt) * (sx / cnt), cxy = sxy / cnt - (sx / cnt) * (sy / cnt),
+                   cyy = syy / cnt - (sy / cnt) * (sy / cnt);
+      const double phi = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+      if (std::isfinite(phi)) {
+        const Vec3 u = std::cos(phi) * B.ax[0] + std::sin(phi) * B.ax[1];
+        B.ax[0] = u.normalized();
+        B.ax[1] = B.ax[2].cross(B.ax[0]);
+      }
+    }
     blo = Vec3::Constant(std::numeric_limits<double>::infinity());
     bhi = -blo;
     for (int k = 0; k < 3; ++k) {
@@ -1056,6 +1081,39 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       B.hi[k] += obb_pad;
     }
   };
+  // Cluster c's float block, its triangles relative to o (its group's
+  // origin).
+  auto fill_block = [&](std::size_t c, const Vec3& o) {
+    const Impl::Cluster& C = I.cl_[c];
+    Impl::Block& Bk = I.blk_[c];
+    for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+      const std::uint32_t t = C.begin + i;
+      if (t >= C.end) {  // padding lane: far away, never inside
+        for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
+        Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+        continue;
+      }
+      const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
+      const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
+      const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
+      const Vec3 nn = e0.cross(e1);
+      const double n2 = nn.squaredNorm();
+      const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+      for (int k = 0; k < 3; ++k) {
+        Bk.f[kAx + k][i] = static_cast<float>(a[k]);
+        Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
+        Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
+        Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+      }
+      // a triangle whose normal is too small for float gets no interior
+      // (the edges still bound it): the exact test decides anyway
+      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+      Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+      Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
+      Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
+      Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
+    }
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       Impl::Cluster& C = I.cl_[c];
@@ -1063,37 +1121,6 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       C.end = static_cast<std::uint32_t>(std::min<std::size_t>(nt, (c + 1) * kClusterSize));
       Vec3 blo, bhi;
       fit_box(C, C.begin, C.end, blo, bhi);
-      const Vec3 o = 0.5 * (blo + bhi);
-      C.org = o;
-      C.rad = 0.5 * (bhi - blo).norm();
-      Impl::Block& Bk = I.blk_[c];
-      for (std::uint32_t i = 0; i < kClusterSize; ++i) {
-        const std::uint32_t t = C.begin + i;
-        if (t >= C.end) {  // padding lane: far away, never inside
-          for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
-          Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
-          continue;
-        }
-        const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
-        const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
-        const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
-        const Vec3 nn = e0.cross(e1);
-        const double n2 = nn.squaredNorm();
-        const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
-        for (int k = 0; k < 3; ++k) {
-          Bk.f[kAx + k][i] = static_cast<float>(a[k]);
-          Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
-          Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
-          Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
-        }
-        // a triangle whose normal is too small for float gets no interior
-        // (the edges still bound it): the exact test decides anyway
-        const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
-        Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
-        Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
-        Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
-        Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
-      }
       const float inf = std::numeric_limits<float>::infinity();
       RTCBounds& B = cbox[c];
       B.lower_x = std::nextafter(static_cast<float>(blo.x()), -inf);
@@ -1124,6 +1151,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       fit_box(G, I.cl_[G.begin].begin, I.cl_[G.end - 1].end, blo, bhi);
       G.org = 0.5 * (blo + bhi);
       G.rad = 0.5 * (bhi - blo).norm();
+      for (std::uint32_t c = G.begin; c < G.end; ++c) fill_block(c, G.org);
       RTCBounds& B = gbox[gi];
       B = cbox[G.begin];
       for (std::uint32_t c = G.begin + 1; c < G.end; ++c) {
@@ -1237,6 +1265,12 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
           std::uint32_t seed = kNone;
           for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
             const std::uint32_t idx = order[i];
+            // The Morton order scatters the points and answers in memory:
+            // fetch those of a few queries ahead.
+            if (i + 8 < e) {
+              __builtin_prefetch(&pts[order[i + 8]]);
+              __builtin_prefetch(&out[order[i + 8]], 1);
+            }
             Impl::Query q;
             q.p = pts[idx];
             const std::uint32_t t = I.search(q, upper, seed);
