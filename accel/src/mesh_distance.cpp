@@ -34,6 +34,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
 
 #include "hmesh/errors.h"
 #include "huge_alloc.h"
@@ -446,8 +447,60 @@ struct MeshDistance::Impl {
   bool outside_box(const Vec3& p) const {
     return (p.array() < lo_.array()).any() || (p.array() > hi_.array()).any();
   }
-  RTCScene scene_ = nullptr;   // the triangles, for rays
   RTCScene cscene_ = nullptr;  // the groups of clusters, for closest points
+  // The triangles, for rays: built on the first query that casts one
+  // (ray_inside_test, intersect, the rare sign fallback of signed_distance),
+  // so signed distances alone never pay for this BVH.
+  mutable std::once_flag ray_once_;
+  mutable RTCScene scene_ = nullptr;
+
+  // Run f once per flag, isolated: a TBB thread waiting inside f's parallel
+  // loops must not pick up another task of the caller's loop that would
+  // wait on the same flag.
+  template <class F>
+  static void once_isolated(std::once_flag& flag, F&& f) {
+    std::call_once(flag, [&] { tbb::this_task_arena::isolate([&] { f(); }); });
+  }
+
+  void build_ray_scene() const {
+    // Float vertices in an Embree-owned (padded) buffer, our index array
+    // shared. ROBUST avoids traversal shortcuts that lose hits.
+    RTCDevice dev = device();
+    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+    if (!g) check_embree("rtcNewGeometry");
+    const std::size_t nv = pos_.size();
+    auto* vb = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+    if (!vb) {
+      rtcReleaseGeometry(g);
+      check_embree("rtcSetNewGeometryBuffer");
+      throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
+    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i)
+        for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(pos_[i][k]);
+    });
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, tri_.data(), 0,
+                               3 * sizeof(std::uint32_t), nt_);
+    rtcCommitGeometry(g);
+    RTCScene sc = rtcNewScene(dev);
+    rtcSetSceneFlags(sc, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    rtcSetSceneBuildQuality(sc, RTC_BUILD_QUALITY_MEDIUM);
+    rtcAttachGeometry(sc, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(sc);
+    if (rtcGetDeviceError(dev) != RTC_ERROR_NONE) {
+      rtcReleaseScene(sc);
+      check_embree("rtcCommitScene");
+    }
+    scene_ = sc;
+  }
+
+  // The ray scene, built on first use (thread-safe).
+  RTCScene rays() const {
+    once_isolated(ray_once_, [this] { build_ray_scene(); });
+    return scene_;
+  }
 
   // A run of kClusterSize consecutive triangles (consecutive along a Morton
   // curve of their centroids, so spatially compact) with an oriented box:
@@ -733,7 +786,7 @@ struct MeshDistance::Impl {
     cc.counts = &rc;
     RTCRayHit rh;
     init_ray1(rh, o, d, 0);
-    rtcIntersect1(scene_, &cc.ctx, &rh);
+    rtcIntersect1(rays(), &cc.ctx, &rh);
     return rc;
   }
 
@@ -851,7 +904,7 @@ struct MeshDistance::Impl {
   // The grid's label for p (inside the bounding box), or -1.
   int grid_label(const Vec3& p) const {
     if (!closed_) return -1;
-    std::call_once(grid_once_, [this] { build_grid(); });
+    once_isolated(grid_once_, [this] { build_grid(); });
     if (grid_.empty()) return -1;
     const std::size_t x = cell_of((p.x() - lo_.x()) * ginv_, gdim_[0]),
                       y = cell_of((p.y() - lo_.y()) * ginv_, gdim_[1]),
@@ -1184,32 +1237,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
   });
 
-  // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
-  // index array shared. ROBUST avoids traversal shortcuts that lose hits.
+  // The ray scene is built on first use (Impl::rays).
   RTCDevice dev = device();
-  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-  if (!g) check_embree("rtcNewGeometry");
-  auto* vb = static_cast<float*>(
-      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
-  if (!vb) {
-    rtcReleaseGeometry(g);
-    check_embree("rtcSetNewGeometryBuffer");
-    throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
-  }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i)
-      for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(I.pos_[i][k]);
-  });
-  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, I.tri_.data(), 0,
-                             3 * sizeof(std::uint32_t), nt);
-  rtcCommitGeometry(g);
-  I.scene_ = rtcNewScene(dev);
-  rtcSetSceneFlags(I.scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
-  rtcSetSceneBuildQuality(I.scene_, RTC_BUILD_QUALITY_MEDIUM);
-  rtcAttachGeometry(I.scene_, g);
-  rtcReleaseGeometry(g);
-  rtcCommitScene(I.scene_);
-  check_embree("rtcCommitScene");
 
   // The group scene: user primitives whose boxes Embree takes from gbox.
   RTCGeometry cg = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
@@ -1304,6 +1333,9 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
   const std::vector<std::uint32_t> order = morton_order(pts);
   const auto& dirs = ray_directions();
   const Impl& I = *impl_;
+  // The lazily built structures, before the parallel loop needs them.
+  const RTCScene scene = I.rays();
+  (void)I.grid_label(pts[0]);
   constexpr std::size_t kChunk = 256;  // points per task; a multiple of 16
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
@@ -1334,7 +1366,7 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
                   valid[l] = 0;
                 }
               }
-              rtcIntersect16(valid, I.scene_, &cc.ctx, &rh);
+              rtcIntersect16(valid, scene, &cc.ctx, &rh);
             }
           }
           for (std::size_t j = 0; j < m; ++j) {
@@ -1410,6 +1442,7 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
   std::vector<std::optional<double>> out;
   resize_hinted(out, n);
   const Impl& I = *impl_;
+  const RTCScene scene = I.rays();
   constexpr std::size_t kChunk = 1024;
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
@@ -1452,7 +1485,7 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
                 valid[l] = 0;
               }
             }
-            rtcIntersect16(valid, I.scene_, &ctx, &rh);
+            rtcIntersect16(valid, scene, &ctx, &rh);
             for (int l = 0; l < 16 && s + static_cast<std::size_t>(l) < e; ++l) {
               const std::size_t i = s + static_cast<std::size_t>(l);
               if (valid[l] == 0 || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
