@@ -8,9 +8,12 @@
 //   vn_[v]         angle-weighted vertex pseudonormal (not normalised)
 // An edge's pseudonormal is tn_[t] + tn_[nbr]: both faces meet it at angle pi.
 //
-// Closest point: Embree's rtcPointQuery with a callback that computes the
-// exact distance in double to each candidate triangle and shrinks the query
-// radius. Embree culls with float boxes around float vertices, so the radius
+// Closest point: Embree's rtcPointQuery over groups of 16 clusters of 8
+// triangles (a two-level hierarchy of oriented boxes below Embree's
+// axis-aligned BVH), with a callback that bounds the group's clusters, files
+// the ones that may hold the answer and shrinks the query radius; the exact
+// distance in double is then computed on the filed clusters' triangles,
+// nearest bound first. Embree culls with float boxes around float vertices, so the radius
 // handed to it is padded by a few float ulps of the coordinates: every
 // triangle whose double distance is within the current best is still
 // visited. The answer is the minimum of (squared distance, triangle index),
@@ -39,16 +42,8 @@
 #include "hmesh/errors.h"
 #include "huge_alloc.h"
 
-#include <cstdio>
 namespace hmesh {
 namespace {
-struct Stats { std::atomic<long> fc{0}, fp{0}, q{0}, cb{0}, gpass{0}, filed{0}, tested{0}, exact{0}; ~Stats(){ if(q) std::fprintf(stderr,"STATS fc=%.2f fp=%.2f q=%ld cb=%.2f gpass=%.2f filed=%.2f tested=%.2f exact=%.2f\n",double(fc)/q,double(fp)/q,q.load(),double(cb)/q,double(gpass)/q,double(filed)/q,double(tested)/q,double(exact)/q);} };
-Stats g_stats;
-#ifdef HMESH_DIST_STATS
-#define DSTAT(x) g_stats.x.fetch_add(1, std::memory_order_relaxed)
-#else
-#define DSTAT(x) (void)0
-#endif
 
 using accel_detail::Buffer;
 using accel_detail::fill_parallel;
@@ -354,10 +349,10 @@ void init_ray1(RTCRayHit& rh, const Vec3& o, const Vec3& d, unsigned id) {
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
 }
 
-void cluster_bounds(const RTCBoundsFunctionArguments* a) {
+void group_bounds(const RTCBoundsFunctionArguments* a) {
   *a->bounds_o = static_cast<const RTCBounds*>(a->geometryUserPtr)[a->primID];
 }
-// The cluster scene only answers point queries.
+// The group scene only answers point queries.
 void no_intersect(const RTCIntersectFunctionNArguments*) {}
 void no_occluded(const RTCOccludedFunctionNArguments*) {}
 
@@ -587,7 +582,6 @@ struct MeshDistance::Impl {
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
     const Group& g = grp_[ci / kGroupSize];
-    DSTAT(tested);
     const Vec3 pl = q.p - g.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
@@ -597,7 +591,6 @@ struct MeshDistance::Impl {
       if (static_cast<double>(d2f[i]) > lim2) continue;
       const std::uint32_t t = cl.begin + i;
       const std::uint32_t* v = &tri_[3 * std::size_t{t}];
-      DSTAT(exact);
       const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
       if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
         q.best_d2 = c.d2;
@@ -625,8 +618,6 @@ struct MeshDistance::Impl {
   // pl: p - the group's origin, in float; margin: the float pass's error
   // bound (see point_query_cb).
   bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin) const {
-    DSTAT(fc);
-    DSTAT(fp);
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
       const double before = q.ub2;
       test_cluster(q, ci);
@@ -641,7 +632,6 @@ struct MeshDistance::Impl {
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
-    DSTAT(filed);
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
     q.ub2 = hi * hi;
@@ -661,9 +651,7 @@ struct MeshDistance::Impl {
     const Impl& m = *q.impl;
     const std::uint32_t gi = args->primID;
     const Group& g = m.grp_[gi];
-    DSTAT(cb);
     if (box_dist2(g, q.p) > q.ub2) return false;
-    DSTAT(gpass);
     // The clusters' boxes in float: their error is far below the margin
     // (coordinates of size |p'| + rad rounded at 2^-24, a few operations).
     const Vec3 pl = q.p - g.org;
@@ -758,7 +746,6 @@ struct MeshDistance::Impl {
     RTCPointQueryContext ctx;
     rtcInitPointQueryContext(&ctx);
     q.ub2 = q.best_d2;
-    DSTAT(q);
     rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
@@ -1001,11 +988,16 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       if (cnt == 0) continue;
       vs.clear();
       hs.clear();
-      // Halfedge h_i runs from vertex v_i to v_{i+1}.
+      // Halfedge h_i runs from vertex v_i to v_{i+1}. The walk reads the
+      // targets (stored with the halfedge; the source would need its twin,
+      // a cache miss): v_{i+1} = vert(h_i), so v_0 = vert(h_{n-1}).
+      vs.push_back(0);
       m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(f)}, [&](HalfEdgeID h) {
-        vs.push_back(vmap[m.source(h).index()]);
+        vs.push_back(vmap[m.vert(h).index()]);
         hs.push_back(h.index());
       });
+      vs[0] = vs.back();
+      vs.pop_back();
       const std::size_t n = vs.size();
       for (std::uint32_t k = 1; k + 1 < n; ++k) {
         const std::uint32_t t = t0 + k - 1;
@@ -1245,7 +1237,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   if (!cg) check_embree("rtcNewGeometry");
   rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(ng));
   rtcSetGeometryUserData(cg, gbox.data());  // what the bounds callback sees
-  rtcSetGeometryBoundsFunction(cg, cluster_bounds, gbox.data());
+  rtcSetGeometryBoundsFunction(cg, group_bounds, gbox.data());
   rtcSetGeometryIntersectFunction(cg, no_intersect);
   rtcSetGeometryOccludedFunction(cg, no_occluded);
   rtcCommitGeometry(cg);
