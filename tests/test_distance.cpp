@@ -12,6 +12,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "hmesh/io.h"
 #include "hmesh/manifold.h"
@@ -520,6 +522,102 @@ TEST(InsideGrid, OpenMeshStillCastsRays) {
   }
   // rays escaping through the open bottom make some points "outside"
   EXPECT_LT(std::count(a.begin(), a.end(), 1), static_cast<long>(pts.size()));
+}
+
+// ------------------------------------------------------------ closest-point groups
+// The closest-point search bounds groups of clusters of triangles; these
+// meshes give 1 group with padded lanes, a partial last group, and many
+// groups. Points: in the box grown by 50%, near the surface (both sides), on
+// vertices and edges, and far outside the box (up to 1e12 diagonals).
+struct GroupCase {
+  int nu, nv;
+};
+void PrintTo(const GroupCase& c, std::ostream* os) { *os << "torus " << c.nu << "x" << c.nv; }
+
+class Groups : public ::testing::TestWithParam<GroupCase> {};
+
+TEST_P(Groups, DistancesMatchBruteForceEverywhere) {
+  const Manifold m = hmesh::shapes::torus(GetParam().nu, GetParam().nv, 1.0, 0.35);
+  const auto ts = triangles(m);
+  const Box b = bbox(ts);
+  const double diag = b.diag();
+  std::vector<Sample> s = samples(ts, 400, 200, 100, 11);
+  for (Sample& x : s)  // grow the box part from 10% to 50%
+    if (x.kind == Kind::Box) x.p = 0.5 * (b.lo + b.hi) + 1.25 * (x.p - 0.5 * (b.lo + b.hi));
+  for (std::uint64_t i = 0; i < 60; ++i) {
+    const Vec3 dir = Vec3(hash01(3 * i, 12) - 0.5, hash01(3 * i + 1, 12) - 0.5, hash01(3 * i + 2, 12) - 0.5).normalized();
+    const double scale = std::pow(10.0, static_cast<double>(i % 13));  // 1 .. 1e12 diagonals
+    s.push_back({0.5 * (b.lo + b.hi) + scale * diag * dir, Kind::Box});
+  }
+  const auto pts = points_of(s);
+  std::vector<double> d1, d2;
+  hmesh::with_threads(1, [&] { d1 = MeshDistance(m).signed_distance(pts); });
+  hmesh::with_threads(2, [&] { d2 = MeshDistance(m).signed_distance(pts); });
+  EXPECT_TRUE(hmesh::test::same_bytes(d1, d2));
+  const MeshDistance md(m);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double ref = brute_distance(ts, pts[i]);
+    EXPECT_LE(std::fabs(std::fabs(d1[i]) - ref), 1e-7 * diag + 1e-13 * ref) << "point " << i;
+    if (s[i].kind == Kind::Vertex || s[i].kind == Kind::Edge) { EXPECT_LE(std::fabs(d1[i]), 1e-12 * diag) << i; }
+    // signs: the torus is closed, so the winding number decides (points
+    // within 1e-6 of the diagonal are left to the near-surface tests)
+    if (ref > 1e-5 * diag) { EXPECT_EQ(d1[i] < 0, winding(ts, pts[i]) > 0.5) << "point " << i; }
+    if (i % 7 == 0) { EXPECT_EQ(md.signed_distance(pts[i]), d1[i]) << i; }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Sizes, Groups,
+                         ::testing::Values(GroupCase{3, 3}, GroupCase{13, 7}, GroupCase{50, 23}, GroupCase{120, 61}),
+                         [](const auto& info) {
+                           return "torus_" + std::to_string(info.param.nu) + "x" + std::to_string(info.param.nv);
+                         });
+
+// ------------------------------------------------------------ lazy ray scene
+// The triangle BVH for rays is built by the first query that casts one;
+// concurrent first queries, and batches started from inside a parallel
+// loop, must build it once and agree with a sequential run.
+TEST(LazyRayScene, ConcurrentFirstQueriesAgreeWithSequentialOnes) {
+  const Manifold m = hmesh::shapes::torus(80, 40);
+  std::vector<Vec3> pts, dirs;
+  for (std::uint64_t i = 0; i < 3000; ++i) {
+    pts.emplace_back(3 * hash01(3 * i, 21) - 1.5, 3 * hash01(3 * i + 1, 21) - 1.5, hash01(3 * i + 2, 21) - 0.5);
+    dirs.emplace_back(hash01(3 * i, 22) - 0.5, hash01(3 * i + 1, 22) - 0.5, hash01(3 * i + 2, 22) - 0.5);
+  }
+  const MeshDistance ref(m);
+  std::vector<int> in_ref;
+  std::vector<std::optional<double>> hit_ref;
+  hmesh::with_threads(1, [&] {
+    in_ref = ref.ray_inside_test(pts);
+    hit_ref = ref.intersect(pts, dirs);
+  });
+  for (int round = 0; round < 3; ++round) {
+    const MeshDistance md(m);
+    if (round == 2) (void)md.signed_distance(pts);  // signed distances first: no rays needed
+    std::vector<int> in(pts.size());
+    std::vector<std::optional<double>> hit(pts.size());
+    hmesh::with_threads(2, [&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pts.size(), 16), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          in[i] = md.ray_inside_test(pts[i]);
+          hit[i] = md.intersect(pts[i], dirs[i]);
+        }
+      });
+    });
+    EXPECT_EQ(in, in_ref) << "round " << round;
+    ASSERT_EQ(hit.size(), hit_ref.size());
+    for (std::size_t i = 0; i < hit.size(); ++i) {
+      ASSERT_EQ(hit[i].has_value(), hit_ref[i].has_value()) << i;
+      if (hit[i]) { EXPECT_EQ(*hit[i], *hit_ref[i]) << i; }
+    }
+  }
+  // Batches called from inside a parallel loop on a fresh MeshDistance (the
+  // lazy builds run isolated, so a waiting thread cannot re-enter them).
+  const MeshDistance md(m);
+  std::vector<std::vector<int>> ins(6);
+  hmesh::with_threads(2, [&] {
+    tbb::parallel_for(std::size_t{0}, ins.size(), [&](std::size_t k) { ins[k] = md.ray_inside_test(pts); });
+  });
+  for (const auto& v : ins) EXPECT_EQ(v, in_ref);
 }
 
 // ------------------------------------------------------------ determinism
