@@ -1,6 +1,7 @@
-// Benchmarks of the accel component: MeshDistance scene build, 1 M signed
-// distance queries, a bare Embree rtcPointQuery closest-point loop for
-// comparison, 100 k ray inside tests and 1 M ray intersections.
+// Benchmarks of the accel component: MeshDistance scene build (alone and
+// with the lazily built ray BVH), 1 M signed distance queries, a bare Embree
+// rtcPointQuery closest-point loop for comparison, 100 k ray inside tests and
+// 1 M ray intersections.
 //
 // Arguments are (threads, mesh): threads 1 and 2; mesh 0 = the generated
 // 2.8 M-triangle torus, 1 = the largest real mesh of HMESH_DATA_DIR, 3 = the
@@ -96,6 +97,24 @@ void BM_MeshDistance_build(benchmark::State& st) {
   for (auto _ : st) {
     std::unique_ptr<MeshDistance> md;
     st.SetIterationTime(timed([&] { md = std::make_unique<MeshDistance>(*m); }));
+    benchmark::DoNotOptimize(md.get());
+  }
+  st.counters["triangles"] = static_cast<double>(triangles);
+}
+
+// The constructor plus one ray query, which builds the triangle BVH for
+// rays (the constructor leaves it to the first query that casts a ray): what
+// a user of ray_inside_test or intersect waits before the first answer.
+void BM_MeshDistance_build_with_rays(benchmark::State& st) {
+  const Manifold* m = prepare(st);
+  if (!m) return;
+  const std::size_t triangles = distance(static_cast<int>(st.range(1))).no_triangles();
+  for (auto _ : st) {
+    std::unique_ptr<MeshDistance> md;
+    st.SetIterationTime(timed([&] {
+      md = std::make_unique<MeshDistance>(*m);
+      benchmark::DoNotOptimize(md->intersect(Vec3::Zero(), Vec3(1, 0, 0)));
+    }));
     benchmark::DoNotOptimize(md.get());
   }
   st.counters["triangles"] = static_cast<double>(triangles);
@@ -316,6 +335,7 @@ void BM_intersect(benchmark::State& st) {
       ->UseManualTime()
 
 BENCHMARK(BM_MeshDistance_build)->HMESH_ACCEL_ARGS;
+BENCHMARK(BM_MeshDistance_build_with_rays)->HMESH_ACCEL_ARGS;
 BENCHMARK(BM_signed_distance)->HMESH_ACCEL_ARGS;
 // Third argument: the number of points (the first n of BM_signed_distance's).
 BENCHMARK(BM_bare_rtcPointQuery)
