@@ -2,10 +2,12 @@
 /// class MeshDistance (pygel3d MeshDistance): signed distance, inside test and
 /// ray intersection against a fixed copy of a mesh, on Embree 3 BVHs.
 ///
-/// The Embree scene and every array the queries need are built once by the
-/// constructor from a snapshot of the mesh; later edits of the Manifold do not
-/// affect an existing MeshDistance. Polygons are fan-triangulated internally
-/// (the user's mesh is not changed). No Embree type appears in this header.
+/// Every array the queries need and the closest-point BVH are built once by
+/// the constructor from a snapshot of the mesh; the triangle BVH for rays is
+/// built from that snapshot by the first query that casts a ray (see
+/// ray_inside_test and intersect). Later edits of the Manifold do not affect an
+/// existing MeshDistance. Polygons are fan-triangulated internally (the user's
+/// mesh is not changed). No Embree type appears in this header.
 ///
 /// Thread safety: every const method may run concurrently from many threads.
 /// Batch methods run in parallel with oneTBB; their results are the same for
@@ -29,8 +31,10 @@ class MeshDistance {
   /// @throws hmesh::InvalidArgument if m has no face, or a vertex of a face has
   ///         a non-finite coordinate or one beyond +-1e17 (Embree works in
   ///         float).
-  /// Cost O(#halfedges) work plus Embree's BVH build, in parallel; memory about
-  /// 150 bytes per triangle.
+  /// Cost O(#halfedges) work plus Embree's BVH build over groups of 128
+  /// triangles, in parallel; memory about 150 bytes per triangle. The first
+  /// ray_inside_test or intersect call (or a signed_distance that needs a ray
+  /// for its sign) also builds Embree's triangle BVH, once, thread-safely.
   explicit MeshDistance(const Manifold& m);
   ~MeshDistance();
   MeshDistance(MeshDistance&&) noexcept;
