@@ -281,6 +281,9 @@ void BM_ray_inside_test(benchmark::State& st) {
   const int id = static_cast<int>(st.range(1));
   const MeshDistance& md = distance(id);
   const auto& pts = points(id, 100000, 2);
+  // The lazily built ray BVH and inside grid are timed by
+  // BM_ray_inside_test_first_call, not here.
+  benchmark::DoNotOptimize(md.ray_inside_test(pts[0]));
   for (auto _ : st) {
     std::vector<int> in;
     st.SetIterationTime(timed([&] { in = md.ray_inside_test(pts); }));
@@ -290,7 +293,8 @@ void BM_ray_inside_test(benchmark::State& st) {
 }
 
 // The first ray_inside_test call on a fresh MeshDistance of a closed mesh,
-// which also builds the inside grid (the scene build is not timed).
+// which also builds the ray BVH and the inside grid (the constructor is not
+// timed).
 void BM_ray_inside_test_first_call(benchmark::State& st) {
   const Manifold* m = prepare(st);
   if (!m) return;
@@ -318,6 +322,8 @@ void BM_intersect(benchmark::State& st) {
     for (std::size_t i = 0; i < o.size(); ++i)
       dirs[i] = Vec3(hash01(3 * i, 4) - 0.5, hash01(3 * i + 1, 4) - 0.5, hash01(3 * i + 2, 4) - 0.5);
   }
+  // The lazily built ray BVH is timed by BM_MeshDistance_build_with_rays.
+  benchmark::DoNotOptimize(md.intersect(o[0], dirs[0]));
   for (auto _ : st) {
     std::vector<std::optional<double>> h;
     st.SetIterationTime(timed([&] { h = md.intersect(o, dirs); }));
