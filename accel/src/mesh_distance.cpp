@@ -32,6 +32,7 @@
 #include <mutex>
 #include <numbers>
 #include <string>
+#include <utility>
 
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
@@ -1052,12 +1053,23 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   }
   std::vector<float>().swap(ang);
 
-  // Bounding box (min/max are exact: order does not matter).
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (std::size_t t = 0; t < 3 * nt; ++t) {
-    lo = lo.cwiseMin(I.pos_[I.tri_[t]]);
-    hi = hi.cwiseMax(I.pos_[I.tri_[t]]);
-  }
+  // Bounding box of the triangles' corners, in parallel (min/max are exact:
+  // neither order nor split matters).
+  using BoxPair = std::pair<Vec3, Vec3>;
+  const Vec3 inf3 = Vec3::Constant(std::numeric_limits<double>::infinity());
+  const BoxPair box = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, 3 * nt, 65536), BoxPair{inf3, -inf3},
+      [&](const auto& r, BoxPair b) {
+        for (std::size_t t = r.begin(); t != r.end(); ++t) {
+          b.first = b.first.cwiseMin(I.pos_[I.tri_[t]]);
+          b.second = b.second.cwiseMax(I.pos_[I.tri_[t]]);
+        }
+        return b;
+      },
+      [](const BoxPair& a, const BoxPair& b) {
+        return BoxPair{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
+      });
+  const Vec3 lo = box.first, hi = box.second;
   I.diag_ = (hi - lo).norm();
   I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
   I.lo_ = lo;
