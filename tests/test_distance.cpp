@@ -545,7 +545,8 @@ TEST_P(Groups, DistancesMatchBruteForceEverywhere) {
   for (Sample& x : s)  // grow the box part from 10% to 50%
     if (x.kind == Kind::Box) x.p = 0.5 * (b.lo + b.hi) + 1.25 * (x.p - 0.5 * (b.lo + b.hi));
   for (std::uint64_t i = 0; i < 60; ++i) {
-    const Vec3 dir = Vec3(hash01(3 * i, 12) - 0.5, hash01(3 * i + 1, 12) - 0.5, hash01(3 * i + 2, 12) - 0.5).normalized();
+    const Vec3 dir =
+        Vec3(hash01(3 * i, 12) - 0.5, hash01(3 * i + 1, 12) - 0.5, hash01(3 * i + 2, 12) - 0.5).normalized();
     const double scale = std::pow(10.0, static_cast<double>(i % 13));  // 1 .. 1e12 diagonals
     s.push_back({0.5 * (b.lo + b.hi) + scale * diag * dir, Kind::Box});
   }

@@ -13,14 +13,15 @@
 // axis-aligned BVH), with a callback that bounds the group's clusters, files
 // the ones that may hold the answer and shrinks the query radius; the exact
 // distance in double is then computed on the filed clusters' triangles,
-// nearest bound first. Embree culls with float boxes around float vertices, so the radius
-// handed to it is padded by a few float ulps of the coordinates: every
-// triangle whose double distance is within the current best is still
-// visited. The answer is the minimum of (squared distance, triangle index),
-// a total order, so it depends neither on traversal order nor on the initial
-// radius as long as that radius is an upper bound; batches exploit this by
-// seeding each search with the distance to the previous point's triangle
-// along a Morton curve, which cuts the traversal to a few nodes.
+// nearest bound first. Embree culls with float boxes around float vertices,
+// so the radius handed to it is padded by a few float ulps of the
+// coordinates: every triangle whose double distance is within the current
+// best is still visited. The answer is the minimum of (squared distance,
+// triangle index), a total order, so it depends neither on traversal order
+// nor on the initial radius as long as that radius is an upper bound;
+// batches exploit this by seeding each search with the distance to the
+// previous point's triangle along a Morton curve, which cuts the traversal
+// to a few nodes.
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
@@ -512,8 +513,9 @@ struct MeshDistance::Impl {
     std::uint32_t begin, end;
   };
   std::vector<Cluster> cl_;
-  // Per cluster, its triangles relative to its group's origin in float, field-major over kClusterSize lanes (see Lane): the cheap,
-  // vectorisable first pass of the exact test.
+  // Per cluster, its triangles relative to its group's origin in float,
+  // field-major over kClusterSize lanes (see Lane): the cheap, vectorisable
+  // first pass of the exact test.
   struct alignas(64) Block {
     float f[kLanes][kClusterSize];
   };
@@ -653,8 +655,7 @@ struct MeshDistance::Impl {
     const std::uint32_t gi = args->primID;
     const Group& g = m.grp_[gi];
     if (box_dist2(g, q.p) > q.ub2) return false;
-    // The clusters' boxes in float: their error is far below the margin
-    // (coordinates of size |p'| + rad rounded at 2^-24, a few operations).
+    // The clusters' boxes in float, all at once.
     const Vec3 pl = q.p - g.org;
     const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
     alignas(64) float lbf[kGroupSize];
