@@ -1,6 +1,7 @@
-// Benchmarks of the accel component: MeshDistance scene build, 1 M signed
-// distance queries, a bare Embree rtcPointQuery closest-point loop for
-// comparison, 100 k ray inside tests and 1 M ray intersections.
+// Benchmarks of the accel component: MeshDistance scene build (alone and
+// with the lazily built ray BVH), 1 M signed distance queries, a bare Embree
+// rtcPointQuery closest-point loop for comparison, 100 k ray inside tests and
+// 1 M ray intersections.
 //
 // Arguments are (threads, mesh): threads 1 and 2; mesh 0 = the generated
 // 2.8 M-triangle torus, 1 = the largest real mesh of HMESH_DATA_DIR, 3 = the
@@ -96,6 +97,24 @@ void BM_MeshDistance_build(benchmark::State& st) {
   for (auto _ : st) {
     std::unique_ptr<MeshDistance> md;
     st.SetIterationTime(timed([&] { md = std::make_unique<MeshDistance>(*m); }));
+    benchmark::DoNotOptimize(md.get());
+  }
+  st.counters["triangles"] = static_cast<double>(triangles);
+}
+
+// The constructor plus one ray query, which builds the triangle BVH for
+// rays (the constructor leaves it to the first query that casts a ray): what
+// a user of ray_inside_test or intersect waits before the first answer.
+void BM_MeshDistance_build_with_rays(benchmark::State& st) {
+  const Manifold* m = prepare(st);
+  if (!m) return;
+  const std::size_t triangles = distance(static_cast<int>(st.range(1))).no_triangles();
+  for (auto _ : st) {
+    std::unique_ptr<MeshDistance> md;
+    st.SetIterationTime(timed([&] {
+      md = std::make_unique<MeshDistance>(*m);
+      benchmark::DoNotOptimize(md->intersect(Vec3::Zero(), Vec3(1, 0, 0)));
+    }));
     benchmark::DoNotOptimize(md.get());
   }
   st.counters["triangles"] = static_cast<double>(triangles);
@@ -262,6 +281,9 @@ void BM_ray_inside_test(benchmark::State& st) {
   const int id = static_cast<int>(st.range(1));
   const MeshDistance& md = distance(id);
   const auto& pts = points(id, 100000, 2);
+  // The lazily built ray BVH and inside grid are timed by
+  // BM_ray_inside_test_first_call, not here.
+  benchmark::DoNotOptimize(md.ray_inside_test(pts[0]));
   for (auto _ : st) {
     std::vector<int> in;
     st.SetIterationTime(timed([&] { in = md.ray_inside_test(pts); }));
@@ -271,7 +293,8 @@ void BM_ray_inside_test(benchmark::State& st) {
 }
 
 // The first ray_inside_test call on a fresh MeshDistance of a closed mesh,
-// which also builds the inside grid (the scene build is not timed).
+// which also builds the ray BVH and the inside grid (the constructor is not
+// timed).
 void BM_ray_inside_test_first_call(benchmark::State& st) {
   const Manifold* m = prepare(st);
   if (!m) return;
@@ -299,6 +322,8 @@ void BM_intersect(benchmark::State& st) {
     for (std::size_t i = 0; i < o.size(); ++i)
       dirs[i] = Vec3(hash01(3 * i, 4) - 0.5, hash01(3 * i + 1, 4) - 0.5, hash01(3 * i + 2, 4) - 0.5);
   }
+  // The lazily built ray BVH is timed by BM_MeshDistance_build_with_rays.
+  benchmark::DoNotOptimize(md.intersect(o[0], dirs[0]));
   for (auto _ : st) {
     std::vector<std::optional<double>> h;
     st.SetIterationTime(timed([&] { h = md.intersect(o, dirs); }));
@@ -316,6 +341,7 @@ void BM_intersect(benchmark::State& st) {
       ->UseManualTime()
 
 BENCHMARK(BM_MeshDistance_build)->HMESH_ACCEL_ARGS;
+BENCHMARK(BM_MeshDistance_build_with_rays)->HMESH_ACCEL_ARGS;
 BENCHMARK(BM_signed_distance)->HMESH_ACCEL_ARGS;
 // Third argument: the number of points (the first n of BM_signed_distance's).
 BENCHMARK(BM_bare_rtcPointQuery)

@@ -8,16 +8,20 @@
 //   vn_[v]         angle-weighted vertex pseudonormal (not normalised)
 // An edge's pseudonormal is tn_[t] + tn_[nbr]: both faces meet it at angle pi.
 //
-// Closest point: Embree's rtcPointQuery with a callback that computes the
-// exact distance in double to each candidate triangle and shrinks the query
-// radius. Embree culls with float boxes around float vertices, so the radius
-// handed to it is padded by a few float ulps of the coordinates: every
-// triangle whose double distance is within the current best is still
-// visited. The answer is the minimum of (squared distance, triangle index),
-// a total order, so it depends neither on traversal order nor on the initial
-// radius as long as that radius is an upper bound; batches exploit this by
-// seeding each search with the distance to the previous point's triangle
-// along a Morton curve, which cuts the traversal to a few nodes.
+// Closest point: Embree's rtcPointQuery over groups of 16 clusters of 8
+// triangles (a two-level hierarchy of oriented boxes below Embree's
+// axis-aligned BVH), with a callback that bounds the group's clusters, files
+// the ones that may hold the answer and shrinks the query radius; the exact
+// distance in double is then computed on the filed clusters' triangles,
+// nearest bound first. Embree culls with float boxes around float vertices,
+// so the radius handed to it is padded by a few float ulps of the
+// coordinates: every triangle whose double distance is within the current
+// best is still visited. The answer is the minimum of (squared distance,
+// triangle index), a total order, so it depends neither on traversal order
+// nor on the initial radius as long as that radius is an upper bound;
+// batches exploit this by seeding each search with the distance to the
+// previous point's triangle along a Morton curve, which cuts the traversal
+// to a few nodes.
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
@@ -29,11 +33,13 @@
 #include <mutex>
 #include <numbers>
 #include <string>
+#include <utility>
 
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
 
 #include "hmesh/errors.h"
 #include "huge_alloc.h"
@@ -55,7 +61,10 @@ constexpr int kMaxRays = 64;
 constexpr float kBaryEps = 1e-5f;
 constexpr float kCosEps = 1e-5f;
 // Triangles per cluster of the closest-point BVH (see Impl::Cluster).
-constexpr std::uint32_t kClusterSize = 16;
+constexpr std::uint32_t kClusterSize = 8;
+// Clusters per group, the primitives of Embree's closest-point scene (see
+// Impl::Group).
+constexpr std::uint32_t kGroupSize = 16;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
 constexpr double kMaxCoord = 1e17;
@@ -342,10 +351,10 @@ void init_ray1(RTCRayHit& rh, const Vec3& o, const Vec3& d, unsigned id) {
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
 }
 
-void cluster_bounds(const RTCBoundsFunctionArguments* a) {
+void group_bounds(const RTCBoundsFunctionArguments* a) {
   *a->bounds_o = static_cast<const RTCBounds*>(a->geometryUserPtr)[a->primID];
 }
-// The cluster scene only answers point queries.
+// The group scene only answers point queries.
 void no_intersect(const RTCIntersectFunctionNArguments*) {}
 void no_occluded(const RTCOccludedFunctionNArguments*) {}
 
@@ -395,6 +404,30 @@ void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float p
   }
 }
 
+// Fields of a group's float block of oriented cluster boxes (see
+// MeshDistance::Impl::GroupBlock): the box centre relative to the group
+// origin, the three unit axes and the three half extents.
+enum ObbLane { kOx, kOy, kOz, kU0x, kU0y, kU0z, kU1x, kU1y, kU1z, kU2x, kU2y, kU2z, kH0, kH1, kH2, kObbLanes };
+
+// Squared distances from p' (relative to the group origin) to the oriented
+// boxes of a group's clusters, in float and branch-free (as
+// block_dist2_lanes): the per-axis excess of |(p' - centre) . axis| over the
+// half extent. The caller allows for the rounding.
+__attribute__((target_clones("avx2", "default")))
+void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kGroupSize; ++i) {
+    const float qx = px - f[kOx][i], qy = py - f[kOy][i], qz = pz - f[kOz][i];
+    const float x0 = qx * f[kU0x][i] + qy * f[kU0y][i] + qz * f[kU0z][i];
+    const float x1 = qx * f[kU1x][i] + qy * f[kU1y][i] + qz * f[kU1z][i];
+    const float x2 = qx * f[kU2x][i] + qy * f[kU2y][i] + qz * f[kU2z][i];
+    const float e0 = std::max(std::fabs(x0) - f[kH0][i], 0.0f);
+    const float e1 = std::max(std::fabs(x1) - f[kH1][i], 0.0f);
+    const float e2 = std::max(std::fabs(x2) - f[kH2][i], 0.0f);
+    out[i] = e0 * e0 + e1 * e1 + e2 * e2;
+  }
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ Impl
@@ -411,8 +444,60 @@ struct MeshDistance::Impl {
   bool outside_box(const Vec3& p) const {
     return (p.array() < lo_.array()).any() || (p.array() > hi_.array()).any();
   }
-  RTCScene scene_ = nullptr;   // the triangles, for rays
-  RTCScene cscene_ = nullptr;  // the clusters, for closest points
+  RTCScene cscene_ = nullptr;  // the groups of clusters, for closest points
+  // The triangles, for rays: built on the first query that casts one
+  // (ray_inside_test, intersect, the rare sign fallback of signed_distance),
+  // so signed distances alone never pay for this BVH.
+  mutable std::once_flag ray_once_;
+  mutable RTCScene scene_ = nullptr;
+
+  // Run f once per flag, isolated: a TBB thread waiting inside f's parallel
+  // loops must not pick up another task of the caller's loop that would
+  // wait on the same flag.
+  template <class F>
+  static void once_isolated(std::once_flag& flag, F&& f) {
+    std::call_once(flag, [&] { tbb::this_task_arena::isolate([&] { f(); }); });
+  }
+
+  void build_ray_scene() const {
+    // Float vertices in an Embree-owned (padded) buffer, our index array
+    // shared. ROBUST avoids traversal shortcuts that lose hits.
+    RTCDevice dev = device();
+    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+    if (!g) check_embree("rtcNewGeometry");
+    const std::size_t nv = pos_.size();
+    auto* vb = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+    if (!vb) {
+      rtcReleaseGeometry(g);
+      check_embree("rtcSetNewGeometryBuffer");
+      throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
+    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i)
+        for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(pos_[i][k]);
+    });
+    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, tri_.data(), 0,
+                               3 * sizeof(std::uint32_t), nt_);
+    rtcCommitGeometry(g);
+    RTCScene sc = rtcNewScene(dev);
+    rtcSetSceneFlags(sc, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    rtcSetSceneBuildQuality(sc, RTC_BUILD_QUALITY_MEDIUM);
+    rtcAttachGeometry(sc, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(sc);
+    if (rtcGetDeviceError(dev) != RTC_ERROR_NONE) {
+      rtcReleaseScene(sc);
+      check_embree("rtcCommitScene");
+    }
+    scene_ = sc;
+  }
+
+  // The ray scene, built on first use (thread-safe).
+  RTCScene rays() const {
+    once_isolated(ray_once_, [this] { build_ray_scene(); });
+    return scene_;
+  }
 
   // A run of kClusterSize consecutive triangles (consecutive along a Morton
   // curve of their centroids, so spatially compact) with an oriented box:
@@ -425,25 +510,43 @@ struct MeshDistance::Impl {
   struct Cluster {
     Vec3 ax[3];
     double lo[3], hi[3];
-    Vec3 org;    // origin of the float block, the centre of the box
-    double rad;  // radius of the cluster about org
     std::uint32_t begin, end;
   };
   std::vector<Cluster> cl_;
-  // Per cluster, its triangles relative to the cluster origin `org` in
-  // float, field-major over kClusterSize lanes (see Lane): the cheap,
-  // vectorisable first pass of the exact test.
+  // Per cluster, its triangles relative to its group's origin in float,
+  // field-major over kClusterSize lanes (see Lane): the cheap, vectorisable
+  // first pass of the exact test.
   struct alignas(64) Block {
     float f[kLanes][kClusterSize];
   };
   std::vector<Block> blk_;
+
+  // A run of kGroupSize consecutive clusters: the primitives of Embree's
+  // closest-point scene. With 16x fewer, 4x wider primitives, Embree's
+  // axis-aligned boxes reach a far query's sphere about 4x less often; the
+  // group's own oriented box (same construction as a cluster's) rejects
+  // most of those hits, and the survivors bound all their clusters' oriented
+  // boxes at once in float (group_lb2_lanes over a GroupBlock).
+  struct Group {
+    Vec3 ax[3];
+    double lo[3], hi[3];
+    Vec3 org;    // origin of the float block, the centre of the box
+    double rad;  // radius of the group about org
+    std::uint32_t begin, end;  // clusters
+  };
+  std::vector<Group> grp_;
+  struct alignas(64) GroupBlock {
+    float f[kObbLanes][kGroupSize];
+  };
+  std::vector<GroupBlock> gblk_;
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
     if (cscene_) rtcReleaseScene(cscene_);
   }
 
-  static double box_dist2(const Cluster& c, const Vec3& p) {
+  template <class Box>
+  static double box_dist2(const Box& c, const Vec3& p) {
     double s = 0;
     for (int k = 0; k < 3; ++k) {
       const double x = c.ax[k].dot(p);
@@ -481,10 +584,11 @@ struct MeshDistance::Impl {
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
     const Cluster& cl = cl_[ci];
-    const Vec3 pl = q.p - cl.org;
+    const Group& g = grp_[ci / kGroupSize];
+    const Vec3 pl = q.p - g.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
-    const double margin = (pl.norm() + cl.rad) * 0x1p-16;
+    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
     double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
     for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
       if (static_cast<double>(d2f[i]) > lim2) continue;
@@ -510,44 +614,75 @@ struct MeshDistance::Impl {
     return static_cast<float>(r * (1.0 + 1e-6)) + slack;
   }
 
-  // Embree calls this for each cluster whose axis-aligned box reaches the
-  // query sphere, in its traversal order, which is not nearest first. So the
-  // callback only files the cluster with its oriented-box lower bound and
-  // shrinks the radius to the distance of the cluster's first vertex (a point
-  // of the surface, hence an upper bound); the exact tests run afterwards in
-  // increasing order of the lower bounds and stop at the first bound beyond
-  // the best distance. Only the clusters touching the nearest point's
-  // neighbourhood get their triangles tested.
-  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
-    Query& q = *static_cast<Query*>(args->userPtr);
-    const Impl& m = *q.impl;
-    const std::uint32_t ci = args->primID;
-    const Cluster& cl = m.cl_[ci];
-    // boxes are padded at construction, so this never rejects a triangle
-    // whose exact distance is within the bound
-    const double lb2 = box_dist2(cl, q.p);
-    if (lb2 > q.ub2) return false;
+  // File cluster ci for the exact tests of the query, unless its oriented
+  // box is beyond the bound; tightens q.ub2 with the float pass's upper
+  // bound. Returns whether q.ub2 shrank.
+  // lb2: a lower bound on the squared distance to the cluster's oriented box.
+  // pl: p - the group's origin, in float; margin: the float pass's error
+  // bound (see point_query_cb).
+  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin) const {
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
-      m.test_cluster(q, ci);
-      args->query->radius = pad(std::sqrt(q.ub2), q.slack);
-      return true;
+      const double before = q.ub2;
+      test_cluster(q, ci);
+      return q.ub2 < before;
     }
     // The float pass bounds the cluster's exact distance from both sides.
-    const Vec3 pl = q.p - cl.org;
     alignas(64) float d2f[kClusterSize];
-    block_dist2(m.blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()),
-                d2f);
+    block_dist2(blk_[ci], pl[0], pl[1], pl[2], d2f);
     float fmin = d2f[0];
     for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
-    const double margin = (pl.norm() + cl.rad) * 0x1p-16, df = std::sqrt(static_cast<double>(fmin));
+    const double df = std::sqrt(static_cast<double>(fmin));
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
     q.ub2 = hi * hi;
-    args->query->radius = pad(hi, q.slack);
     return true;
+  }
+
+  // Embree calls this for each group whose axis-aligned box reaches the
+  // query sphere, in its traversal order, which is not nearest first. So the
+  // callback only files the group's clusters that its oriented boxes cannot
+  // rule out, with their lower bounds, and shrinks the radius to the float
+  // pass's upper bound; the exact tests run afterwards in increasing order
+  // of the lower bounds and stop at the first bound beyond the best
+  // distance. Only the clusters touching the nearest point's neighbourhood
+  // get their triangles tested.
+  static bool point_query_cb(RTCPointQueryFunctionArguments* args) {
+    Query& q = *static_cast<Query*>(args->userPtr);
+    const Impl& m = *q.impl;
+    const std::uint32_t gi = args->primID;
+    const Group& g = m.grp_[gi];
+    if (box_dist2(g, q.p) > q.ub2) return false;
+    // The clusters' boxes in float, all at once.
+    const Vec3 pl = q.p - g.org;
+    const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
+    alignas(64) float lbf[kGroupSize];
+    group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], lbf);
+    // The float passes of the group's clusters and the bounds above work on
+    // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
+    // clusters' boxes have centres within g.rad and half extents below
+    // g.rad): far below this margin.
+    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
+    // A cluster is skipped when its float bound less the margin is beyond
+    // the bound: the threshold in float, rounded up.
+    auto threshold = [&] {
+      const double t = std::sqrt(q.ub2) + margin;
+      return static_cast<float>(t * t * (1 + 0x1p-20));
+    };
+    float thr = threshold();
+    bool shrunk = false;
+    for (std::uint32_t i = 0; i < g.end - g.begin; ++i) {
+      if (lbf[i] > thr) continue;
+      const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
+      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin)) {
+        shrunk = true;
+        thr = threshold();
+      }
+    }
+    if (shrunk) args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    return shrunk;
   }
 
   Closest closest_to(const Vec3& p, std::uint32_t t) const {
@@ -640,7 +775,7 @@ struct MeshDistance::Impl {
     cc.counts = &rc;
     RTCRayHit rh;
     init_ray1(rh, o, d, 0);
-    rtcIntersect1(scene_, &cc.ctx, &rh);
+    rtcIntersect1(rays(), &cc.ctx, &rh);
     return rc;
   }
 
@@ -758,7 +893,7 @@ struct MeshDistance::Impl {
   // The grid's label for p (inside the bounding box), or -1.
   int grid_label(const Vec3& p) const {
     if (!closed_) return -1;
-    std::call_once(grid_once_, [this] { build_grid(); });
+    once_isolated(grid_once_, [this] { build_grid(); });
     if (grid_.empty()) return -1;
     const std::size_t x = cell_of((p.x() - lo_.x()) * ginv_, gdim_[0]),
                       y = cell_of((p.y() - lo_.y()) * ginv_, gdim_[1]),
@@ -855,11 +990,16 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       if (cnt == 0) continue;
       vs.clear();
       hs.clear();
-      // Halfedge h_i runs from vertex v_i to v_{i+1}.
+      // Halfedge h_i runs from vertex v_i to v_{i+1}. The walk reads the
+      // targets (stored with the halfedge; the source would need its twin,
+      // a cache miss): v_{i+1} = vert(h_i), so v_0 = vert(h_{n-1}).
+      vs.push_back(0);
       m.for_each_face_halfedge(FaceID{static_cast<std::uint32_t>(f)}, [&](HalfEdgeID h) {
-        vs.push_back(vmap[m.source(h).index()]);
+        vs.push_back(vmap[m.vert(h).index()]);
         hs.push_back(h.index());
       });
+      vs[0] = vs.back();
+      vs.pop_back();
       const std::size_t n = vs.size();
       for (std::uint32_t k = 1; k + 1 < n; ++k) {
         const std::uint32_t t = t0 + k - 1;
@@ -914,12 +1054,23 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   }
   std::vector<float>().swap(ang);
 
-  // Bounding box (min/max are exact: order does not matter).
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (std::size_t t = 0; t < 3 * nt; ++t) {
-    lo = lo.cwiseMin(I.pos_[I.tri_[t]]);
-    hi = hi.cwiseMax(I.pos_[I.tri_[t]]);
-  }
+  // Bounding box of the triangles' corners, in parallel (min/max are exact:
+  // neither order nor split matters).
+  using BoxPair = std::pair<Vec3, Vec3>;
+  const Vec3 inf3 = Vec3::Constant(std::numeric_limits<double>::infinity());
+  const BoxPair box = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, 3 * nt, 65536), BoxPair{inf3, -inf3},
+      [&](const auto& r, BoxPair b) {
+        for (std::size_t t = r.begin(); t != r.end(); ++t) {
+          b.first = b.first.cwiseMin(I.pos_[I.tri_[t]]);
+          b.second = b.second.cwiseMax(I.pos_[I.tri_[t]]);
+        }
+        return b;
+      },
+      [](const BoxPair& a, const BoxPair& b) {
+        return BoxPair{a.first.cwiseMin(b.first), a.second.cwiseMax(b.second)};
+      });
+  const Vec3 lo = box.first, hi = box.second;
   I.diag_ = (hi - lo).norm();
   I.max_abs_ = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
   I.lo_ = lo;
@@ -932,71 +1083,102 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   resize_hinted(I.blk_, nc);
   std::vector<RTCBounds> cbox(nc);
   const double obb_pad = 1e-12 * I.max_abs_;
+  // The oriented box of triangles [t0, t1) (its axes: the mean normal and two
+  // directions across it) and their axis-aligned box [blo, bhi].
+  auto fit_box = [&](auto& B, std::size_t t0, std::size_t t1, Vec3& blo, Vec3& bhi) {
+    Vec3 n = Vec3::Zero();
+    for (std::size_t t = t0; t < t1; ++t) {
+      const Vec3 &a = I.pos_[I.tri_[3 * t]], &b = I.pos_[I.tri_[3 * t + 1]], &cc = I.pos_[I.tri_[3 * t + 2]];
+      n += (b - a).cross(cc - a);
+    }
+    const double nl = n.norm();
+    B.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+    B.ax[0] = (std::fabs(B.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(B.ax[2]).normalized();
+    B.ax[1] = B.ax[2].cross(B.ax[0]);
+    {
+      // In the plane, the principal directions of the vertices: the box
+      // then follows the patch's elongation.
+      double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+        const Vec3& v = I.pos_[I.tri_[j]];
+        const double x = B.ax[0].dot(v), y = B.ax[1].dot(v);
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+      }
+      const double cnt = static_cast<double>(3 * (t1 - t0));
+      const double cxx = sxx / cnt - (sx / cnt) * (sx / cnt), cxy = sxy / cnt - (sx / cnt) * (sy / cnt),
+                   cyy = syy / cnt - (sy / cnt) * (sy / cnt);
+      const double phi = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+      if (std::isfinite(phi)) {
+        const Vec3 u = std::cos(phi) * B.ax[0] + std::sin(phi) * B.ax[1];
+        B.ax[0] = u.normalized();
+        B.ax[1] = B.ax[2].cross(B.ax[0]);
+      }
+    }
+    blo = Vec3::Constant(std::numeric_limits<double>::infinity());
+    bhi = -blo;
+    for (int k = 0; k < 3; ++k) {
+      B.lo[k] = std::numeric_limits<double>::infinity();
+      B.hi[k] = -B.lo[k];
+    }
+    for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+      const Vec3& v = I.pos_[I.tri_[j]];
+      blo = blo.cwiseMin(v);
+      bhi = bhi.cwiseMax(v);
+      for (int k = 0; k < 3; ++k) {
+        const double x = B.ax[k].dot(v);
+        B.lo[k] = std::min(B.lo[k], x);
+        B.hi[k] = std::max(B.hi[k], x);
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      B.lo[k] -= obb_pad;
+      B.hi[k] += obb_pad;
+    }
+  };
+  // Cluster c's float block, its triangles relative to o (its group's
+  // origin).
+  auto fill_block = [&](std::size_t c, const Vec3& o) {
+    const Impl::Cluster& C = I.cl_[c];
+    Impl::Block& Bk = I.blk_[c];
+    for (std::uint32_t i = 0; i < kClusterSize; ++i) {
+      const std::uint32_t t = C.begin + i;
+      if (t >= C.end) {  // padding lane: far away, never inside
+        for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
+        Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+        continue;
+      }
+      const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
+      const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
+      const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
+      const Vec3 nn = e0.cross(e1);
+      const double n2 = nn.squaredNorm();
+      const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+      for (int k = 0; k < 3; ++k) {
+        Bk.f[kAx + k][i] = static_cast<float>(a[k]);
+        Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
+        Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
+        Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+      }
+      // a triangle whose normal is too small for float gets no interior
+      // (the edges still bound it): the exact test decides anyway
+      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+      Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+      Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
+      Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
+      Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
+    }
+  };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       Impl::Cluster& C = I.cl_[c];
       C.begin = static_cast<std::uint32_t>(c * kClusterSize);
       C.end = static_cast<std::uint32_t>(std::min<std::size_t>(nt, (c + 1) * kClusterSize));
-      Vec3 n = Vec3::Zero();
-      for (std::uint32_t t = C.begin; t < C.end; ++t) {
-        const Vec3 &a = I.pos_[I.tri_[3 * std::size_t{t}]], &b = I.pos_[I.tri_[3 * std::size_t{t} + 1]],
-                   &cc = I.pos_[I.tri_[3 * std::size_t{t} + 2]];
-        n += (b - a).cross(cc - a);
-      }
-      const double nl = n.norm();
-      C.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
-      C.ax[0] = (std::fabs(C.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(C.ax[2]).normalized();
-      C.ax[1] = C.ax[2].cross(C.ax[0]);
-      Vec3 blo = Vec3::Constant(std::numeric_limits<double>::infinity()), bhi = -blo;
-      for (int k = 0; k < 3; ++k) {
-        C.lo[k] = std::numeric_limits<double>::infinity();
-        C.hi[k] = -C.lo[k];
-      }
-      for (std::size_t j = 3 * std::size_t{C.begin}; j < 3 * std::size_t{C.end}; ++j) {
-        const Vec3& v = I.pos_[I.tri_[j]];
-        blo = blo.cwiseMin(v);
-        bhi = bhi.cwiseMax(v);
-        for (int k = 0; k < 3; ++k) {
-          const double x = C.ax[k].dot(v);
-          C.lo[k] = std::min(C.lo[k], x);
-          C.hi[k] = std::max(C.hi[k], x);
-        }
-      }
-      for (int k = 0; k < 3; ++k) {
-        C.lo[k] -= obb_pad;
-        C.hi[k] += obb_pad;
-      }
-      const Vec3 o = 0.5 * (blo + bhi);
-      C.org = o;
-      C.rad = 0.5 * (bhi - blo).norm();
-      Impl::Block& Bk = I.blk_[c];
-      for (std::uint32_t i = 0; i < kClusterSize; ++i) {
-        const std::uint32_t t = C.begin + i;
-        if (t >= C.end) {  // padding lane: far away, never inside
-          for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
-          Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
-          continue;
-        }
-        const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
-        const Vec3 e0 = I.pos_[I.tri_[3 * std::size_t{t} + 1]] - o - a;
-        const Vec3 e1 = I.pos_[I.tri_[3 * std::size_t{t} + 2]] - o - a;
-        const Vec3 nn = e0.cross(e1);
-        const double n2 = nn.squaredNorm();
-        const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
-        for (int k = 0; k < 3; ++k) {
-          Bk.f[kAx + k][i] = static_cast<float>(a[k]);
-          Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
-          Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
-          Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
-        }
-        // a triangle whose normal is too small for float gets no interior
-        // (the edges still bound it): the exact test decides anyway
-        const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
-        Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
-        Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
-        Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
-        Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
-      }
+      Vec3 blo, bhi;
+      fit_box(C, C.begin, C.end, blo, bhi);
       const float inf = std::numeric_limits<float>::infinity();
       RTCBounds& B = cbox[c];
       B.lower_x = std::nextafter(static_cast<float>(blo.x()), -inf);
@@ -1009,39 +1191,66 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
   });
 
-  // The Embree scene: float vertices in an Embree-owned (padded) buffer, our
-  // index array shared. ROBUST avoids traversal shortcuts that lose hits.
-  RTCDevice dev = device();
-  RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-  if (!g) check_embree("rtcNewGeometry");
-  auto* vb = static_cast<float*>(
-      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
-  if (!vb) {
-    rtcReleaseGeometry(g);
-    check_embree("rtcSetNewGeometryBuffer");
-    throw std::runtime_error("MeshDistance: Embree could not allocate the vertex buffer");
-  }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i)
-      for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>(I.pos_[i][k]);
+  // Groups of consecutive clusters: an oriented box of their triangles, the
+  // union of the clusters' float boxes for Embree, and the clusters'
+  // oriented boxes in float relative to the group's centre, each half extent
+  // rounded up.
+  const std::size_t ng = (nc + kGroupSize - 1) / kGroupSize;
+  resize_hinted(I.grp_, ng);
+  resize_hinted(I.gblk_, ng);
+  std::vector<RTCBounds> gbox(ng);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ng, 64), [&](const auto& r) {
+    const float inf = std::numeric_limits<float>::infinity();
+    for (std::size_t gi = r.begin(); gi != r.end(); ++gi) {
+      Impl::Group& G = I.grp_[gi];
+      G.begin = static_cast<std::uint32_t>(gi * kGroupSize);
+      G.end = static_cast<std::uint32_t>(std::min<std::size_t>(nc, (gi + 1) * kGroupSize));
+      Vec3 blo, bhi;
+      fit_box(G, I.cl_[G.begin].begin, I.cl_[G.end - 1].end, blo, bhi);
+      G.org = 0.5 * (blo + bhi);
+      G.rad = 0.5 * (bhi - blo).norm();
+      for (std::uint32_t c = G.begin; c < G.end; ++c) fill_block(c, G.org);
+      RTCBounds& B = gbox[gi];
+      B = cbox[G.begin];
+      for (std::uint32_t c = G.begin + 1; c < G.end; ++c) {
+        B.lower_x = std::min(B.lower_x, cbox[c].lower_x);
+        B.lower_y = std::min(B.lower_y, cbox[c].lower_y);
+        B.lower_z = std::min(B.lower_z, cbox[c].lower_z);
+        B.upper_x = std::max(B.upper_x, cbox[c].upper_x);
+        B.upper_y = std::max(B.upper_y, cbox[c].upper_y);
+        B.upper_z = std::max(B.upper_z, cbox[c].upper_z);
+      }
+      Impl::GroupBlock& Gb = I.gblk_[gi];
+      for (std::uint32_t i = 0; i < kGroupSize; ++i) {
+        const std::uint32_t c = G.begin + i;
+        if (c >= G.end) {  // padding lane: a point box far away
+          for (int l = 0; l < kObbLanes; ++l) Gb.f[l][i] = 0.0f;
+          Gb.f[kOx][i] = Gb.f[kOy][i] = Gb.f[kOz][i] = 1e18f;
+          Gb.f[kU0x][i] = Gb.f[kU1y][i] = Gb.f[kU2z][i] = 1.0f;
+          continue;
+        }
+        const Impl::Cluster& C = I.cl_[c];
+        Vec3 centre = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          centre += 0.5 * (C.lo[k] + C.hi[k]) * C.ax[k];
+          Gb.f[kH0 + k][i] = std::nextafter(static_cast<float>(0.5 * (C.hi[k] - C.lo[k])), inf);
+          for (int j = 0; j < 3; ++j) Gb.f[kU0x + 3 * k + j][i] = static_cast<float>(C.ax[k][j]);
+        }
+        const Vec3 rel = centre - G.org;
+        for (int j = 0; j < 3; ++j) Gb.f[kOx + j][i] = static_cast<float>(rel[j]);
+      }
+    }
   });
-  rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, I.tri_.data(), 0,
-                             3 * sizeof(std::uint32_t), nt);
-  rtcCommitGeometry(g);
-  I.scene_ = rtcNewScene(dev);
-  rtcSetSceneFlags(I.scene_, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
-  rtcSetSceneBuildQuality(I.scene_, RTC_BUILD_QUALITY_MEDIUM);
-  rtcAttachGeometry(I.scene_, g);
-  rtcReleaseGeometry(g);
-  rtcCommitScene(I.scene_);
-  check_embree("rtcCommitScene");
 
-  // The cluster scene: user primitives whose boxes Embree takes from cbox.
+  // The ray scene is built on first use (Impl::rays).
+  RTCDevice dev = device();
+
+  // The group scene: user primitives whose boxes Embree takes from gbox.
   RTCGeometry cg = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
   if (!cg) check_embree("rtcNewGeometry");
-  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(nc));
-  rtcSetGeometryUserData(cg, cbox.data());  // what the bounds callback sees
-  rtcSetGeometryBoundsFunction(cg, cluster_bounds, cbox.data());
+  rtcSetGeometryUserPrimitiveCount(cg, static_cast<unsigned>(ng));
+  rtcSetGeometryUserData(cg, gbox.data());  // what the bounds callback sees
+  rtcSetGeometryBoundsFunction(cg, group_bounds, gbox.data());
   rtcSetGeometryIntersectFunction(cg, no_intersect);
   rtcSetGeometryOccludedFunction(cg, no_occluded);
   rtcCommitGeometry(cg);
@@ -1090,6 +1299,12 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
           std::uint32_t seed = kNone;
           for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
             const std::uint32_t idx = order[i];
+            // The Morton order scatters the points and answers in memory:
+            // fetch those of a few queries ahead.
+            if (i + 8 < e) {
+              __builtin_prefetch(&pts[order[i + 8]]);
+              __builtin_prefetch(&out[order[i + 8]], 1);
+            }
             Impl::Query q;
             q.p = pts[idx];
             const std::uint32_t t = I.search(q, upper, seed);
@@ -1123,6 +1338,9 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
   const std::vector<std::uint32_t> order = morton_order(pts);
   const auto& dirs = ray_directions();
   const Impl& I = *impl_;
+  // The lazily built structures, before the parallel loop needs them.
+  const RTCScene scene = I.rays();
+  (void)I.grid_label(pts[0]);
   constexpr std::size_t kChunk = 256;  // points per task; a multiple of 16
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
@@ -1153,7 +1371,7 @@ std::vector<int> MeshDistance::ray_inside_test(std::span<const Vec3> pts, int no
                   valid[l] = 0;
                 }
               }
-              rtcIntersect16(valid, I.scene_, &cc.ctx, &rh);
+              rtcIntersect16(valid, scene, &cc.ctx, &rh);
             }
           }
           for (std::size_t j = 0; j < m; ++j) {
@@ -1229,6 +1447,7 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
   std::vector<std::optional<double>> out;
   resize_hinted(out, n);
   const Impl& I = *impl_;
+  const RTCScene scene = I.rays();
   constexpr std::size_t kChunk = 1024;
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
@@ -1271,7 +1490,7 @@ std::vector<std::optional<double>> MeshDistance::intersect(std::span<const Vec3>
                 valid[l] = 0;
               }
             }
-            rtcIntersect16(valid, I.scene_, &ctx, &rh);
+            rtcIntersect16(valid, scene, &ctx, &rh);
             for (int l = 0; l < 16 && s + static_cast<std::size_t>(l) < e; ++l) {
               const std::size_t i = s + static_cast<std::size_t>(l);
               if (valid[l] == 0 || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
