@@ -43,3 +43,5 @@ target_link_libraries(hmesh_bench PRIVATE hmesh::volume OpenVDB::openvdb)
 target_sources(hmesh_bench PRIVATE bench_simplify.cpp)
 # What hmesh batch adds per item on small meshes: summarize() (issue 7).
 target_sources(hmesh_bench PRIVATE bench_batch.cpp)
+# The machine's own 1 / 2-thread memory ceiling, for reading the speed-ups.
+target_sources(hmesh_bench PRIVATE bench_machine.cpp)
