@@ -71,17 +71,38 @@ void assign_huge(V& v, std::size_t n, const T& x) {
   if (!(x == typename V::value_type{})) std::fill(v.begin(), v.end(), x);
 }
 
-/// Grow v to n elements (n >= v.size()), new ones zero: new storage with the
-/// huge-page hint, faulted in by all threads, then the old values copied and
-/// the old storage freed.
+/// Grow v to n elements (n >= v.size(), new ones = fill) into new storage that
+/// reuses v's pages: the new tail (fresh memory in any case) is faulted in
+/// from all threads, then the old values are appended 2 MiB at a time, and
+/// each 2 MiB-aligned stretch of the old storage that has been copied is given
+/// back to the kernel at once (madvise MADV_DONTNEED), so the next pages the
+/// copy touches can be those. On virtual machines a page the guest used a
+/// moment ago faults several times faster than a fresh one, so this needs
+/// fresh memory only for the growth itself, not for a whole second copy.
+/// The first 2 MiB of the old storage (where the allocator keeps its
+/// bookkeeping) is left alone and freed with the rest at the end.
 template <class V>
-void grow_huge(V& v, std::size_t n) {
+void grow_huge(V& v, std::size_t n, typename V::value_type fill = {}) {
+  using T = typename V::value_type;
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  constexpr std::size_t kStep = kHuge / sizeof(T);
   V w;
   reserve_hinted(w, n);
-  touch_reserved(w, 0, n * sizeof(typename V::value_type));
-  w.insert(w.end(), v.begin(), v.end());
+  const std::size_t old_n = v.size();
+  touch_reserved(w, old_n * sizeof(T), n * sizeof(T));
+  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
+  std::uintptr_t released = (base & ~(kHuge - 1)) + kHuge;  // first page kept
+  for (std::size_t i = 0; i < old_n; i += kStep) {
+    const std::size_t e = std::min(old_n, i + kStep);
+    w.insert(w.end(), v.begin() + static_cast<std::ptrdiff_t>(i), v.begin() + static_cast<std::ptrdiff_t>(e));
+    const std::uintptr_t done = (base + e * sizeof(T)) & ~(kHuge - 1);
+    if (done > released) {
+      ::madvise(reinterpret_cast<void*>(released), done - released, MADV_DONTNEED);
+      released = done;
+    }
+  }
   V().swap(v);
-  w.resize(n);
+  w.resize(n, fill);
   v.swap(w);
 }
 

@@ -16,8 +16,6 @@
 // dto[j] in its first direction.
 #include "hmesh/triangulate.h"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -374,41 +372,6 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
 }
 
-/// Grow v to n elements (n >= v.size(), new ones = fill) into new storage that
-/// reuses v's pages: the new tail (fresh memory in any case) is faulted in
-/// from all threads, then the old values are appended 2 MiB at a time, and
-/// each 2 MiB-aligned stretch of the old storage that has been copied is given
-/// back to the kernel at once (madvise MADV_DONTNEED), so the next pages the
-/// copy touches can be those. On virtual machines a page the guest used a
-/// moment ago faults several times faster than a fresh one, so this needs
-/// fresh memory only for the growth itself, not for a whole second copy.
-/// The first 2 MiB of the old storage (where the allocator keeps its
-/// bookkeeping) is left alone and freed with the rest at the end.
-template <class V>
-void grow_reusing(V& v, std::size_t n, typename V::value_type fill = {}) {
-  using T = typename V::value_type;
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  constexpr std::size_t kStep = kHuge / sizeof(T);
-  V w;
-  detail::reserve_hinted(w, n);
-  const std::size_t old_n = v.size();
-  detail::touch_reserved(w, old_n * sizeof(T), n * sizeof(T));
-  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
-  std::uintptr_t released = (base & ~(kHuge - 1)) + kHuge;  // first page kept
-  for (std::size_t i = 0; i < old_n; i += kStep) {
-    const std::size_t e = std::min(old_n, i + kStep);
-    w.insert(w.end(), v.begin() + static_cast<std::ptrdiff_t>(i), v.begin() + static_cast<std::ptrdiff_t>(e));
-    const std::uintptr_t done = (base + e * sizeof(T)) & ~(kHuge - 1);
-    if (done > released) {
-      ::madvise(reinterpret_cast<void*>(released), done - released, MADV_DONTNEED);
-      released = done;
-    }
-  }
-  V().swap(v);
-  w.resize(n, fill);
-  v.swap(w);
-}
-
 }  // namespace
 
 void triangulate(Manifold& m, bool clip_ear) {
@@ -483,9 +446,9 @@ void triangulate(Manifold& m, bool clip_ear) {
     // Each array's copy runs on one thread (its released pages are reused by
     // that thread's next faults); the arrays grow side by side.
     const std::size_t nh2 = std::size_t(2) * ne2;
-    tbb::parallel_invoke([&] { grow_reusing(a.he_vert, nh2); }, [&] { grow_reusing(a.he_next, nh2); },
-                         [&] { grow_reusing(a.he_prev, nh2); }, [&] { grow_reusing(a.he_face, nh2); },
-                         [&] { grow_reusing(a.f_last, nf2); });
+    tbb::parallel_invoke([&] { detail::grow_huge(a.he_vert, nh2); }, [&] { detail::grow_huge(a.he_next, nh2); },
+                         [&] { detail::grow_huge(a.he_prev, nh2); }, [&] { detail::grow_huge(a.he_face, nh2); },
+                         [&] { detail::grow_huge(a.f_last, nf2); });
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
     for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
     a.f_last.resize(nf);
@@ -564,8 +527,8 @@ void triangulate(Manifold& m, bool clip_ear) {
     std::vector<std::uint8_t> ea = detail_access::take_edge_alive(m);
     std::vector<std::uint8_t> fa = detail_access::take_face_alive(m);
     try {
-      grow_reusing(ea, ne2, std::uint8_t{1});
-      grow_reusing(fa, nf2, std::uint8_t{1});
+      detail::grow_huge(ea, ne2, std::uint8_t{1});
+      detail::grow_huge(fa, nf2, std::uint8_t{1});
     } catch (...) {  // out of memory: fall back to a new mesh below
       ea.clear();
       fa.clear();
