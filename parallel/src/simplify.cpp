@@ -472,6 +472,8 @@ struct Simplifier {
       m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { b = std::min(b, best[m.vert(h).index()]); });
       return b;
     };
+    // A live vertex leads when its own best proposal is the minimum of its ring.
+    auto leads = [&](std::uint32_t v) { return best[v] != kNoKey && m1[v] == best[v]; };
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 2048),
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
                         for (std::uint32_t e = r.begin(); e != r.end(); ++e)
@@ -487,7 +489,7 @@ struct Simplifier {
                         for (std::uint32_t v = r.begin(); v != r.end(); ++v)
                           if (m.vertex_in_use(VertexID{v})) {
                             m1[v] = m1_of(v);
-                            lead[v] = best[v] != kNoKey && m1[v] == best[v];
+                            lead[v] = leads(v);
                           }
                       });
 
@@ -737,7 +739,7 @@ struct Simplifier {
                             mdirty[v] = 0;
                             const bool alive = m.vertex_in_use(VertexID{v});
                             m1[v] = alive ? m1_of(v) : kNoKey;
-                            lead[v] = alive && best[v] != kNoKey && m1[v] == best[v];
+                            lead[v] = alive && leads(v);
                           }
                         });
       dirty_m.clear();
@@ -747,7 +749,7 @@ struct Simplifier {
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
                             const std::uint32_t v = dirty_m[i];
                             ldirty[v] = 0;
-                            lead[v] = m.vertex_in_use(VertexID{v}) && best[v] != kNoKey && m1[v] == best[v];
+                            lead[v] = m.vertex_in_use(VertexID{v}) && leads(v);
                           }
                         });
     }
