@@ -119,6 +119,15 @@ double hash01(std::uint64_t i, std::uint64_t seed) {
   return static_cast<double>(x >> 11) * 0x1p-53;
 }
 
+// n ray origins in [-1.5, 1.5]^2 x [-0.5, 0.5] (around shapes::torus) from
+// seed and n directions in [-0.5, 0.5]^3 from seed + 1.
+void torus_box_rays(std::uint64_t n, std::uint64_t seed, std::vector<Vec3>& pts, std::vector<Vec3>& dirs) {
+  for (std::uint64_t i = 0; i < n; ++i) {
+    pts.emplace_back(3 * hash01(3 * i, seed) - 1.5, 3 * hash01(3 * i + 1, seed) - 1.5, hash01(3 * i + 2, seed) - 0.5);
+    dirs.emplace_back(hash01(3 * i, seed + 1) - 0.5, hash01(3 * i + 1, seed + 1) - 0.5, hash01(3 * i + 2, seed + 1) - 0.5);
+  }
+}
+
 struct Box {
   Vec3 lo, hi;
   double diag() const { return (hi - lo).norm(); }
@@ -580,10 +589,7 @@ INSTANTIATE_TEST_SUITE_P(Sizes, Groups,
 TEST(LazyRayScene, ConcurrentFirstQueriesAgreeWithSequentialOnes) {
   const Manifold m = hmesh::shapes::torus(80, 40);
   std::vector<Vec3> pts, dirs;
-  for (std::uint64_t i = 0; i < 3000; ++i) {
-    pts.emplace_back(3 * hash01(3 * i, 21) - 1.5, 3 * hash01(3 * i + 1, 21) - 1.5, hash01(3 * i + 2, 21) - 0.5);
-    dirs.emplace_back(hash01(3 * i, 22) - 0.5, hash01(3 * i + 1, 22) - 0.5, hash01(3 * i + 2, 22) - 0.5);
-  }
+  torus_box_rays(3000, 21, pts, dirs);
   const MeshDistance ref(m);
   std::vector<int> in_ref;
   std::vector<std::optional<double>> hit_ref;
@@ -625,10 +631,7 @@ TEST(LazyRayScene, ConcurrentFirstQueriesAgreeWithSequentialOnes) {
 TEST(Determinism, OneAndTwoThreadsGiveTheSameBits) {
   const Manifold m = hmesh::shapes::torus(300, 150);
   std::vector<Vec3> pts, dirs;
-  for (std::uint64_t i = 0; i < 20000; ++i) {
-    pts.emplace_back(3 * hash01(3 * i, 5) - 1.5, 3 * hash01(3 * i + 1, 5) - 1.5, hash01(3 * i + 2, 5) - 0.5);
-    dirs.emplace_back(hash01(3 * i, 6) - 0.5, hash01(3 * i + 1, 6) - 0.5, hash01(3 * i + 2, 6) - 0.5);
-  }
+  torus_box_rays(20000, 5, pts, dirs);
   std::vector<double> d1, d2;
   std::vector<int> i1, i2;
   std::vector<std::optional<double>> h1, h2;
