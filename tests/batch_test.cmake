@@ -6,38 +6,9 @@
 # (honoured only by batch children; see README).
 cmake_minimum_required(VERSION 3.22)
 
-foreach(v HMESH CASE SAMPLE WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "batch_test.cmake: -D${v}=... missing")
-  endif()
-endforeach()
-set(work "${WORK}/${CASE}")
-file(REMOVE_RECURSE "${work}")
-file(MAKE_DIRECTORY "${work}")
-
-function(fail)
-  string(JOIN "" msg ${ARGN})
-  message(FATAL_ERROR "${msg}")
-endfunction()
-
-# run(<expected exit code> args...): runs hmesh (with the environment in
-# batch_env, a list of VAR=value), sets out, err, rc.
-macro(run expected)
-  execute_process(COMMAND ${CMAKE_COMMAND} -E env ${batch_env} "${HMESH}" ${ARGN}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
-                  TIMEOUT 60)
-  if(NOT "${rc}" STREQUAL "${expected}")
-    string(REPLACE ";" " " cmdline "${ARGN}")
-    fail("hmesh ${cmdline}: exit ${rc}, expected ${expected}\nstdout:\n${out}\nstderr:\n${err}")
-  endif()
-endmacro()
-
-macro(expect_contains haystack needle what)
-  string(FIND "${haystack}" "${needle}" _pos)
-  if(_pos EQUAL -1)
-    fail("${what} does not contain '${needle}':\n${haystack}")
-  endif()
-endmacro()
+include("${CMAKE_CURRENT_LIST_DIR}/script_common.cmake")
+script_setup(batch_test.cmake HMESH CASE SAMPLE WORK)
+set(run_timeout 60)  # run(): every batch here takes a few seconds at most
 
 set(record_keys input output status error info_before info_after seconds peak_rss_bytes)
 set(info_keys file vertices faces edges halfedges boundary_loops components closed valid
@@ -153,7 +124,7 @@ function(make_inputs n)
 endfunction()
 file(MAKE_DIRECTORY "${work}/in")
 
-set(batch_env "")
+set(run_env "")
 
 if(CASE STREQUAL "mixed")
   run(0 convert "${SAMPLE}" "${work}/good.off")
@@ -428,7 +399,7 @@ elseif(CASE STREQUAL "timeout")
   make_inputs(2)
   file(COPY_FILE "${work}/good.off" "${work}/in/slow.off")
   file(APPEND "${work}/manifest.jsonl" "{\"input\": \"in/slow.off\", \"output\": \"out/slow.obj\"}\n")
-  set(batch_env HMESH_BATCH_TEST_SLEEP=30:slow.off)
+  set(run_env HMESH_BATCH_TEST_SLEEP=30:slow.off)
   string(TIMESTAMP t0 "%s")
   run(1 batch "${work}/manifest.jsonl" --log "${work}/log.jsonl" --timeout 0.5 --jobs 2)
   string(TIMESTAMP t1 "%s")

@@ -5,50 +5,10 @@
 # skipped, not passed). Any failure is a FATAL_ERROR, which makes cmake exit 1.
 cmake_minimum_required(VERSION 3.22)
 
-foreach(v HMESH CASE SAMPLE WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "cli_test.cmake: -D${v}=... missing")
-  endif()
-endforeach()
-set(work "${WORK}/${CASE}")
-file(REMOVE_RECURSE "${work}")
-file(MAKE_DIRECTORY "${work}")
-
-# run(<expected exit code> args...): runs hmesh, sets out, err, rc.
-macro(run expected)
-  execute_process(COMMAND "${HMESH}" ${ARGN}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
-                  TIMEOUT 120)
-  if(NOT "${rc}" STREQUAL "${expected}")
-    string(REPLACE ";" " " cmdline "${ARGN}")
-    message(FATAL_ERROR "hmesh ${cmdline}: exit ${rc}, expected ${expected}\n"
-                        "stdout:\n${out}\nstderr:\n${err}")
-  endif()
-endmacro()
-
-function(fail)
-  string(JOIN "" msg ${ARGN})
-  message(FATAL_ERROR "${msg}")
-endfunction()
-
-macro(expect_contains haystack needle what)
-  string(FIND "${haystack}" "${needle}" _pos)
-  if(_pos EQUAL -1)
-    fail("${what} does not contain '${needle}':\n${haystack}")
-  endif()
-endmacro()
+include("${CMAKE_CURRENT_LIST_DIR}/script_common.cmake")
+script_setup(cli_test.cmake HMESH CASE SAMPLE WORK)
 
 # The error contract for exit codes 1-3: exactly one line on stderr, "hmesh: ...".
-function(expect_one_error_line text)
-  string(REGEX REPLACE "\n$" "" body "${text}")
-  if(body STREQUAL "" OR body MATCHES "\n")
-    fail("stderr should be exactly one line, got:\n${text}")
-  endif()
-  if(NOT body MATCHES "^hmesh: ")
-    fail("stderr should start with 'hmesh: ', got:\n${text}")
-  endif()
-endfunction()
-
 # json_get(<var> <json> keys...): value at the path, FATAL_ERROR if absent.
 function(json_get var json)
   string(JSON v ERROR_VARIABLE e GET "${json}" ${ARGN})

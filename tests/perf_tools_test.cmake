@@ -12,22 +12,12 @@
 # full.json (another mode), bad_*.json (broken in one way each).
 cmake_minimum_required(VERSION 3.22)
 
-foreach(v CASE PERF_DIR FIXTURES WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "perf_tools_test.cmake: -D${v}=... missing")
-  endif()
-endforeach()
-set(work "${WORK}/${CASE}")
-file(REMOVE_RECURSE "${work}")
-file(MAKE_DIRECTORY "${work}")
+include("${CMAKE_CURRENT_LIST_DIR}/script_common.cmake")
+script_setup(perf_tools_test.cmake CASE PERF_DIR FIXTURES WORK)
 set(F "${FIXTURES}")
 
-function(fail)
-  string(JOIN "" msg ${ARGN})
-  message(FATAL_ERROR "${msg}")
-endfunction()
-
-# run(<expected exit code> tool args...): sets out, err, rc.
+# run(<expected exit code> tool args...): runs perf/<tool>, sets out, err, rc
+# (script_common's run() runs hmesh; these tests run the perf scripts).
 macro(run expected tool)
   execute_process(COMMAND "${PERF_DIR}/${tool}" ${ARGN}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
@@ -37,14 +27,6 @@ macro(run expected tool)
     fail("perf/${tool} ${cmdline}: exit ${rc}, expected ${expected}\nstdout:\n${out}\nstderr:\n${err}")
   endif()
 endmacro()
-
-# Functions, not macros: a macro would re-parse the page text (backslashes).
-function(expect_contains haystack needle what)
-  string(FIND "${haystack}" "${needle}" pos)
-  if(pos EQUAL -1)
-    fail("${what} does not contain '${needle}':\n${haystack}")
-  endif()
-endfunction()
 
 function(expect_not_contains haystack needle what)
   string(FIND "${haystack}" "${needle}" pos)

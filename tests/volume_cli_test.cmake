@@ -2,35 +2,12 @@
 #   cmake -DHMESH=<hmesh> -DCASE=<case> -DSAMPLE=<mesh> -DDATA_DIR=<dir> -DWORK=<dir> -P volume_cli_test.cmake
 # Cases that need the shared volumes print "SKIP: why" where they are absent.
 cmake_minimum_required(VERSION 3.22)
-foreach(v HMESH CASE SAMPLE WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "volume_cli_test.cmake: -D${v}=... missing")
-  endif()
-endforeach()
-set(work "${WORK}/${CASE}")
-file(REMOVE_RECURSE "${work}")
-file(MAKE_DIRECTORY "${work}")
+include("${CMAKE_CURRENT_LIST_DIR}/script_common.cmake")
+script_setup(volume_cli_test.cmake HMESH CASE SAMPLE WORK)
 set(bunny "${DATA_DIR}/volumes/gel-bunny-little-obb_dist.raw")
 set(teddy "${DATA_DIR}/volumes/gel-teddybear.raw")
 
-macro(run expected)
-  execute_process(COMMAND "${HMESH}" ${ARGN}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 300)
-  if(NOT "${rc}" STREQUAL "${expected}")
-    string(REPLACE ";" " " cmdline "${ARGN}")
-    message(FATAL_ERROR "hmesh ${cmdline}: exit ${rc}, expected ${expected}\nstdout:\n${out}\nstderr:\n${err}")
-  endif()
-endmacro()
-function(expect_one_error_line text needle)
-  string(REGEX REPLACE "\n$" "" body "${text}")
-  if(body STREQUAL "" OR body MATCHES "\n" OR NOT body MATCHES "^hmesh: ")
-    message(FATAL_ERROR "stderr should be one line 'hmesh: ...', got:\n${text}")
-  endif()
-  string(FIND "${body}" "${needle}" pos)
-  if(pos EQUAL -1)
-    message(FATAL_ERROR "error line does not mention '${needle}': ${body}")
-  endif()
-endfunction()
+set(run_timeout 300)  # run(): contouring the shared volumes
 # A closed, valid mesh file with a positive volume.
 function(expect_closed file)
   execute_process(COMMAND "${HMESH}" info "${file}" --json RESULT_VARIABLE rc OUTPUT_VARIABLE js ERROR_VARIABLE e)
