@@ -1,5 +1,6 @@
 // Benchmarks of what `hmesh batch` adds per item on small meshes (issue 7):
-// summarize(m), the `hmesh info` summary the log holds twice per item.
+// summarize(m), the `hmesh info` summary the log holds twice per item (and
+// BM_summarize_large: the same on large meshes, below).
 //
 // Arguments are (threads, mesh): threads 1 and 2 (hmesh::set_num_threads);
 // mesh 0 = a generated closed triangle torus of 60 x 58 (3480 vertices, 6960
@@ -83,4 +84,33 @@ BENCHMARK(BM_summarize)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->ArgNames({"threads", "mesh"})
     ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
+namespace {
+
+// summarize() on large meshes: the parallel fused pass (serial with one
+// thread). Arguments (threads, mesh): mesh 0 = the generated 2.8 M-triangle
+// torus, 1 = the largest shared mesh, 2 = the shared armadillo
+// Loop-subdivided twice (692 k triangles). Wall time; items = halfedges.
+void BM_summarize_large(benchmark::State& st) {
+  const Manifold* m = perf::prepare(
+      st, {{2, "armadillo-loop2-692k", []() -> const Manifold& { return perf::armadillo_loop(2); }}});
+  if (!m) return;
+  bool ok = false;
+  for (auto _ : st) {
+    const hmesh::MeshSummary s = hmesh::summarize(*m);
+    ok = s.valid;
+    benchmark::DoNotOptimize(s.area);
+  }
+  if (!ok) st.SkipWithError("summarize() found the benchmark mesh invalid");
+  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_halfedges()));
+}
+
+}  // namespace
+
+BENCHMARK(BM_summarize_large)
+    ->ArgsProduct({{1, 2}, {0, 1, 2}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -2,7 +2,9 @@
 // area_and_volume give exactly the bits of the parallel, one-measure versions.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -132,7 +134,7 @@ namespace {
 
 // summarize(m) against the separate measures, field by field, bit for bit.
 void expect_summary_matches(const Manifold& m, const std::string& name) {
-  for (int t : {1, 2}) {
+  for (int t : {1, 2, 3}) {
     with_threads(t, [&] {
       const MeshSummary s = summarize(m);
       const std::string where = name + ", " + std::to_string(t) + " threads";
@@ -252,6 +254,88 @@ TEST(Summarize, InvalidMeshesFallBackToTheSeparateMeasures) {
   }
   ASSERT_FALSE(valid(m));
   expect_summary_matches(m, "interior out() on the boundary");
+}
+
+// Meshes above the serial threshold (32768 allocated halfedges): with one
+// thread the serial fused pass, with several the parallel one; both must give
+// the separate measures' bits.
+TEST(Summarize, LargeMeshesTakeTheParallelPass) {
+  expect_summary_matches(shapes::icosphere(5), "icosphere(5)");
+  expect_summary_matches(shapes::torus(200, 110), "torus 200 x 110");
+  expect_summary_matches(shapes::triangle_grid(160, 120), "triangle grid 160 x 120");
+  // Several components, a vertex of valence 40 (the fan check's sorted
+  // path), faces of degree 20 (past the small degree counts), holes and an
+  // isolated vertex, in one mesh of more than 32768 halfedges.
+  Manifold big = shapes::icosphere(5);
+  std::vector<Vec3> pts;
+  for (const Manifold& c : {shapes::fan(40), shapes::grid(60, 50), shapes::with_isolated_vertex()}) {
+    for (FaceID f : c.faces()) {
+      pts.clear();
+      c.for_each_face_halfedge(f, [&](HalfEdgeID h) { pts.push_back(c.pos(c.vert(h)) + Vec3(5, 0, 0)); });
+      big.add_face(pts);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    pts.clear();
+    for (int i = 0; i < 20; ++i)
+      pts.push_back(Vec3(-5 - 3 * k + std::cos(0.1 * 3.14159265358979 * i), std::sin(0.1 * 3.14159265358979 * i), 0));
+    big.add_face(pts);
+  }
+  big.add_vertex(Vec3(1, 2, 3));
+  ASSERT_GT(big.no_allocated_halfedges(), 32768u);
+  expect_summary_matches(big, "icosphere(5) + fan(40) + grid + 20-gons + isolated vertices");
+  // Corruptions the parallel pass must see (and fall back on).
+  const Manifold good = shapes::icosphere(5);
+  {
+    Manifold m = good;
+    m.set_out(VertexID{7}, m.out(VertexID{8}));
+    ASSERT_FALSE(valid(m));
+    expect_summary_matches(m, "bad out, icosphere(5)");
+  }
+  {
+    Manifold m = good;
+    m.set_face(HalfEdgeID{5000}, FaceID{3});
+    ASSERT_FALSE(valid(m));
+    expect_summary_matches(m, "bad face, icosphere(5)");
+  }
+  {
+    Manifold m = good;
+    m.kill_face(FaceID{9000});
+    ASSERT_FALSE(valid(m));
+    expect_summary_matches(m, "killed face, icosphere(5)");
+  }
+  {
+    Manifold m = good;
+    m.set_last(FaceID{100}, m.last(FaceID{20000}));
+    ASSERT_FALSE(valid(m));
+    expect_summary_matches(m, "bad last, icosphere(5)");
+  }
+}
+
+// With a NaN coordinate the box depends on the order of the minima; bbox()
+// and summarize() build it in one fixed tree, so it is the same bits for any
+// thread count and for both.
+TEST(Summarize, NanBoxIsTheSameForAnyThreadCount) {
+  for (int n : {2, 5}) {  // serial and parallel sizes
+    Manifold m = shapes::icosphere(n);
+    m.pos(VertexID{3}) = Vec3(std::numeric_limits<double>::quiet_NaN(), 0.5, -2.0);
+    m.pos(VertexID{static_cast<std::uint32_t>(m.no_vertices() - 1)}) = Vec3(-7, std::nan(""), 4);
+    std::vector<double> first;
+    for (int t : {1, 2, 3}) {
+      with_threads(t, [&] {
+        const MeshSummary s = summarize(m);
+        const auto [lo, hi] = bbox(m);
+        const std::vector<double> got = {s.bbox_min.x(), s.bbox_min.y(), s.bbox_min.z(), s.bbox_max.x(),
+                                         s.bbox_max.y(), s.bbox_max.z(), lo.x(), lo.y(), lo.z(), hi.x(),
+                                         hi.y(), hi.z()};
+        for (int i = 0; i < 6; ++i)
+          EXPECT_TRUE(same_bits(got[i], got[i + 6])) << "icosphere(" << n << "), " << t << " threads, " << i;
+        if (first.empty()) first = got;
+        for (std::size_t i = 0; i < got.size(); ++i)
+          EXPECT_TRUE(same_bits(got[i], first[i])) << "icosphere(" << n << "), " << t << " threads, " << i;
+      });
+    }
+  }
 }
 
 TEST(Summarize, RealMeshes) {

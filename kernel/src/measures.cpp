@@ -12,6 +12,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 
 #include <Eigen/Dense>
@@ -79,6 +80,31 @@ T reduce(std::size_t n, std::size_t grain, T identity, const Body& body, const J
   if (serial(n)) return body(Range(0, n, grain), identity);
   return tbb::parallel_reduce(Range(0, n, grain), identity, body, join);
 }
+
+// An axis-aligned box grown point by point. bbox() and summarize() grow it in
+// one fixed tree over the vertex ids (det_tree, or
+// parallel_deterministic_reduce, with kBoxGrain), so the minima and maxima see
+// the same operands in the same order for any thread count, NaN coordinates
+// included (std::min keeps whichever operand a NaN comparison leaves).
+struct Box {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  void add(const Vec3& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  static Box joined(Box a, const Box& b) {
+    a.lo = a.lo.cwiseMin(b.lo);
+    a.hi = a.hi.cwiseMax(b.hi);
+    return a;
+  }
+  static Box zero() {
+    Box b;
+    b.lo = b.hi = Vec3::Zero();
+    return b;
+  }
+};
+constexpr std::size_t kBoxGrain = 8192;
 
 Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
   Vec3 n = Vec3::Zero(), c = Vec3::Zero();
@@ -280,27 +306,21 @@ std::pair<double, double> area_and_volume(const Manifold& m) {
 }
 
 std::pair<Vec3, Vec3> bbox(const Manifold& m) {
-  struct Box {
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-    Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  const std::size_t nv = m.no_allocated_vertices();
+  auto leaf = [&](std::size_t b, std::size_t e) {
+    Box x;
+    for (std::size_t i = b; i != e; ++i) {
+      const VertexID v{static_cast<std::uint32_t>(i)};
+      if (m.vertex_in_use(v)) x.add(m.pos(v));
+    }
+    return x;
   };
-  const Box b = reduce(
-      m.no_allocated_vertices(), std::size_t{8192}, Box{},
-      [&](const Range& r, Box x) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const VertexID v{static_cast<std::uint32_t>(i)};
-          if (!m.vertex_in_use(v)) continue;
-          x.lo = x.lo.cwiseMin(m.pos(v));
-          x.hi = x.hi.cwiseMax(m.pos(v));
-        }
-        return x;
-      },
-      [](Box a, const Box& b) {
-        a.lo = a.lo.cwiseMin(b.lo);
-        a.hi = a.hi.cwiseMax(b.hi);
-        return a;
-      });
   if (m.no_vertices() == 0) return {Vec3::Zero(), Vec3::Zero()};
+  const Box b = serial(nv) ? det_tree<Box>(0, nv, kBoxGrain, leaf, Box::joined)
+                           : tbb::parallel_deterministic_reduce(
+                                 Range(0, nv, kBoxGrain), Box{},
+                                 [&](const Range& r, const Box&) { return leaf(r.begin(), r.end()); },
+                                 Box::joined);
   return {b.lo, b.hi};
 }
 
@@ -461,9 +481,11 @@ std::size_t count_boundary_curves(const Manifold& m) {
 }
 
 // ---------------------------------------------------------------- summarize
-// hmesh batch logs a summary of every mesh before and after its operations;
-// on small meshes the dozen separate whole-mesh walks of the measures above
-// cost as much as the operations. The fused serial path below makes three.
+// hmesh batch logs a summary of every mesh before and after its operations,
+// and hmesh info prints one. The dozen separate whole-mesh walks of the
+// measures above (several of them serial: connected_components, the degree
+// count) cost more than three fused passes, serially on a small mesh and in
+// parallel on a large one.
 
 namespace {
 
@@ -477,11 +499,11 @@ inline std::uint32_t uf_find(std::uint32_t* parent, std::uint32_t x) {
   return x;
 }
 
-// Buffers of the fused pass, kept per thread between calls: hmesh batch
-// summarizes two small meshes per item, and fresh vectors would be allocated
-// and first-touched each time. Only the serial path uses them, so they stay
-// below kSerialBelow entries each unless one thread is forced on a larger
-// mesh (then they hold what that mesh needed, like the single call would).
+// Buffers of the serial fused pass, kept per thread between calls: hmesh
+// batch summarizes two small meshes per item, and fresh vectors would be
+// allocated and first-touched each time. Only meshes below kSerialBelow use
+// them (larger ones, with one thread, get buffers of their own), so they stay
+// small.
 struct SummaryScratch {
   std::vector<std::uint32_t> parent;  // union-find over faces
   std::vector<std::uint32_t> mark;    // per vertex: the last fan centre that reached it
@@ -489,6 +511,122 @@ struct SummaryScratch {
 SummaryScratch& summary_scratch() {
   thread_local SummaryScratch s;
   return s;
+}
+
+// The raw arrays both fused paths read.
+struct Arrays {
+  const Manifold& m;
+  const std::uint32_t *next, *prev, *vert, *face, *out, *last;
+  const Vec3* pos;
+  std::uint32_t nh, nv, nf;
+
+  explicit Arrays(const Manifold& mesh)
+      : m(mesh), next(mesh.next_array().data()), prev(mesh.prev_array().data()),
+        vert(mesh.vert_array().data()), face(mesh.face_array().data()), out(mesh.out_array().data()),
+        last(mesh.last_array().data()), pos(mesh.position_array().data()),
+        nh(static_cast<std::uint32_t>(mesh.no_allocated_halfedges())),
+        nv(static_cast<std::uint32_t>(mesh.no_allocated_vertices())),
+        nf(static_cast<std::uint32_t>(mesh.no_allocated_faces())) {}
+  bool h_live(std::uint32_t h) const { return m.halfedge_in_use(HalfEdgeID{h}); }  // h < nh
+  bool v_live(std::uint32_t v) const { return m.vertex_in_use(VertexID{v}); }
+  bool f_live(std::uint32_t f) const { return m.face_in_use(FaceID{f}); }
+};
+
+// The face pass's results over a range of faces: the area and volume terms
+// of area_and_volume() (vector_area's sums in for_each_face_halfedge's order,
+// from last(f)), summed leaf by leaf in index order and joined in
+// det_sum_of's tree, and valid()'s loop checks and the degrees.
+struct FaceTotals {
+  static constexpr std::size_t kSmallDegree = 16;
+  double area = 0, volume = 0;
+  std::size_t loops = 0;  // halfedges on the face loops
+  bool bad = false;
+  std::size_t small[kSmallDegree] = {};
+  std::vector<std::size_t> large;  // [k] for k >= kSmallDegree, where any
+
+  void count(std::size_t k) {
+    if (k < kSmallDegree) {
+      ++small[k];
+    } else {
+      if (k >= large.size()) large.resize(k + 1, 0);
+      ++large[k];
+    }
+  }
+  /// this = this (the left part) joined with r (the right part).
+  void join(const FaceTotals& r) {
+    area += r.area;
+    volume += r.volume;
+    loops += r.loops;
+    bad |= r.bad;
+    for (std::size_t k = 0; k < kSmallDegree; ++k) small[k] += r.small[k];
+    if (r.large.size() > large.size()) large.resize(r.large.size(), 0);
+    for (std::size_t k = kSmallDegree; k < r.large.size(); ++k) large[k] += r.large[k];
+  }
+  /// The histogram of degrees, one past the largest present.
+  std::vector<std::size_t> degrees() const {
+    std::vector<std::size_t> d = large;
+    if (d.empty())
+      for (std::size_t k = kSmallDegree; k-- > 0;)
+        if (small[k]) {
+          d.resize(k + 1, 0);
+          break;
+        }
+    for (std::size_t k = 0; k < std::min(d.size(), kSmallDegree); ++k) d[k] = small[k];
+    return d;
+  }
+};
+
+// Faces [b, e), relative to the box centre c. Needs the halfedge checks to
+// have passed (every live halfedge's vertex in range, the source of next(h)
+// the target of h).
+FaceTotals face_leaf(const Arrays& a, const Vec3& c, std::size_t b, std::size_t e) {
+  FaceTotals t;
+  for (std::size_t i = b; i != e; ++i) {
+    const auto f = static_cast<std::uint32_t>(i);
+    if (!a.f_live(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+    const std::uint32_t h0 = a.last[f];
+    if (h0 >= a.nh || !a.h_live(h0) || a.face[h0] != f) {
+      t.bad = true;
+      break;
+    }
+    Vec3 nrm = Vec3::Zero(), cen = Vec3::Zero();
+    std::size_t k = 0;
+    std::uint32_t h = h0;
+    do {
+      const Vec3& pa = a.pos[a.vert[h ^ 1u]];
+      const Vec3& pb = a.pos[a.vert[h]];
+      nrm += pa.cross(pb);
+      cen += pb;
+      h = a.next[h];
+      ++k;
+    } while (h != h0 && k <= a.nh);
+    if (h != h0 || k < 3) {
+      t.bad = true;
+      break;
+    }
+    t.loops += k;
+    t.count(k);
+    const Vec3 centroid = cen / static_cast<int>(k);
+    const Vec3 av = 0.5 * nrm;
+    t.area += av.norm();
+    t.volume += (centroid - c).dot(av);
+  }
+  return t;
+}
+
+// The fields the passes leave for the end.
+void finish_summary(const Manifold& m, MeshSummary& s, std::size_t used, std::size_t components,
+                    std::size_t boundary, const Vec3& lo, const Vec3& hi, const FaceTotals& ft) {
+  s.valid = true;
+  s.used_vertices = used;
+  s.components = components;
+  s.boundary_loops = boundary == 0 ? 0 : count_boundary_curves(m);
+  s.closed = s.boundary_loops == 0;
+  s.area = ft.area;
+  if (s.closed && s.faces > 0) s.volume = ft.volume / 3.0;
+  s.bbox_min = lo;
+  s.bbox_max = hi;
+  s.face_degrees = ft.degrees();
 }
 
 // The serial fused summary; false (s partly filled) where the mesh is not
@@ -506,20 +644,19 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
                     nf = m.no_allocated_faces();
   if (nh > kNone || nv > kNone || nf > kNone) return false;  // ids would not fit: the general path
-  const std::uint32_t* next = m.next_array().data();
-  const std::uint32_t* prev = m.prev_array().data();
-  const std::uint32_t* vert = m.vert_array().data();
-  const std::uint32_t* face = m.face_array().data();
-  const std::uint32_t* out = m.out_array().data();
-  const std::uint32_t* last = m.last_array().data();
-  const Vec3* pos = m.position_array().data();
-  const auto nh32 = static_cast<std::uint32_t>(nh), nv32 = static_cast<std::uint32_t>(nv),
-             nf32 = static_cast<std::uint32_t>(nf);
-  auto h_live = [&](std::uint32_t h) { return m.halfedge_in_use(HalfEdgeID{h}); };  // h < nh
-  auto v_live = [&](std::uint32_t v) { return m.vertex_in_use(VertexID{v}); };
-  auto f_live = [&](std::uint32_t f) { return m.face_in_use(FaceID{f}); };
+  const Arrays a(m);
+  const std::uint32_t *next = a.next, *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
+  const Vec3* pos = a.pos;
+  const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
+  auto h_live = [&](std::uint32_t h) { return a.h_live(h); };
+  auto v_live = [&](std::uint32_t v) { return a.v_live(v); };
+  auto f_live = [&](std::uint32_t f) { return a.f_live(f); };
 
-  SummaryScratch& scratch = summary_scratch();
+  // Small meshes reuse this thread's buffers; large ones (one thread) do not
+  // leave theirs behind.
+  const bool small = nh < kSerialBelow && nv < kSerialBelow && nf < kSerialBelow;
+  SummaryScratch own;
+  SummaryScratch& scratch = small ? summary_scratch() : own;
   scratch.parent.resize(nf);
   std::uint32_t* parent = scratch.parent.data();
   for (std::uint32_t i = 0; i < nf32; ++i) parent[i] = i;
@@ -539,8 +676,8 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
       ++with_face;
       // The pair's other half (h - 1) was checked in the previous turn.
       if ((h & 1u) && face[h - 1] != kNone) {
-        const std::uint32_t a = uf_find(parent, f), b = uf_find(parent, face[h - 1]);
-        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        const std::uint32_t x = uf_find(parent, f), y = uf_find(parent, face[h - 1]);
+        if (x != y) parent[std::max(x, y)] = std::min(x, y);
       }
     } else {
       bad |= face[h ^ 1u] == kNone;  // an edge with no face on either side
@@ -551,125 +688,205 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   // From here on next and prev are inverse permutations of the live
   // halfedges, and every live halfedge's vertex and face are in range.
 
-  // Vertices: valid()'s fan checks, the used count and the box (bbox()'s
-  // serial loop: the same min/max in the same order). A neighbour w repeats
-  // around v exactly when mark[w] already says v.
+  // Vertices: valid()'s fan checks, the used count and the box (in bbox()'s
+  // tree: the same min/max in the same order). A neighbour w repeats around
+  // v exactly when mark[w] already says v.
   const std::size_t live_h = m.no_halfedges();
   scratch.mark.assign(nv, kNone);
   std::uint32_t* mark = scratch.mark.data();
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
   std::size_t cycles = 0, used = 0;
-  for (std::uint32_t v = 0; v < nv32; ++v) {
-    if (!v_live(v)) continue;
-    lo = lo.cwiseMin(pos[v]);
-    hi = hi.cwiseMax(pos[v]);
-    const std::uint32_t h0 = out[v];
-    if (h0 == kNone) continue;  // isolated
-    ++used;
-    if (h0 >= nh32 || !h_live(h0) || vert[h0 ^ 1u] != v) return false;
-    std::size_t k = 0;
-    bool on_boundary = false;
-    std::uint32_t h = h0;
-    do {
-      const std::uint32_t w = vert[h];
-      bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
-      mark[w] = v;
-      on_boundary |= face[h] == kNone;
-      h = prev[h] ^ 1u;
-      ++k;
-    } while (h != h0 && k <= live_h);
-    bad |= (h != h0) | (on_boundary && face[h0] != kNone);
-    if (bad) return false;
-    cycles += k;
-  }
-  if (cycles != live_h) return false;
-  if (m.no_vertices() == 0) lo = hi = Vec3::Zero();
-
-  // Faces: valid()'s loop checks, degrees, and the area and volume terms of
-  // area_and_volume() (vector_area's sums in for_each_face_halfedge's order,
-  // from last(f)) added up in det_sum_of's tree, leaf by leaf in index order.
-  struct Sums {
-    double area = 0, volume = 0;
-  };
-  const Vec3 c = 0.5 * (lo + hi);
-  constexpr std::size_t kSmallDegree = 16;
-  std::size_t small_degrees[kSmallDegree] = {};
-  std::vector<std::size_t> degrees;  // from kSmallDegree on, where any
-  std::size_t loops = 0;
-  auto leaf = [&](std::size_t b, std::size_t e) {
-    Sums sum;
-    std::size_t leaf_loops = 0;
-    bool leaf_bad = false;
-    for (std::size_t i = b; i != e; ++i) {
-      const auto f = static_cast<std::uint32_t>(i);
-      if (!f_live(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
-      const std::uint32_t h0 = last[f];
-      if (h0 >= nh32 || !h_live(h0) || face[h0] != f) {
-        leaf_bad = true;
+  auto vertex_leaf = [&](std::size_t b, std::size_t e) {
+    Box box;
+    for (auto v = static_cast<std::uint32_t>(b); v != e && !bad; ++v) {
+      if (!v_live(v)) continue;
+      box.add(pos[v]);
+      const std::uint32_t h0 = out[v];
+      if (h0 == kNone) continue;  // isolated
+      ++used;
+      if (h0 >= nh32 || !h_live(h0) || vert[h0 ^ 1u] != v) {
+        bad = true;
         break;
       }
-      Vec3 nrm = Vec3::Zero(), cen = Vec3::Zero();
       std::size_t k = 0;
+      bool on_boundary = false;
       std::uint32_t h = h0;
       do {
-        const Vec3& pa = pos[vert[h ^ 1u]];
-        const Vec3& pb = pos[vert[h]];
-        nrm += pa.cross(pb);
-        cen += pb;
-        h = next[h];
+        const std::uint32_t w = vert[h];
+        bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
+        mark[w] = v;
+        on_boundary |= face[h] == kNone;
+        h = prev[h] ^ 1u;
         ++k;
-      } while (h != h0 && k <= nh);
-      if (h != h0 || k < 3) {
-        leaf_bad = true;
-        break;
-      }
-      leaf_loops += k;
-      if (k < kSmallDegree) {
-        ++small_degrees[k];
-      } else {
-        if (k >= degrees.size()) degrees.resize(k + 1, 0);
-        ++degrees[k];
-      }
-      const Vec3 centroid = cen / static_cast<int>(k);
-      const Vec3 a = 0.5 * nrm;
-      sum.area += a.norm();
-      sum.volume += (centroid - c).dot(a);
+      } while (h != h0 && k <= live_h);
+      bad |= (h != h0) | (on_boundary && face[h0] != kNone);
+      cycles += k;
     }
-    loops += leaf_loops;
-    bad |= leaf_bad;
-    return sum;
+    return box;
   };
-  auto join = [](Sums a, const Sums& b) {
-    a.area += b.area;
-    a.volume += b.volume;
-    return a;
-  };
-  const Sums sums = nf == 0 ? Sums{} : det_tree<Sums>(0, nf, kGrain, leaf, join);
-  if (bad || loops != with_face) return false;
+  Box box = nv == 0 ? Box{} : det_tree<Box>(0, nv, kBoxGrain, vertex_leaf, Box::joined);
+  if (bad || cycles != live_h) return false;
+  if (m.no_vertices() == 0) box = Box::zero();
+  const Vec3 lo = box.lo, hi = box.hi;
 
-  std::size_t top = degrees.size();  // one past the largest degree present
-  if (top == 0)
-    for (std::size_t k = kSmallDegree; k-- > 0;)
-      if (small_degrees[k]) {
-        top = k + 1;
-        break;
-      }
-  degrees.resize(top, 0);
-  for (std::size_t k = 0; k < std::min(top, kSmallDegree); ++k) degrees[k] = small_degrees[k];
+  // Faces: the loop checks, degrees, area and volume, in det_sum_of's tree.
+  const Vec3 c = 0.5 * (lo + hi);
+  const FaceTotals ft =
+      nf == 0 ? FaceTotals{}
+              : det_tree<FaceTotals>(
+                    0, nf, kGrain, [&](std::size_t b, std::size_t e) { return face_leaf(a, c, b, e); },
+                    [](FaceTotals l, const FaceTotals& r) {
+                      l.join(r);
+                      return l;
+                    });
+  if (ft.bad || ft.loops != with_face) return false;
 
   std::size_t components = 0;
   for (std::uint32_t f = 0; f < nf32; ++f) components += f_live(f) && parent[f] == f;
-  s.valid = true;
-  s.used_vertices = used;
-  s.components = components;
-  s.boundary_loops = boundary == 0 ? 0 : count_boundary_curves(m);
-  s.closed = s.boundary_loops == 0;
-  s.area = sums.area;
-  if (s.closed && s.faces > 0) s.volume = sums.volume / 3.0;
-  s.bbox_min = lo;
-  s.bbox_max = hi;
-  s.face_degrees = std::move(degrees);
+  finish_summary(m, s, used, components, boundary, lo, hi, ft);
+  return true;
+}
+
+// The parallel fused summary, for large meshes with several threads; false
+// where the mesh is not valid. The same three passes, each a parallel
+// reduction (the vertex fans compare neighbours as valid() does, so no shared
+// marks), except the union-find of the faces, which runs serially beside the
+// vertex and face passes once the halfedge checks have passed. The box is a
+// deterministic reduction and the face sums use det_sum_of's tree, so every
+// field is the same bits for any thread count, and the same as the serial
+// pass gives.
+bool fused_summary_parallel(const Manifold& m, MeshSummary& s) {
+  if (m.no_allocated_halfedges() > kNone || m.no_allocated_vertices() > kNone ||
+      m.no_allocated_faces() > kNone)
+    return false;
+  const Arrays a(m);
+
+  // Halfedges: the checks of the serial pass; counts of halfedges with a
+  // face and without.
+  struct HalfedgeTotals {
+    std::size_t with_face = 0, boundary = 0;
+    bool bad = false;
+  };
+  const HalfedgeTotals ht = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, a.nh, 8192), HalfedgeTotals{},
+      [&](const tbb::blocked_range<std::uint32_t>& r, HalfedgeTotals t) {
+        if (t.bad) return t;
+        for (std::uint32_t h = r.begin(); h != r.end(); ++h) {
+          if (!a.h_live(h)) continue;
+          const std::uint32_t n = a.next[h], v = a.vert[h], f = a.face[h];
+          if (n >= a.nh || v >= a.nv || (f != kNone && f >= a.nf)) {
+            t.bad = true;
+            return t;
+          }
+          t.bad |= !a.h_live(n) | (a.prev[n] != h) | !a.v_live(v) | (v == a.vert[h ^ 1u]) |
+                   (a.vert[n ^ 1u] != v) | (a.face[n] != f);
+          if (f != kNone) {
+            t.bad |= !a.f_live(f);
+            ++t.with_face;
+          } else {
+            t.bad |= a.face[h ^ 1u] == kNone;
+            ++t.boundary;
+          }
+        }
+        return t;
+      },
+      [](HalfedgeTotals x, const HalfedgeTotals& y) {
+        x.with_face += y.with_face;
+        x.boundary += y.boundary;
+        x.bad |= y.bad;
+        return x;
+      });
+  if (ht.bad) return false;
+
+  std::size_t components = 0;
+  struct VertexTotals {
+    Box box;
+    std::size_t cycles = 0, used = 0;
+    bool bad = false;
+  };
+  VertexTotals vt;
+  FaceTotals ft;
+  const std::size_t live_h = m.no_halfedges();
+  tbb::parallel_invoke(
+      [&] {
+        // Components: the faces joined across each edge with faces on both sides.
+        std::vector<std::uint32_t> parent(a.nf);
+        for (std::uint32_t i = 0; i < a.nf; ++i) parent[i] = i;
+        for (std::uint32_t h = 1; h < a.nh; h += 2) {
+          if (!a.h_live(h)) continue;
+          const std::uint32_t f = a.face[h], g = a.face[h - 1];
+          if (f == kNone || g == kNone) continue;
+          const std::uint32_t x = uf_find(parent.data(), f), y = uf_find(parent.data(), g);
+          if (x != y) parent[std::max(x, y)] = std::min(x, y);
+        }
+        for (std::uint32_t f = 0; f < a.nf; ++f) components += a.f_live(f) && parent[f] == f;
+      },
+      [&] {
+        // Vertices: the fan checks (a neighbour twice: compared with the
+        // earlier ones, sorted where the fan is long), the used count, the box.
+        vt = tbb::parallel_deterministic_reduce(
+            Range(0, a.nv, kBoxGrain), VertexTotals{},
+            [&](const Range& r, VertexTotals t) {
+              std::uint32_t seen[32];
+              std::vector<std::uint32_t> many;
+              for (auto v = static_cast<std::uint32_t>(r.begin()); v != r.end() && !t.bad; ++v) {
+                if (!a.v_live(v)) continue;
+                t.box.add(a.pos[v]);
+                const std::uint32_t h0 = a.out[v];
+                if (h0 == kNone) continue;  // isolated
+                ++t.used;
+                if (h0 >= a.nh || !a.h_live(h0) || a.vert[h0 ^ 1u] != v) {
+                  t.bad = true;
+                  break;
+                }
+                std::size_t k = 0;
+                bool on_boundary = false;
+                many.clear();
+                std::uint32_t h = h0;
+                do {
+                  const std::uint32_t w = a.vert[h];
+                  t.bad |= a.vert[h ^ 1u] != v;
+                  if (k < 32) {
+                    for (std::size_t j = 0; j < k; ++j) t.bad |= seen[j] == w;
+                    seen[k] = w;
+                  } else {
+                    if (many.empty()) many.assign(seen, seen + 32);
+                    many.push_back(w);
+                  }
+                  on_boundary |= a.face[h] == kNone;
+                  h = a.prev[h] ^ 1u;
+                  ++k;
+                } while (h != h0 && k <= live_h);
+                t.bad |= (h != h0) | (on_boundary && a.face[h0] != kNone);
+                if (!many.empty()) {
+                  std::sort(many.begin(), many.end());
+                  t.bad |= std::adjacent_find(many.begin(), many.end()) != many.end();
+                }
+                t.cycles += k;
+              }
+              return t;
+            },
+            [](VertexTotals x, const VertexTotals& y) {
+              x.box = Box::joined(x.box, y.box);
+              x.cycles += y.cycles;
+              x.used += y.used;
+              x.bad |= y.bad;
+              return x;
+            });
+        if (vt.bad || vt.cycles != live_h) return;
+        if (m.no_vertices() == 0) vt.box = Box::zero();
+        // Faces: det_sum_of's tree, leaf by leaf as the serial pass.
+        const Vec3 c = 0.5 * (vt.box.lo + vt.box.hi);
+        if (a.nf > 0)
+          ft = tbb::parallel_deterministic_reduce(
+              Range(0, a.nf, kGrain), FaceTotals{},
+              [&](const Range& r, const FaceTotals&) { return face_leaf(a, c, r.begin(), r.end()); },
+              [](FaceTotals l, const FaceTotals& r) {
+                l.join(r);
+                return l;
+              });
+      });
+  if (vt.bad || vt.cycles != live_h || ft.bad || ft.loops != ht.with_face) return false;
+  finish_summary(m, s, vt.used, components, ht.boundary, vt.box.lo, vt.box.hi, ft);
   return true;
 }
 
@@ -681,13 +898,16 @@ MeshSummary summarize(const Manifold& m) {
   s.faces = m.no_faces();
   s.edges = m.no_edges();
   s.halfedges = m.no_halfedges();
-  // Serial only where every separate measure would run serially too (bbox's
-  // min/max and the sums then see the same operands in the same order).
-  if (serial(m.no_allocated_halfedges()) && serial(m.no_allocated_vertices()) &&
-      serial(m.no_allocated_faces()) && fused_summary(m, s))
-    return s;
+  const bool serial_pass = serial(m.no_allocated_halfedges()) && serial(m.no_allocated_vertices()) &&
+                           serial(m.no_allocated_faces());
+  if (serial_pass ? fused_summary(m, s) : fused_summary_parallel(m, s)) return s;
 
-  // Large (parallel measures) or invalid: the separate functions.
+  // Invalid (or ids beyond 32 bits): the separate functions.
+  s = MeshSummary{};
+  s.vertices = m.no_vertices();
+  s.faces = m.no_faces();
+  s.edges = m.no_edges();
+  s.halfedges = m.no_halfedges();
   s.valid = valid(m);
   s.components = connected_components(m);
   s.boundary_loops = count_boundary_curves(m);

@@ -31,6 +31,8 @@ double volume(const Manifold& m);
 /// same summation order), for any thread count. O(faces).
 std::pair<double, double> area_and_volume(const Manifold& m);
 /// Min and max corners of the live vertices (both zero for an empty mesh).
+/// Built in a fixed tree over the vertex ids, so even with NaN coordinates the
+/// result is the same bits for any thread count. O(vertices).
 std::pair<Vec3, Vec3> bbox(const Manifold& m);
 /// The minimal bounding sphere (centre, radius) of the live vertices (Welzl's
 /// algorithm; every vertex is inside). GEL's bsphere is looser.
@@ -63,15 +65,15 @@ struct MeshSummary {
 
 /// All the measures above in one go, bit for bit what valid(), connected_components(),
 /// count_boundary_curves(), closed(), area(), volume() / area_and_volume() and
-/// bbox() return, for any thread count. On a mesh small enough for the serial
-/// path (fewer than 32768 allocated halfedges, or one thread) it makes three
-/// fused passes (halfedges: the validity checks and a union-find of the faces;
-/// vertices: the fan checks and the box; faces: the loop checks, degrees, area
-/// and volume) instead of the dozen of the separate calls; otherwise, and for a
-/// mesh that turns out invalid, it calls the separate functions. Never throws
-/// except std::bad_alloc. O(halfedges); extra memory one index per face and
-/// one per vertex, kept per calling thread between calls (so repeated calls on
-/// small meshes, as in hmesh batch, do not allocate).
+/// bbox() return, for any thread count. It makes three fused passes (halfedges:
+/// the validity checks and a union-find of the faces; vertices: the fan checks
+/// and the box; faces: the loop checks, degrees, area and volume) instead of
+/// the dozen of the separate calls: serially on a small mesh (fewer than 32768
+/// allocated halfedges, or one thread), else as parallel reductions with the
+/// union-find beside them. A mesh that turns out invalid gets the separate
+/// functions. Never throws except std::bad_alloc. O(halfedges); extra memory
+/// one index per face and one per vertex (on small meshes kept per calling
+/// thread between calls, so repeated calls, as in hmesh batch, do not allocate).
 MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
