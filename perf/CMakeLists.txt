@@ -45,3 +45,5 @@ target_sources(hmesh_bench PRIVATE bench_simplify.cpp)
 target_sources(hmesh_bench PRIVATE bench_batch.cpp)
 # The machine's own 1 / 2-thread memory ceiling, for reading the speed-ups.
 target_sources(hmesh_bench PRIVATE bench_machine.cpp)
+# The fresh-memory floor under triangulate's growth (issue 4; not in the smoke set).
+target_sources(hmesh_bench PRIVATE bench_first_touch.cpp)
