@@ -380,3 +380,54 @@ TEST(Triangulate, EveryDataMeshAndGelParity) {
   EXPECT_GT(compared, 10);
   std::printf("triangulate: compared with GEL on %d meshes\n", compared);
 }
+
+TEST(Triangulate, FaceAttributesOverManyBlocks) {
+  // Quads, merged pentagons / hexagons and triangles over many of the 4096-face
+  // blocks the passes work in: every triangle must take the label of the face
+  // it came from, i.e. all its corners are corners of that face, and every old
+  // face must give exactly d - 2 triangles.
+  Manifold m = shapes::torus(160, 120);
+  for (std::uint32_t h = 0; h < m.no_allocated_halfedges(); h += 61)
+    if (m.halfedge_in_use(HalfEdgeID{h})) m.merge_faces(HalfEdgeID{h});
+  // Triangles too: split some quads into two triangles by hand.
+  int split = 0;
+  for (std::uint32_t f = 0; f < m.no_allocated_faces() && split < 500; f += 29)
+    if (m.face_in_use(FaceID{f}) && m.no_edges(FaceID{f}) == 4) {
+      const HalfEdgeID h = m.last(FaceID{f});
+      if (m.split_face_by_edge(FaceID{f}, m.source(h), m.vert(m.next(h))).valid()) ++split;
+    }
+  ASSERT_GT(split, 100);
+  m.cleanup();
+  ASSERT_GT(m.no_faces(), 4u * 4096);
+  auto label = m.add_face_attribute<int>("label", -1);
+  std::vector<std::vector<std::uint32_t>> corners(m.no_allocated_faces());
+  std::vector<std::size_t> want(m.no_allocated_faces());
+  for (FaceID f : m.faces()) {
+    label[f] = static_cast<int>(f.index());
+    m.for_each_face_halfedge(f, [&](HalfEdgeID h) { corners[f.index()].push_back(m.vert(h).index()); });
+    std::sort(corners[f.index()].begin(), corners[f.index()].end());
+    want[f.index()] = corners[f.index()].size() - 2;
+  }
+  Manifold two = m;
+  triangulate(m);
+  with_threads(2, [&] { triangulate(two); });
+  ASSERT_TRUE(valid(m));
+  EXPECT_TRUE(all_triangles(m));
+  EXPECT_TRUE(test::same_arrays(m, two));
+  auto l1 = m.face_attribute<int>("label");
+  auto l2 = two.face_attribute<int>("label");
+  ASSERT_TRUE(l1 && l2);
+  std::vector<std::size_t> got(want.size(), 0);
+  for (FaceID f : m.faces()) {
+    const int p = l1[f];
+    ASSERT_GE(p, 0);
+    ASSERT_LT(static_cast<std::size_t>(p), corners.size());
+    EXPECT_EQ(l2[f], p);
+    ++got[static_cast<std::size_t>(p)];
+    m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
+      EXPECT_TRUE(std::binary_search(corners[p].begin(), corners[p].end(), m.vert(h).index()))
+          << "triangle " << f.index() << " is not inside face " << p;
+    });
+  }
+  EXPECT_EQ(got, want);
+}

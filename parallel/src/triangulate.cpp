@@ -1,10 +1,13 @@
 // Triangulation by growing the mesh's own arrays.
 //
-// Pass 1 (one task per face) decides how each face is cut and counts its
-// diagonals k_f; an exclusive scan gives offsets o_f. The arrays are then
-// moved out of the mesh and grown: diagonal j of face f is edge E + o_f + j,
-// the first piece of f keeps face id f and piece t >= 1 becomes face
-// F + o_f + t - 1. Old halfedges keep their ids (and targets), so vertices
+// Pass 1 decides how each face is cut (one code byte per face: a quad's
+// diagonal, or "a larger face whose cut is kept", or nothing) and counts the
+// diagonals of each fixed block of faces; a scan over the blocks gives each
+// block's offset, and a face's offset o_f is its block's plus the diagonals of
+// the block's earlier faces (pass 2 counts them as it goes). The arrays are
+// then moved out of the mesh and grown: diagonal j of face f is edge
+// E + o_f + j, the first piece of f keeps face id f and piece t >= 1 becomes
+// face F + o_f + t - 1. Old halfedges keep their ids (and targets), so vertices
 // keep their outgoing halfedges and uncut faces need no writes. Pass 2 relinks
 // the cut faces (quads directly, larger faces from the cuts pass 1 kept, since
 // pass 2 edits the arrays pass 1 read). Each slot is written by one task only:
@@ -29,7 +32,6 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_scan.h>
 
 #include "carry_attributes.h"
 #include "hmesh/errors.h"
@@ -285,32 +287,18 @@ void shortest_edge(const Manifold& m, std::uint32_t f, Cut& c) {
   }
 }
 
-/// The diagonal a quad gets: s for the one between corners s and s + 2 (s = 0
-/// or 1), kNoDiagonal if neither may be inserted. Same choice as ear_clip /
-/// shortest_edge make on a quad, without their scratch arrays.
-std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
-  const HalfEdgeID h0 = m.last(FaceID{f});
-  const HalfEdgeID h1 = m.next(h0), h2 = m.next(h1), h3 = m.next(h2);
-  const std::uint32_t v[4] = {m.source(h0).index(), m.source(h1).index(), m.source(h2).index(),
-                              m.source(h3).index()};
-  const Vec3 p[4] = {m.pos(VertexID{v[0]}), m.pos(VertexID{v[1]}), m.pos(VertexID{v[2]}),
-                     m.pos(VertexID{v[3]})};
-  int allowed[2] = {-1, -1};  // per diagonal: unknown, no, yes
-  auto may = [&](std::uint32_t s) {
-    // diagonal_allowed(f, u, v) is symmetric in u and v; walk around the
-    // larger id: subdivision numbers its new vertices last, and those have
-    // short rings numbered close together (a Catmull-Clark face point has its
-    // faces' halfedges side by side), so that ring is the cheaper one.
-    const std::uint32_t a = v[s], b = v[s + 2];
-    if (allowed[s] < 0) allowed[s] = diagonal_allowed(m, f, std::max(a, b), std::min(a, b)) ? 1 : 0;
-    return allowed[s] == 1;
-  };
+/// The diagonal a quad with corner positions p (corners in order from
+/// last(f)) tries first: s for the one between corners s and s + 2. Both rules
+/// try the other diagonal next and nothing else, so the quad gets the first of
+/// the two that may be inserted. (Ear clipping tries every corner, strict ears
+/// first, each level by falling score with ties by corner order, and corners i
+/// and i + 2 cut the same diagonal, so only the first corner tried matters;
+/// the shortest-diagonal rule tries the shorter one first.) Same choice as
+/// ear_clip / shortest_edge make on a quad, without their scratch arrays.
+std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear) {
   if (!clip_ear) {
     const double l0 = (p[0] - p[2]).squaredNorm(), l1 = (p[1] - p[3]).squaredNorm();
-    const std::uint32_t first = l1 < l0 ? 1 : 0;
-    if (may(first)) return static_cast<std::uint8_t>(first);
-    if (may(1 - first)) return static_cast<std::uint8_t>(1 - first);
-    return kNoDiagonal;
+    return l1 < l0 ? 1 : 0;
   }
   const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
   auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
@@ -327,31 +315,47 @@ std::uint8_t cut_quad(const Manifold& m, std::uint32_t f, bool clip_ear) {
   // Ear i cuts the diagonal between corners i - 1 and i + 1, i.e. s = 1 - (i & 1).
   auto diagonal_of = [](int i) { return 1u - (static_cast<std::uint32_t>(i) & 1u); };
   // The usual case first: the best-shaped corner (ties by order) is a strict
-  // ear whose diagonal may be inserted. It is then also the best strict ear,
-  // the first the full search below would try. (Only for ordered scores: with
-  // a NaN the scan is not a maximum.)
+  // ear, so it is also the best strict ear, the first corner tried. (Only for
+  // ordered scores: with a NaN the scan is not a maximum.)
   int top = 0;
   bool ordered = score[0] == score[0];
   for (int i = 1; i < 4; ++i) {
     ordered = ordered && score[i] == score[i];
     if (score[i] > score[top]) top = i;
   }
-  if (ordered && level_of(top) == 2 && may(diagonal_of(top)))
-    return static_cast<std::uint8_t>(diagonal_of(top));
+  if (ordered && level_of(top) == 2) return diagonal_of(top);
   int level[4];
   for (int i = 0; i < 4; ++i) level[i] = level_of(i);
   for (int want = 2; want >= 1; --want) {
-    for (;;) {
-      int cand = -1;
-      for (int i = 0; i < 4; ++i)
-        if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
-      if (cand < 0) break;
-      const std::uint32_t s = diagonal_of(cand);
-      if (may(s)) return static_cast<std::uint8_t>(s);
-      level[cand] = 0;
-    }
+    int cand = -1;
+    for (int i = 0; i < 4; ++i)
+      if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
+    if (cand >= 0) return diagonal_of(cand);
   }
-  return kNoDiagonal;
+  return 0;  // not reached: every corner has level 1 or 2
+}
+
+/// diagonal_allowed(m, f, u, v) for the vertex u that hs leaves, on the raw
+/// arrays: the same walk around u (h -> next(opp(h))), started at hs instead
+/// of out(u). The walk visits the same cycle of outgoing halfedges whatever
+/// its start, and the answer is a property of the whole cycle (no halfedge
+/// points to v, no lower face than f has v as a corner), so it is the same.
+/// u == v is the caller's test.
+bool ring_allows(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
+                 const std::uint32_t* fc, std::uint32_t f, std::uint32_t hs, std::uint32_t v) {
+  std::uint32_t h = hs;
+  do {
+    if (vt[h] == v) return false;
+    const std::uint32_t g = fc[h];
+    if (g != kNone && g < f) {
+      // g's corners that are not u's neighbours (see diagonal_allowed).
+      const std::uint32_t stop = pv[h];
+      for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
+        if (vt[x] == v) return false;
+    }
+    h = nx[h ^ 1u];
+  } while (h != hs);
+  return true;
 }
 
 void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
@@ -372,6 +376,20 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
 }
 
+// Faces are handled in fixed blocks of kBlock (one task each; the diagonal
+// counts are summed per block, and pass 2 numbers a block's diagonals in face
+// order from the block's offset), and within a block in batches of kBatch
+// whose dependent reads (the face's halfedge chain, its corners' positions,
+// the first step of the ring walk) are issued for the whole batch, level by
+// level, so the misses of different faces overlap.
+constexpr std::uint32_t kBlock = 4096;
+constexpr std::uint32_t kBatch = 32;
+// Face codes of pass 1: 0 / 1 a quad's diagonal (corners s, s + 2),
+// kNoDiagonal nothing to cut, kPolygon a larger face with its cut kept.
+constexpr std::uint8_t kPolygon = 0xfe;
+
+inline void prefetch(const void* p) { __builtin_prefetch(p); }
+
 }  // namespace
 
 void triangulate(Manifold& m, bool clip_ear) {
@@ -383,60 +401,124 @@ void triangulate(Manifold& m, bool clip_ear) {
   const std::uint32_t nf = static_cast<std::uint32_t>(m.no_allocated_faces());
   if (nf == 0) return;
   const std::uint32_t nh = 2 * ne;
+  const std::uint32_t nblocks = (nf - 1) / kBlock + 1;
 
-  // Pass 1: per face the number of diagonals; for quads which one, for larger
-  // faces the whole cut (kept per thread, then sorted by face).
-  std::vector<std::uint32_t> off;
-  std::vector<std::uint8_t> quad;
-  resize_huge(off, std::size_t(nf) + 1);
-  resize_huge(quad, nf);
+  // Pass 1: per face its code, per block the number of diagonals; larger
+  // faces are cut in full (kept per thread, then sorted by face).
+  std::vector<std::uint8_t> code;
+  resize_huge(code, nf);
+  std::vector<std::uint64_t> boff(std::size_t(nblocks) + 1, 0);
   tbb::enumerable_thread_specific<std::vector<Polygon>> polygons_tls;
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 2048),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      Cut c;
-                      std::vector<Polygon>* mine = nullptr;
-                      for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
-                        const HalfEdgeID h = m.last(FaceID{f});
-                        quad[f] = kNoDiagonal;
-                        if (m.next(m.next(m.next(h))) == h) {
-                          off[f] = 0;
-                          continue;
-                        }
-                        if (m.next(m.next(m.next(m.next(h)))) == h) {
-                          quad[f] = cut_quad(m, f, clip_ear);
-                          off[f] = quad[f] == kNoDiagonal ? 0 : 1;
-                          continue;
-                        }
-                        cut_face(m, f, clip_ear, c);
-                        off[f] = static_cast<std::uint32_t>(c.diagonals());
-                        if (c.diagonals() == 0) continue;
-                        if (!mine) mine = &polygons_tls.local();
-                        mine->push_back(polygon_of(f, c));
-                      }
-                    });
-  const std::uint64_t total = tbb::parallel_scan(
-      tbb::blocked_range<std::uint32_t>(0, nf, 16384), std::uint64_t{0},
-      [&](const tbb::blocked_range<std::uint32_t>& r, std::uint64_t sum, bool final) {
-        for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
-          const std::uint64_t k = off[f];
-          if (final) off[f] = static_cast<std::uint32_t>(sum);
-          sum += k;
+  {
+    const std::uint32_t* NX = m.next_array().data();
+    const std::uint32_t* PV = m.prev_array().data();
+    const std::uint32_t* VT = m.vert_array().data();
+    const std::uint32_t* FC = m.face_array().data();
+    const std::uint32_t* FL = m.last_array().data();
+    const Vec3* P = m.position_array().data();
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nblocks, 1),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+      Cut c;
+      std::vector<Polygon>* mine = nullptr;
+      std::uint32_t h[kBatch][5], v[kBatch][4], d1[kBatch];
+      for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
+        const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
+        std::uint64_t k_block = 0;
+        for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
+          const std::uint32_t n = std::min(kBatch, f_end - fb);
+          // The first five halfedges of each face (a triangle's repeat), level by level.
+          for (std::uint32_t i = 0; i < n; ++i) {
+            h[i][0] = FL[fb + i];
+            prefetch(NX + h[i][0]);
+            prefetch(VT + h[i][0]);
+          }
+          for (int k = 1; k < 5; ++k)
+            for (std::uint32_t i = 0; i < n; ++i) {
+              h[i][k] = NX[h[i][k - 1]];
+              prefetch(NX + h[i][k]);
+              prefetch(VT + h[i][k]);
+            }
+          // Quads: corners (corner k = source of side k = target of side k - 1).
+          for (std::uint32_t i = 0; i < n; ++i) {
+            if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
+            for (int k = 0; k < 4; ++k) {
+              v[i][k] = VT[h[i][(k + 3) & 3]];
+              const char* q = reinterpret_cast<const char*>(P + v[i][k]);
+              prefetch(q);
+              prefetch(q + sizeof(Vec3) - 1);
+            }
+          }
+          // Quads: the diagonal to try first, and the first step of its walk.
+          for (std::uint32_t i = 0; i < n; ++i) {
+            if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
+            const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
+            const std::uint32_t s = first_diagonal(p, clip_ear);
+            d1[i] = s;
+            // The walk goes around the end with the larger id: subdivision
+            // numbers its new vertices last, and those have short rings
+            // numbered close together (a Catmull-Clark face point has its
+            // faces' halfedges side by side), so that ring is the cheaper one.
+            const std::uint32_t corner = v[i][s] > v[i][s + 2] ? s : s + 2;
+            const std::uint32_t x = NX[h[i][corner] ^ 1u];
+            prefetch(NX + x);
+            prefetch(PV + x);
+            prefetch(VT + x);
+            prefetch(FC + x);
+          }
+          for (std::uint32_t i = 0; i < n; ++i) {
+            const std::uint32_t f = fb + i;
+            if (h[i][3] == h[i][0]) {  // triangle
+              code[f] = kNoDiagonal;
+              continue;
+            }
+            if (h[i][4] == h[i][0]) {  // quad
+              auto may = [&](std::uint32_t s) {
+                const std::uint32_t a = v[i][s], bb = v[i][s + 2];
+                if (a == bb) return false;
+                return a > bb ? ring_allows(NX, PV, VT, FC, f, h[i][s], bb)
+                              : ring_allows(NX, PV, VT, FC, f, h[i][s + 2], a);
+              };
+              const std::uint32_t s = d1[i];
+              code[f] = may(s) ? static_cast<std::uint8_t>(s)
+                               : may(1 - s) ? static_cast<std::uint8_t>(1 - s) : kNoDiagonal;
+              k_block += code[f] != kNoDiagonal;
+              continue;
+            }
+            cut_face(m, f, clip_ear, c);
+            if (c.diagonals() == 0) {
+              code[f] = kNoDiagonal;
+              continue;
+            }
+            code[f] = kPolygon;
+            k_block += c.diagonals();
+            if (!mine) mine = &polygons_tls.local();
+            mine->push_back(polygon_of(f, c));
+          }
         }
-        return sum;
-      },
-      [](std::uint64_t a, std::uint64_t b) { return a + b; });
+        boff[b + 1] = k_block;
+      }
+    });
+  }
+  for (std::uint32_t b = 0; b < nblocks; ++b) boff[b + 1] += boff[b];  // ~nf / 4096 blocks
+  const std::uint64_t total = boff[nblocks];
   if (total == 0) return;  // all triangles already (or nothing may be cut)
   if (2 * (std::uint64_t(ne) + total) >= kNone || std::uint64_t(nf) + total >= kNone)
     throw InvalidArgument("triangulate: the result exceeds 32-bit ids");
-  off[nf] = static_cast<std::uint32_t>(total);
   const std::uint32_t k_all = static_cast<std::uint32_t>(total);
   const std::uint32_t ne2 = ne + k_all, nf2 = nf + k_all;
   std::vector<Polygon> polygons;
-  for (std::vector<Polygon>& v : polygons_tls)
-    for (Polygon& q : v) polygons.push_back(std::move(q));
+  for (std::vector<Polygon>& pl : polygons_tls)
+    for (Polygon& q : pl) polygons.push_back(std::move(q));
   polygons_tls.clear();
   std::sort(polygons.begin(), polygons.end(),
             [](const Polygon& x, const Polygon& y) { return x.f < y.f; });
+  // The first polygon at or after face f.
+  auto first_polygon = [&](std::uint32_t f) {
+    return static_cast<std::size_t>(
+        std::lower_bound(polygons.begin(), polygons.end(), f,
+                         [](const Polygon& q, std::uint32_t x) { return q.f < x; }) -
+        polygons.begin());
+  };
 
   // The old arrays grow in place: old halfedges, edges and faces keep their
   // slots (and targets), vertices their positions and outgoing halfedges; only
@@ -450,7 +532,7 @@ void triangulate(Manifold& m, bool clip_ear) {
                          [&] { detail::grow_huge(a.he_prev, nh2); }, [&] { detail::grow_huge(a.he_face, nh2); },
                          [&] { detail::grow_huge(a.f_last, nf2); });
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
-    for (auto* v : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) v->resize(nh);
+    for (auto* vec : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) vec->resize(nh);
     a.f_last.resize(nf);
     detail_access::restore_arrays(m, std::move(a));
     throw;
@@ -462,61 +544,82 @@ void triangulate(Manifold& m, bool clip_ear) {
   std::uint32_t* fl = a.f_last.data();
   auto link = [&](std::uint32_t x, std::uint32_t y) { nx[x] = y; pv[y] = x; };
 
-  // Pass 2a: quads. Each task reads and writes only its face's halfedges and
-  // its own new slots.
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+  // Pass 2, per block: the block's diagonals are numbered in face order from
+  // its offset. A quad's task reads and writes only its face's halfedges and
+  // its own new slots; a larger face is relinked from the cut pass 1 kept.
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nblocks, 1),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-    for (std::uint32_t f = r.begin(); f != r.end(); ++f) {
-      if (quad[f] == kNoDiagonal) continue;
-      const std::uint32_t o = off[f];
-      const std::uint32_t h0 = fl[f], h1 = nx[h0], h2 = nx[h1], h3 = nx[h2];
-      const std::uint32_t h[4] = {h0, h1, h2, h3};
-      const std::uint32_t s = quad[f], t = s + 2;  // diagonal between corners s and t
-      const std::uint32_t D = 2 * (ne + o);        // runs s -> t
-      vt[D] = vt[h[t - 1]];                        // corner t = target of side t - 1
-      vt[D ^ 1u] = vt[h[(s + 3) & 3]];             // corner s
-      const std::uint32_t f1 = nf + o;
-      // Sides s, s + 1 stay linked and in f; sides t, t + 1 stay linked.
-      link(h[s + 1], D ^ 1u);
-      link(D ^ 1u, h[s]);
-      fc[D ^ 1u] = f;
-      fl[f] = h[s];
-      link(h[(t + 1) & 3], D);
-      link(D, h[t]);
-      fc[h[t]] = fc[h[(t + 1) & 3]] = fc[D] = f1;
-      fl[f1] = h[t];
-    }
-  });
-  // Pass 2b: larger faces, from the cuts of pass 1.
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, polygons.size(), 64),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
     std::vector<std::uint32_t> g;
-    for (std::size_t q = r.begin(); q != r.end(); ++q) {
-      const Polygon& c = polygons[q];
-      const std::uint32_t f = c.f, o = off[f], k = off[f + 1] - o;
-      HMESH_ASSERT(c.dfrom.size() == k);
-      const std::uint32_t d = static_cast<std::uint32_t>(c.he.size());
-      for (std::uint32_t j = 0; j < k; ++j) {
-        const std::uint32_t D = 2 * (ne + o + j);
-        vt[D] = c.vtx[c.dto[j]];
-        vt[D ^ 1u] = c.vtx[c.dfrom[j]];
-      }
-      std::uint32_t begin = 0;
-      for (std::size_t t = 0; t < c.piece_end.size(); ++t) {
-        const std::uint32_t end = c.piece_end[t];
-        const std::uint32_t face = t == 0 ? f : nf + o + static_cast<std::uint32_t>(t) - 1;
-        g.clear();
-        for (std::uint32_t i = begin; i < end; ++i) {
-          const std::uint32_t sd = c.sides[i];
-          g.push_back(sd < d ? c.he[sd] : 2 * (ne + o) + (sd - d));
+    std::uint32_t qf[kBatch], qo[kBatch], h[kBatch][4];
+    for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
+      const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
+      std::uint32_t o = static_cast<std::uint32_t>(boff[b]);
+      std::size_t q = first_polygon(b * kBlock);
+      for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
+        const std::uint32_t fe = std::min(f_end, fb + kBatch);
+        std::uint32_t n = 0;  // quads of this batch to cut
+        for (std::uint32_t f = fb; f < fe; ++f) {
+          const std::uint8_t cf = code[f];
+          if (cf == kNoDiagonal) continue;
+          if (cf != kPolygon) {
+            qf[n] = f;
+            qo[n] = o++;
+            h[n][0] = fl[f];
+            prefetch(nx + h[n][0]);
+            ++n;
+            continue;
+          }
+          const Polygon& c = polygons[q++];
+          HMESH_ASSERT(c.f == f);
+          const std::uint32_t k = static_cast<std::uint32_t>(c.dfrom.size());
+          const std::uint32_t d = static_cast<std::uint32_t>(c.he.size());
+          for (std::uint32_t j = 0; j < k; ++j) {
+            const std::uint32_t D = 2 * (ne + o + j);
+            vt[D] = c.vtx[c.dto[j]];
+            vt[D ^ 1u] = c.vtx[c.dfrom[j]];
+          }
+          std::uint32_t begin = 0;
+          for (std::size_t t = 0; t < c.piece_end.size(); ++t) {
+            const std::uint32_t end = c.piece_end[t];
+            const std::uint32_t face = t == 0 ? f : nf + o + static_cast<std::uint32_t>(t) - 1;
+            g.clear();
+            for (std::uint32_t i = begin; i < end; ++i) {
+              const std::uint32_t sd = c.sides[i];
+              g.push_back(sd < d ? c.he[sd] : 2 * (ne + o) + (sd - d));
+            }
+            for (std::size_t i = 0; i < g.size(); ++i) {
+              link(g[i], g[i + 1 == g.size() ? 0 : i + 1]);
+              fc[g[i]] = face;
+            }
+            fl[face] = g[0];
+            begin = end;
+          }
+          o += k;
         }
-        for (std::size_t i = 0; i < g.size(); ++i) {
-          link(g[i], g[i + 1 == g.size() ? 0 : i + 1]);
-          fc[g[i]] = face;
+        for (int k = 1; k < 4; ++k)
+          for (std::uint32_t i = 0; i < n; ++i) {
+            h[i][k] = nx[h[i][k - 1]];
+            prefetch(nx + h[i][k]);
+          }
+        for (std::uint32_t i = 0; i < n; ++i) {
+          const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
+          const std::uint32_t* hh = h[i];
+          const std::uint32_t D = 2 * (ne + qo[i]);  // runs s -> t
+          vt[D] = vt[hh[t - 1]];                     // corner t = target of side t - 1
+          vt[D ^ 1u] = vt[hh[(s + 3) & 3]];          // corner s
+          const std::uint32_t f1 = nf + qo[i];
+          // Sides s, s + 1 stay linked and in f; sides t, t + 1 stay linked.
+          link(hh[s + 1], D ^ 1u);
+          link(D ^ 1u, hh[s]);
+          fc[D ^ 1u] = f;
+          fl[f] = hh[s];
+          link(hh[(t + 1) & 3], D);
+          link(D, hh[t]);
+          fc[hh[t]] = fc[hh[(t + 1) & 3]] = fc[D] = f1;
+          fl[f1] = hh[t];
         }
-        fl[face] = g[0];
-        begin = end;
       }
+      HMESH_ASSERT(o == boff[b + 1]);
     }
   });
 
@@ -550,11 +653,28 @@ void triangulate(Manifold& m, bool clip_ear) {
     detail::carry_attributes(m.edge_attributes(), r, AttrKind::Edge, ne2,
                              [ne](std::uint32_t e) { return e < ne ? e : kNone; });
   if (!m.face_attributes().empty()) {
-    // Parent face of each new face: by binary search in the offsets.
+    // Parent face of each new face: the face f with off[f] <= k < off[f + 1]
+    // for k = x - nf, by binary search in the per-face offsets (made here
+    // from the codes, in pass 2's numbering).
+    std::vector<std::uint32_t> off(std::size_t(nf) + 1);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nblocks, 1),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+      for (std::uint32_t b = br.begin(); b != br.end(); ++b) {
+        std::uint32_t o = static_cast<std::uint32_t>(boff[b]);
+        std::size_t q = first_polygon(b * kBlock);
+        for (std::uint32_t f = b * kBlock; f < std::min(nf, (b + 1) * kBlock); ++f) {
+          off[f] = o;
+          if (code[f] == kPolygon)
+            o += static_cast<std::uint32_t>(polygons[q++].dfrom.size());
+          else if (code[f] != kNoDiagonal)
+            ++o;
+        }
+      }
+    });
+    off[nf] = k_all;
     detail::carry_attributes(m.face_attributes(), r, AttrKind::Face, nf2, [&](std::uint32_t x) {
       if (x < nf) return x;
       const std::uint32_t k = x - nf;
-      // The face f with off[f] <= k < off[f + 1].
       return static_cast<std::uint32_t>(std::upper_bound(off.begin(), off.end(), k) - off.begin() - 1);
     });
   }

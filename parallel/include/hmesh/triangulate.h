@@ -23,10 +23,10 @@ namespace hmesh {
 /// these rules keeps its remaining polygon (as GEL, whose split_face_by_edge
 /// refuses there); on ordinary meshes every face becomes d - 2 triangles.
 ///
-/// The mesh's arrays grow in place: one task per face decides its cut, a
-/// prefix sum over the faces' diagonal counts gives the new ids, and only the
-/// cut faces are relinked, so the result is bit-identical for any thread
-/// count. A mesh with dead elements is compacted
+/// The mesh's arrays grow in place: the faces' cuts are decided in parallel,
+/// a prefix sum over the diagonal counts of fixed blocks of faces gives the
+/// new ids, and only the cut faces are relinked, so the result is
+/// bit-identical for any thread count. A mesh with dead elements is compacted
 /// with cleanup() first. Ids: vertices, old halfedges and edges keep theirs;
 /// each face keeps its id for its first triangle, the others follow all old
 /// faces, in face order. Attributes of the common types (float, double, Vec3,
@@ -39,10 +39,10 @@ namespace hmesh {
 /// @throws hmesh::InvalidArgument if the result would exceed 32-bit ids; on
 ///         this or std::bad_alloc m is unchanged
 /// Cost O(#halfedges) for meshes of small faces; a d-gon costs O(d^2) (ear
-/// clipping) or O(d^3) (shortest diagonal). Extra memory: one connectivity
-/// array at a time is copied into grown storage, its old pages given back as
-/// the copy proceeds; 5 bytes per face of scratch; the cuts of faces with
-/// more than four corners are kept until they are applied.
+/// clipping) or O(d^3) (shortest diagonal). Extra memory: each connectivity
+/// array is copied into grown storage, its old pages given back as the copy
+/// proceeds; 1 byte per face of scratch (5 with face attributes); the cuts
+/// of faces with more than four corners are kept until they are applied.
 void triangulate(Manifold& m, bool clip_ear = true);
 
 }  // namespace hmesh
