@@ -28,6 +28,8 @@
 #include <utility>
 #include <vector>
 
+#include <emmintrin.h>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -287,20 +289,89 @@ void shortest_edge(const Manifold& m, std::uint32_t f, Cut& c) {
   }
 }
 
+// Faces are handled in fixed blocks of kBlock (one task each; the diagonal
+// counts are summed per block, and pass 2 numbers a block's diagonals in face
+// order from the block's offset), and within a block in batches of kBatch
+// whose dependent reads (the face's halfedge chain, its corners' positions,
+// the first step of the ring walk) are issued for the whole batch, level by
+// level, so the misses of different faces overlap.
+constexpr std::uint32_t kBlock = 4096;
+constexpr std::uint32_t kBatch = 32;
+
+/// A batch of quads' corner positions (corner k of quad i at x[k][i], ...;
+/// lanes that are no quad hold zeros) and what first_diagonal() needs of
+/// them: Newell normals and the corners' shape scores.
+struct QuadBatch {
+  double x[4][kBatch], y[4][kBatch], z[4][kBatch];
+  double nx[kBatch], ny[kBatch], nz[kBatch];
+  double score[4][kBatch];
+};
+
+/// Newell normals and scores of all lanes of q, with the operations of
+/// first_diagonal()'s Newell sum and of quality() in the same order (Eigen
+/// sums a 3-vector's products as (x + y) + z and adds the four cross products
+/// left to right), so with the same bits; written lane by lane so that it
+/// vectorises (square roots through SSE2, correctly rounded like sqrt()), and
+/// cloned for AVX2, which has no fused multiply-add, so rounds the same.
+__attribute__((target_clones("avx2", "default")))
+void quad_batch_geometry(QuadBatch& q) {
+  double cn[4][kBatch], ss[4][kBatch];
+  for (std::uint32_t i = 0; i < kBatch; ++i) {
+    double sx = 0, sy = 0, sz = 0;
+    for (int k = 0; k < 4; ++k) {
+      const int l = (k + 1) & 3;
+      const double ax = q.x[k][i], ay = q.y[k][i], az = q.z[k][i];
+      const double bx = q.x[l][i], by = q.y[l][i], bz = q.z[l][i];
+      const double cx = ay * bz - az * by, cy = az * bx - ax * bz, cz = ax * by - ay * bx;
+      if (k == 0) {
+        sx = cx;
+        sy = cy;
+        sz = cz;
+      } else {
+        sx += cx;
+        sy += cy;
+        sz += cz;
+      }
+    }
+    q.nx[i] = sx;
+    q.ny[i] = sy;
+    q.nz[i] = sz;
+    for (int k = 0; k < 4; ++k) {
+      // quality(a, b, c) for a, b, c = corners k - 1, k, k + 1.
+      const int ka = (k + 3) & 3, kc = (k + 1) & 3;
+      const double e0x = q.x[k][i] - q.x[ka][i], e0y = q.y[k][i] - q.y[ka][i], e0z = q.z[k][i] - q.z[ka][i];
+      const double e1x = q.x[kc][i] - q.x[k][i], e1y = q.y[kc][i] - q.y[k][i], e1z = q.z[kc][i] - q.z[k][i];
+      const double e2x = q.x[ka][i] - q.x[kc][i], e2y = q.y[ka][i] - q.y[kc][i], e2z = q.z[ka][i] - q.z[kc][i];
+      ss[k][i] = ((e0x * e0x + e0y * e0y) + e0z * e0z) + ((e1x * e1x + e1y * e1y) + e1z * e1z) +
+                 ((e2x * e2x + e2y * e2y) + e2z * e2z);
+      const double cx = e0y * e2z - e0z * e2y, cy = e0z * e2x - e0x * e2z, cz = e0x * e2y - e0y * e2x;
+      cn[k][i] = (cx * cx + cy * cy) + cz * cz;
+    }
+  }
+  for (int k = 0; k < 4; ++k)
+    for (std::uint32_t i = 0; i < kBatch; i += 2) _mm_storeu_pd(&cn[k][i], _mm_sqrt_pd(_mm_loadu_pd(&cn[k][i])));
+  for (int k = 0; k < 4; ++k)
+    for (std::uint32_t i = 0; i < kBatch; ++i) {
+      const double v = 2.0 * std::numbers::sqrt3 * cn[k][i] / ss[k][i];
+      q.score[k][i] = ss[k][i] > 0 ? v : 0.0;
+    }
+}
+
 /// The diagonal a quad with corner positions p (corners in order from
-/// last(f)) tries first: s for the one between corners s and s + 2. Both rules
-/// try the other diagonal next and nothing else, so the quad gets the first of
-/// the two that may be inserted. (Ear clipping tries every corner, strict ears
-/// first, each level by falling score with ties by corner order, and corners i
-/// and i + 2 cut the same diagonal, so only the first corner tried matters;
-/// the shortest-diagonal rule tries the shorter one first.) Same choice as
-/// ear_clip / shortest_edge make on a quad, without their scratch arrays.
-std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear) {
+/// last(f)) tries first: s for the one between corners s and s + 2; n its
+/// Newell normal and score its corners' quality() (ear clipping only). Both
+/// rules try the other diagonal next and nothing else, so the quad gets the
+/// first of the two that may be inserted. (Ear clipping tries every corner,
+/// strict ears first, each level by falling score with ties by corner order,
+/// and corners i and i + 2 cut the same diagonal, so only the first corner
+/// tried matters; the shortest-diagonal rule tries the shorter one first.)
+/// Same choice as ear_clip / shortest_edge make on a quad, without their
+/// scratch arrays.
+std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear, const Vec3& n, const double (&score)[4]) {
   if (!clip_ear) {
     const double l0 = (p[0] - p[2]).squaredNorm(), l1 = (p[1] - p[3]).squaredNorm();
     return l1 < l0 ? 1 : 0;
   }
-  const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
   auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
   // Ear i: corner i with its neighbours a, b and the opposite corner o; level
   // 2 for a strict ear (convex, o not in its triangle), else 1.
@@ -310,8 +381,6 @@ std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear) {
                         !(orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0);
     return strict ? 2 : 1;
   };
-  double score[4];
-  for (int i = 0; i < 4; ++i) score[i] = quality(p[(i + 3) & 3], p[i], p[(i + 1) & 3]);
   // Ear i cuts the diagonal between corners i - 1 and i + 1, i.e. s = 1 - (i & 1).
   auto diagonal_of = [](int i) { return 1u - (static_cast<std::uint32_t>(i) & 1u); };
   // The usual case first: the best-shaped corner (ties by order) is a strict
@@ -376,14 +445,6 @@ Polygon polygon_of(std::uint32_t f, const Cut& c) {
   return Polygon{f, c.he, c.vtx, c.sides, c.piece_end, c.dfrom, c.dto};
 }
 
-// Faces are handled in fixed blocks of kBlock (one task each; the diagonal
-// counts are summed per block, and pass 2 numbers a block's diagonals in face
-// order from the block's offset), and within a block in batches of kBatch
-// whose dependent reads (the face's halfedge chain, its corners' positions,
-// the first step of the ring walk) are issued for the whole batch, level by
-// level, so the misses of different faces overlap.
-constexpr std::uint32_t kBlock = 4096;
-constexpr std::uint32_t kBatch = 32;
 // Face codes of pass 1: 0 / 1 a quad's diagonal (corners s, s + 2),
 // kNoDiagonal nothing to cut, kPolygon a larger face with its cut kept.
 constexpr std::uint8_t kPolygon = 0xfe;
@@ -421,6 +482,7 @@ void triangulate(Manifold& m, bool clip_ear) {
       Cut c;
       std::vector<Polygon>* mine = nullptr;
       std::uint32_t h[kBatch][5], v[kBatch][4], d1[kBatch];
+      QuadBatch qb;
       for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
         const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
         std::uint64_t k_block = 0;
@@ -449,10 +511,21 @@ void triangulate(Manifold& m, bool clip_ear) {
             }
           }
           // Quads: the diagonal to try first, and the first step of its walk.
+          for (std::uint32_t i = 0; i < kBatch; ++i) {
+            const bool is_quad = i < n && h[i][3] != h[i][0] && h[i][4] == h[i][0];
+            for (int k = 0; k < 4; ++k) {
+              const Vec3 x = is_quad ? P[v[i][k]] : Vec3::Zero();
+              qb.x[k][i] = x[0];
+              qb.y[k][i] = x[1];
+              qb.z[k][i] = x[2];
+            }
+          }
+          if (clip_ear) quad_batch_geometry(qb);
           for (std::uint32_t i = 0; i < n; ++i) {
             if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
             const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
-            const std::uint32_t s = first_diagonal(p, clip_ear);
+            const double score[4] = {qb.score[0][i], qb.score[1][i], qb.score[2][i], qb.score[3][i]};
+            const std::uint32_t s = first_diagonal(p, clip_ear, Vec3(qb.nx[i], qb.ny[i], qb.nz[i]), score);
             d1[i] = s;
             // The walk goes around the end with the larger id: subdivision
             // numbers its new vertices last, and those have short rings
