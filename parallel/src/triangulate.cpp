@@ -674,6 +674,13 @@ void triangulate(Manifold& m, bool clip_ear) {
             h[i][k] = nx[h[i][k - 1]];
             prefetch(nx + h[i][k]);
           }
+        // The other arrays' lines of the quads' halfedges (read or written below).
+        for (std::uint32_t i = 0; i < n; ++i)
+          for (int k = 0; k < 4; ++k) {
+            __builtin_prefetch(pv + h[i][k], 1);
+            __builtin_prefetch(fc + h[i][k], 1);
+            prefetch(vt + h[i][k]);
+          }
         for (std::uint32_t i = 0; i < n; ++i) {
           const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
           const std::uint32_t* hh = h[i];
