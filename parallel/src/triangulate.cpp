@@ -620,106 +620,112 @@ void triangulate(Manifold& m, bool clip_ear) {
   // Pass 2, per block: the block's diagonals are numbered in face order from
   // its offset. A quad's task reads and writes only its face's halfedges and
   // its own new slots; a larger face is relinked from the cut pass 1 kept.
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nblocks, 1),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-    std::vector<std::uint32_t> g;
-    std::uint32_t qf[kBatch], qo[kBatch], h[kBatch][4];
-    for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
-      const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
-      std::uint32_t o = static_cast<std::uint32_t>(boff[b]);
-      std::size_t q = first_polygon(b * kBlock);
-      for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
-        const std::uint32_t fe = std::min(f_end, fb + kBatch);
-        std::uint32_t n = 0;  // quads of this batch to cut
-        for (std::uint32_t f = fb; f < fe; ++f) {
-          const std::uint8_t cf = code[f];
-          if (cf == kNoDiagonal) continue;
-          if (cf != kPolygon) {
-            qf[n] = f;
-            qo[n] = o++;
-            h[n][0] = fl[f];
-            prefetch(nx + h[n][0]);
-            ++n;
-            continue;
-          }
-          const Polygon& c = polygons[q++];
-          HMESH_ASSERT(c.f == f);
-          const std::uint32_t k = static_cast<std::uint32_t>(c.dfrom.size());
-          const std::uint32_t d = static_cast<std::uint32_t>(c.he.size());
-          for (std::uint32_t j = 0; j < k; ++j) {
-            const std::uint32_t D = 2 * (ne + o + j);
-            vt[D] = c.vtx[c.dto[j]];
-            vt[D ^ 1u] = c.vtx[c.dfrom[j]];
-          }
-          std::uint32_t begin = 0;
-          for (std::size_t t = 0; t < c.piece_end.size(); ++t) {
-            const std::uint32_t end = c.piece_end[t];
-            const std::uint32_t face = t == 0 ? f : nf + o + static_cast<std::uint32_t>(t) - 1;
-            g.clear();
-            for (std::uint32_t i = begin; i < end; ++i) {
-              const std::uint32_t sd = c.sides[i];
-              g.push_back(sd < d ? c.he[sd] : 2 * (ne + o) + (sd - d));
+  auto pass2 = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nblocks, 1),
+                      [&](const tbb::blocked_range<std::uint32_t>& r) {
+      std::vector<std::uint32_t> g;
+      std::uint32_t qf[kBatch], qo[kBatch], h[kBatch][4];
+      for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
+        const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
+        std::uint32_t o = static_cast<std::uint32_t>(boff[b]);
+        std::size_t q = first_polygon(b * kBlock);
+        for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
+          const std::uint32_t fe = std::min(f_end, fb + kBatch);
+          std::uint32_t n = 0;  // quads of this batch to cut
+          for (std::uint32_t f = fb; f < fe; ++f) {
+            const std::uint8_t cf = code[f];
+            if (cf == kNoDiagonal) continue;
+            if (cf != kPolygon) {
+              qf[n] = f;
+              qo[n] = o++;
+              h[n][0] = fl[f];
+              prefetch(nx + h[n][0]);
+              ++n;
+              continue;
             }
-            for (std::size_t i = 0; i < g.size(); ++i) {
-              link(g[i], g[i + 1 == g.size() ? 0 : i + 1]);
-              fc[g[i]] = face;
+            const Polygon& c = polygons[q++];
+            HMESH_ASSERT(c.f == f);
+            const std::uint32_t k = static_cast<std::uint32_t>(c.dfrom.size());
+            const std::uint32_t d = static_cast<std::uint32_t>(c.he.size());
+            for (std::uint32_t j = 0; j < k; ++j) {
+              const std::uint32_t D = 2 * (ne + o + j);
+              vt[D] = c.vtx[c.dto[j]];
+              vt[D ^ 1u] = c.vtx[c.dfrom[j]];
             }
-            fl[face] = g[0];
-            begin = end;
+            std::uint32_t begin = 0;
+            for (std::size_t t = 0; t < c.piece_end.size(); ++t) {
+              const std::uint32_t end = c.piece_end[t];
+              const std::uint32_t face = t == 0 ? f : nf + o + static_cast<std::uint32_t>(t) - 1;
+              g.clear();
+              for (std::uint32_t i = begin; i < end; ++i) {
+                const std::uint32_t sd = c.sides[i];
+                g.push_back(sd < d ? c.he[sd] : 2 * (ne + o) + (sd - d));
+              }
+              for (std::size_t i = 0; i < g.size(); ++i) {
+                link(g[i], g[i + 1 == g.size() ? 0 : i + 1]);
+                fc[g[i]] = face;
+              }
+              fl[face] = g[0];
+              begin = end;
+            }
+            o += k;
           }
-          o += k;
-        }
-        for (int k = 1; k < 4; ++k)
+          for (int k = 1; k < 4; ++k)
+            for (std::uint32_t i = 0; i < n; ++i) {
+              h[i][k] = nx[h[i][k - 1]];
+              prefetch(nx + h[i][k]);
+            }
+          // The other arrays' lines of the quads' halfedges (read or written below).
+          for (std::uint32_t i = 0; i < n; ++i)
+            for (int k = 0; k < 4; ++k) {
+              __builtin_prefetch(pv + h[i][k], 1);
+              __builtin_prefetch(fc + h[i][k], 1);
+              prefetch(vt + h[i][k]);
+            }
           for (std::uint32_t i = 0; i < n; ++i) {
-            h[i][k] = nx[h[i][k - 1]];
-            prefetch(nx + h[i][k]);
+            const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
+            const std::uint32_t* hh = h[i];
+            const std::uint32_t D = 2 * (ne + qo[i]);  // runs s -> t
+            vt[D] = vt[hh[t - 1]];                     // corner t = target of side t - 1
+            vt[D ^ 1u] = vt[hh[(s + 3) & 3]];          // corner s
+            const std::uint32_t f1 = nf + qo[i];
+            // Sides s, s + 1 stay linked and in f; sides t, t + 1 stay linked.
+            link(hh[s + 1], D ^ 1u);
+            link(D ^ 1u, hh[s]);
+            fc[D ^ 1u] = f;
+            fl[f] = hh[s];
+            link(hh[(t + 1) & 3], D);
+            link(D, hh[t]);
+            fc[hh[t]] = fc[hh[(t + 1) & 3]] = fc[D] = f1;
+            fl[f1] = hh[t];
           }
-        // The other arrays' lines of the quads' halfedges (read or written below).
-        for (std::uint32_t i = 0; i < n; ++i)
-          for (int k = 0; k < 4; ++k) {
-            __builtin_prefetch(pv + h[i][k], 1);
-            __builtin_prefetch(fc + h[i][k], 1);
-            prefetch(vt + h[i][k]);
-          }
-        for (std::uint32_t i = 0; i < n; ++i) {
-          const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
-          const std::uint32_t* hh = h[i];
-          const std::uint32_t D = 2 * (ne + qo[i]);  // runs s -> t
-          vt[D] = vt[hh[t - 1]];                     // corner t = target of side t - 1
-          vt[D ^ 1u] = vt[hh[(s + 3) & 3]];          // corner s
-          const std::uint32_t f1 = nf + qo[i];
-          // Sides s, s + 1 stay linked and in f; sides t, t + 1 stay linked.
-          link(hh[s + 1], D ^ 1u);
-          link(D ^ 1u, hh[s]);
-          fc[D ^ 1u] = f;
-          fl[f] = hh[s];
-          link(hh[(t + 1) & 3], D);
-          link(D, hh[t]);
-          fc[hh[t]] = fc[hh[(t + 1) & 3]] = fc[D] = f1;
-          fl[f1] = hh[t];
         }
+        HMESH_ASSERT(o == boff[b + 1]);
       }
-      HMESH_ASSERT(o == boff[b + 1]);
-    }
-  });
+    });
+  };
 
   if (m.vertex_attributes().empty() && m.halfedge_attributes().empty() &&
       m.edge_attributes().empty() && m.face_attributes().empty()) {
     // No attributes to carry: the alive flags grow in place too (the vertices'
-    // stay as they are).
+    // stay as they are), beside pass 2, which does not read them.
     std::vector<std::uint8_t> ea = detail_access::take_edge_alive(m);
     std::vector<std::uint8_t> fa = detail_access::take_face_alive(m);
-    try {
-      detail::grow_huge(ea, ne2, std::uint8_t{1});
-      detail::grow_huge(fa, nf2, std::uint8_t{1});
-    } catch (...) {  // out of memory: fall back to a new mesh below
-      ea.clear();
-      fa.clear();
-    }
+    tbb::parallel_invoke(pass2, [&] {
+      try {
+        detail::grow_huge(ea, ne2, std::uint8_t{1});
+        detail::grow_huge(fa, nf2, std::uint8_t{1});
+      } catch (...) {  // out of memory: fall back to a new mesh below
+        ea.clear();
+        fa.clear();
+      }
+    });
     if (ea.size() == ne2 && fa.size() == nf2) {
       detail_access::restore_grown_arrays(m, std::move(a), std::move(ea), std::move(fa));
       return;
     }
+  } else {
+    pass2();
   }
   Manifold r = Manifold::from_arrays(std::move(a));
   using detail::AttrKind;
