@@ -27,3 +27,8 @@ if(HMESH_LIBMVEC AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   target_link_libraries(hmesh_parallel PRIVATE mvec)
   target_compile_definitions(hmesh_parallel PRIVATE HMESH_HAVE_LIBMVEC=1)
 endif()
+
+# triangulate's quad shape scores are computed lane by lane and must round as
+# the scalar rule does: no fused multiply-add contraction (HMESH_NATIVE builds).
+set_source_files_properties(src/triangulate.cpp PROPERTIES
+                            COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>")
