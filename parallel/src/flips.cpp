@@ -291,6 +291,100 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   return r;
 }
 
+#if defined(__SSE2__)
+/// Lane 0: u0 . v0, lane 1: u1 . v1, each summed x + y, then + z, as Eigen's
+/// dot() of two Vec3 does.
+inline __m128d dot_pair(const Vec3& u0, const Vec3& u1, const Vec3& v0, const Vec3& v1) {
+  const __m128d x = _mm_mul_pd(_mm_set_pd(u1.x(), u0.x()), _mm_set_pd(v1.x(), v0.x()));
+  const __m128d y = _mm_mul_pd(_mm_set_pd(u1.y(), u0.y()), _mm_set_pd(v1.y(), v0.y()));
+  const __m128d z = _mm_mul_pd(_mm_set_pd(u1.z(), u0.z()), _mm_set_pd(v1.z(), v0.z()));
+  return _mm_add_pd(_mm_add_pd(x, y), z);
+}
+/// Lane 0: |p0 - q0|, lane 1: |p1 - q1| (Eigen's squaredNorm order, then sqrt).
+inline __m128d dist_pair(const Vec3& p0, const Vec3& q0, const Vec3& p1, const Vec3& q1) {
+  const __m128d x = _mm_sub_pd(_mm_set_pd(p1.x(), p0.x()), _mm_set_pd(q1.x(), q0.x()));
+  const __m128d y = _mm_sub_pd(_mm_set_pd(p1.y(), p0.y()), _mm_set_pd(q1.y(), q0.y()));
+  const __m128d z = _mm_sub_pd(_mm_set_pd(p1.z(), p0.z()), _mm_set_pd(q1.z(), q0.z()));
+  return _mm_sqrt_pd(
+      _mm_add_pd(_mm_add_pd(_mm_mul_pd(x, x), _mm_mul_pd(y, y)), _mm_mul_pd(z, z)));
+}
+
+/// evaluate(s, q, false) for the dihedral and curvature energies, two terms
+/// (one before and one after the flip) per SSE2 register. Every lane goes
+/// through the operations evaluate() applies to its term, in the same order,
+/// so the result has the same bits; it only saves evaluate()'s general
+/// bookkeeping (arrays in memory, branches per energy).
+EvalResult evaluate_edge_energy(const State& s, const Quad& q) {
+  const Manifold& m = s.m;
+  const Params& p = s.p;
+  const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
+  Vec3 g1, g2;
+  tri_normals(pa, pc, pd, pb, pd, pc, g1, g2);
+  const Vec3 zero = Vec3::Zero();
+  const std::uint32_t* fc = m.face_array().data();
+  const Vec3* fn = s.fn.data();
+  const std::uint32_t oa = fc[q.hn.index() ^ 1u], ob = fc[q.hp.index() ^ 1u],
+                      oc = fc[q.hon.index() ^ 1u], od = fc[q.hop.index() ^ 1u];
+  const Vec3& na = oa != Manifold::kNone ? fn[oa] : zero;
+  const Vec3& nb = ob != Manifold::kNone ? fn[ob] : zero;
+  const Vec3& nc = oc != Manifold::kNone ? fn[oc] : zero;
+  const Vec3& nd = od != Manifold::kNone ? fn[od] : zero;
+  const Vec3 &n1 = fn[q.f1.index()], &n2 = fn[q.f2.index()];
+  // Per register: the edge's term before (lane 0) and after (lane 1); the
+  // edges ab | cd, then ac, cb, bd, da.
+  __m128d c[5] = {dot_pair(n1, g1, n2, g2), dot_pair(n1, g1, na, na), dot_pair(n1, g2, nb, nb),
+                  dot_pair(n2, g2, nc, nc), dot_pair(n2, g1, nd, nd)};
+  const __m128d l0 = dist_pair(pa, pb, pc, pd), l1 = dist_pair(pa, pc, pc, pb),
+                l2 = dist_pair(pb, pd, pd, pa);
+  const __m128d len[5] = {l0, _mm_unpacklo_pd(l1, l1), _mm_unpackhi_pd(l1, l1),
+                          _mm_unpacklo_pd(l2, l2), _mm_unpackhi_pd(l2, l2)};
+  const __m128d one = _mm_set1_pd(1.0), minus_one = _mm_set1_pd(-1.0);
+  // clamp_cos: min(c, 1) gives 1 for NaN as std::min(1.0, c) does.
+  for (__m128d& x : c) x = _mm_max_pd(_mm_min_pd(x, one), minus_one);
+  const bool angle = p.energy == Energy::Curvature || p.alpha;
+  __m128d t[5];
+  for (int i = 0; i < 5; ++i) {
+    if (angle) {
+      alignas(16) double v[2];
+      _mm_store_pd(v, c[i]);
+      t[i] = _mm_mul_pd(len[i], _mm_set_pd(std::acos(v[1]), std::acos(v[0])));
+    } else {
+      t[i] = _mm_mul_pd(len[i], _mm_sub_pd(one, c[i]));
+    }
+  }
+  if (p.energy == Energy::Dihedral) {
+    if (p.inv_gamma == 0.25) {
+      for (__m128d& x : t) x = _mm_sqrt_pd(_mm_sqrt_pd(x));
+    } else if (p.inv_gamma == 0.5) {
+      for (__m128d& x : t) x = _mm_sqrt_pd(x);
+    } else if (p.inv_gamma != 1.0) {
+      for (__m128d& x : t) {
+        alignas(16) double v[2];
+        _mm_store_pd(v, x);
+        x = _mm_set_pd(std::pow(v[1], p.inv_gamma), std::pow(v[0], p.inv_gamma));
+      }
+    }
+  }
+  // The outer terms count only where a face lies across. A skipped term adds
+  // +0.0, which leaves the sums' bits unchanged (they are never -0.0).
+  auto keep = [](std::uint32_t f) {
+    return _mm_castsi128_pd(_mm_set1_epi32(f != Manifold::kNone ? -1 : 0));
+  };
+  __m128d sum = t[0];
+  sum = _mm_add_pd(sum, _mm_and_pd(t[1], keep(oa)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[2], keep(ob)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[3], keep(oc)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[4], keep(od)));
+  alignas(16) double ba[2];
+  _mm_store_pd(ba, sum);
+  EvalResult r;
+  r.delta = ba[1] - ba[0];
+  r.tol = 1e-12 * (ba[0] + ba[1]) + std::numeric_limits<double>::min();
+  r.ok = std::isfinite(r.delta);
+  return r;
+}
+#endif
+
 /// Apply the flip of q (preconditions checked by the caller).
 void apply_flip(State& s, const Quad& q) {
   Manifold& m = s.m;
@@ -533,6 +627,8 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   // (Flippability is checked when a candidate is taken.)
   Quad qs[kBatch];
   bool ok[kBatch];
+  [[maybe_unused]] const bool edge_energy =
+      s.p.energy == Energy::Dihedral || s.p.energy == Energy::Curvature;
   for (std::size_t i = 0; i < n; ++i) {
     Quad& q = qs[i];
     ok[i] = m.edge_in_use(EdgeID{es[i]}) && s.get_quad(es[i], q);
@@ -545,7 +641,11 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (!ok[i]) continue;
+#if defined(__SSE2__)
+    const EvalResult ev = edge_energy ? evaluate_edge_energy(s, qs[i]) : evaluate(s, qs[i], false);
+#else
     const EvalResult ev = evaluate(s, qs[i], false);
+#endif
     if (ev.ok && ev.delta < -ev.tol)
       out.push_back(make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
   }
