@@ -66,6 +66,8 @@ struct State {
   std::vector<Vec3> fn;             // unit face normals (zero if degenerate), if needed
   std::vector<std::uint8_t> tri;    // face is a triangle (flips keep it so)
   bool need_normals = false;
+  bool all_tri = false;     // every face is a triangle: tri[] need not be read
+  bool all_alive = false;   // no removed edges: edge_in_use() need not be read
 
   /// The quad of edge e if both sides are triangles.
   bool get_quad(std::uint32_t e, Quad& q) const {
@@ -73,7 +75,8 @@ struct State {
     q.ho = HalfEdgeID{2 * e + 1};
     q.f1 = m.face(q.h);
     q.f2 = m.face(q.ho);
-    if (!q.f1.valid() || !q.f2.valid() || !tri[q.f1.index()] || !tri[q.f2.index()]) return false;
+    if (!q.f1.valid() || !q.f2.valid()) return false;
+    if (!all_tri && (!tri[q.f1.index()] || !tri[q.f2.index()])) return false;
     q.hn = m.next(q.h);
     q.hp = m.prev(q.h);
     q.hon = m.next(q.ho);
@@ -594,6 +597,12 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   const Vec3* fn = s.fn.data();
   const std::uint8_t* tri = s.tri.data();
   auto pf = [](const void* p) { __builtin_prefetch(p); };
+  // A Vec3 (24 bytes) may straddle two cache lines: fetch both.
+  auto pf3 = [](const Vec3* p) {
+    __builtin_prefetch(p);
+    __builtin_prefetch(reinterpret_cast<const char*>(p) + sizeof(Vec3) - 1);
+  };
+  auto alive = [&](std::uint32_t e) { return s.all_alive || m.edge_in_use(EdgeID{e}); };
   // Level 0: the edge's own halfedges (both in one line of each array).
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t h = 2 * es[i];
@@ -606,21 +615,23 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t h = 2 * es[i];
     const std::uint32_t f1 = fc[h], f2 = fc[h + 1];
-    if (!m.edge_in_use(EdgeID{es[i]}) || f1 == Manifold::kNone || f2 == Manifold::kNone) continue;
-    pf(tri + f1);
-    pf(tri + f2);
+    if (!alive(es[i]) || f1 == Manifold::kNone || f2 == Manifold::kNone) continue;
+    if (!s.all_tri) {
+      pf(tri + f1);
+      pf(tri + f2);
+    }
     const std::uint32_t hn = nx[h], hon = nx[h + 1];
     pf(vt + hn);
     pf(vt + hon);
-    pf(pos + vt[h]);
-    pf(pos + vt[h + 1]);
+    pf3(pos + vt[h]);
+    pf3(pos + vt[h + 1]);
     if (s.need_normals) {
       pf(fc + (hn ^ 1u));
       pf(fc + (hon ^ 1u));
       pf(fc + (pv[h] ^ 1u));
       pf(fc + (pv[h + 1] ^ 1u));
-      pf(fn + f1);
-      pf(fn + f2);
+      pf3(fn + f1);
+      pf3(fn + f2);
     }
   }
   // Level 2: the quads, the other two corners, the outer faces' normals.
@@ -631,13 +642,13 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
       s.p.energy == Energy::Dihedral || s.p.energy == Energy::Curvature;
   for (std::size_t i = 0; i < n; ++i) {
     Quad& q = qs[i];
-    ok[i] = m.edge_in_use(EdgeID{es[i]}) && s.get_quad(es[i], q);
+    ok[i] = alive(es[i]) && s.get_quad(es[i], q);
     if (!ok[i]) continue;
-    pf(pos + q.c.index());
-    pf(pos + q.d.index());
+    pf3(pos + q.c.index());
+    pf3(pos + q.d.index());
     if (s.need_normals)
       for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop})
-        if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf(fn + g);
+        if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf3(fn + g);
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (!ok[i]) continue;
@@ -744,6 +755,16 @@ void init_state(State& s) {
                         s.tri[i] = m.next(m.next(m.next(h))) == h;
                       }
                     });
+  s.all_alive = m.no_edges() == m.no_allocated_edges();
+  // Every allocated face in use and a triangle (a count, so any thread order).
+  const std::size_t ntri = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, nf, 1 << 14), std::size_t{0},
+      [&](const tbb::blocked_range<std::uint32_t>& r, std::size_t acc) {
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc += s.tri[i];
+        return acc;
+      },
+      [](std::size_t x, std::size_t y) { return x + y; });
+  s.all_tri = ntri == nf;
   if (s.need_normals) {
     detail::resize_huge(s.fn, nf);
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
@@ -957,7 +978,7 @@ void anneal(State& s, int max_iter) {
 
 void run(Manifold& m, const Params& p, bool do_anneal, int max_iter) {
   if (m.no_faces() == 0) return;
-  State s{p, m, {}, {}, {}, {}, false};
+  State s{p, m, {}, {}, {}, {}, false, false, false};
   s.need_normals = do_anneal || p.energy == Energy::Curvature || p.energy == Energy::Dihedral;
   init_state(s);
   if (do_anneal)
