@@ -23,6 +23,7 @@
 #include <vector>
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
@@ -426,6 +427,47 @@ Cand make_cand(const Quad& q, std::uint32_t e, std::uint64_t key) {
   return Cand{key, e, {q.a.index(), q.b.index(), q.c.index(), q.d.index()}};
 }
 
+/// Move v into fresh storage for n elements that has the huge-page hint
+/// before its first touch (a plain reserve would copy the old elements into
+/// 4 KiB pages first: on virtual machines each first touch of such a page is
+/// a costly fault, and the rounds' lists reach tens of MB).
+template <class T>
+void grow_hinted(std::vector<T>& v, std::size_t n) {
+  std::vector<T> w;
+  detail::reserve_hinted(w, n);
+  w.insert(w.end(), v.begin(), v.end());
+  v.swap(w);
+}
+
+/// v.push_back(x), growing by doubling (at least to 2 MiB) through grow_hinted.
+template <class T>
+void push(std::vector<T>& v, const T& x) {
+  if (v.size() == v.capacity())
+    grow_hinted(v, std::max(2 * v.capacity(), (std::size_t{2} << 20) / sizeof(T)));
+  v.push_back(x);
+}
+
+/// detail::ThreadLists whose lists grow with push() and whose flattening
+/// reserves the whole result at once; the lists keep their storage, so later
+/// rounds reuse it.
+template <class T>
+class HintedLists {
+ public:
+  std::vector<T>& local() { return lists_.local(); }
+  void flatten_into(std::vector<T>& out) {
+    std::size_t n = out.size();
+    for (auto& l : lists_) n += l.size();
+    if (n > out.capacity()) grow_hinted(out, n);
+    for (auto& l : lists_) {
+      out.insert(out.end(), l.begin(), l.end());
+      l.clear();
+    }
+  }
+
+ private:
+  tbb::enumerable_thread_specific<std::vector<T>> lists_;
+};
+
 /// The candidates that are the smallest key at each of their four vertices;
 /// vmin is all kNoKey before and after.
 void select_independent(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
@@ -507,7 +549,7 @@ class Bits {
 void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
                     const Bits& vchg, bool all, std::vector<std::uint8_t>& selected,
                     std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken,
-                    detail::ThreadLists<std::uint32_t>& lists) {
+                    HintedLists<std::uint32_t>& lists) {
   const std::size_t n = cands.size();
   selected.assign(n, 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
@@ -521,7 +563,7 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
                             detail::atomic_min(vmin[v], c.key);
                             any = true;
                           }
-                        if (any) l.push_back(static_cast<std::uint32_t>(i));
+                        if (any) push(l, static_cast<std::uint32_t>(i));
                       }
                     });
   active.clear();
@@ -539,7 +581,7 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
                         for (std::uint32_t v : c.v) best = best && vmin[v] == c.key;
                         if (best) {
                           selected[active[k]] = 1;
-                          l.push_back(active[k]);
+                          push(l, active[k]);
                         }
                       }
                     });
@@ -658,7 +700,7 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
     const EvalResult ev = evaluate(s, qs[i], false);
 #endif
     if (ev.ok && ev.delta < -ev.tol)
-      out.push_back(make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
+      push(out, make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
   }
 }
 
@@ -787,7 +829,7 @@ void greedy(State& s) {
   dirty.reset(ne);
   std::vector<std::uint8_t> selected;
   std::vector<Cand> cands, next;
-  detail::ThreadLists<Cand> found;
+  HintedLists<Cand> found;
 
   // Evaluate every edge (all) or the flagged ones (clearing the flags), in
   // id order and batches; add the improving ones to `found`.
@@ -825,11 +867,11 @@ void greedy(State& s) {
   vchg.reset(nv);
   bool all = true;
   std::vector<std::uint32_t> active, taken, changed;
-  detail::ThreadLists<std::uint32_t> flagged;
-  detail::ThreadLists<Cand> kept;
+  HintedLists<std::uint32_t> flagged;
+  HintedLists<Cand> kept;
   auto flag = [&](const Cand& c, std::vector<std::uint32_t>& l) {
     for (std::uint32_t v : c.v)
-      if (vchg.claim(v)) l.push_back(v);
+      if (vchg.claim(v)) push(l, v);
   };
 
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
@@ -850,7 +892,7 @@ void greedy(State& s) {
                         auto& l = flagged.local();
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
                           if (!selected[i] && !dirty.test(cands[i].e))
-                            k.push_back(cands[i]);
+                            push(k, cands[i]);
                           else
                             flag(cands[i], l);
                         }
