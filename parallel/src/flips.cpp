@@ -785,18 +785,67 @@ void init_state(State& s) {
                     });
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
   detail::resize_huge(s.tri, nf);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-                        const FaceID f{i};
-                        if (!m.face_in_use(f)) {
-                          s.tri[i] = 0;
-                          continue;
-                        }
-                        const HalfEdgeID h = m.last(f);
-                        s.tri[i] = m.next(m.next(m.next(h))) == h;
-                      }
-                    });
+  if (s.need_normals) detail::resize_huge(s.fn, nf);
+  // Triangle flags and (if needed) unit normals in one pass over the faces.
+  // The corners of the face kAhead places on are prefetched; two triangles'
+  // normals are computed together (tri_normals gives tri_normal's bits).
+  const std::uint32_t* nx = m.next_array().data();
+  const std::uint32_t* vt = m.vert_array().data();
+  const std::uint32_t* ls = m.last_array().data();
+  const Vec3* pos = m.position_array().data();
+  tbb::parallel_for(
+      tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+      [&](const tbb::blocked_range<std::uint32_t>& r) {
+        constexpr std::uint32_t kAhead = 8;
+        auto ahead = [&](std::uint32_t j) {
+          if (j >= r.end()) return;
+          if (j + kAhead < r.end() && m.face_in_use(FaceID{j + kAhead})) {
+            __builtin_prefetch(nx + ls[j + kAhead]);
+            __builtin_prefetch(vt + ls[j + kAhead]);
+          }
+          if (!s.need_normals || !m.face_in_use(FaceID{j})) return;
+          const std::uint32_t h = ls[j], n = nx[h], nn = nx[n];
+          for (std::uint32_t x : {h, n, nn}) {
+            const Vec3* p = pos + vt[x];
+            __builtin_prefetch(p);
+            __builtin_prefetch(reinterpret_cast<const char*>(p) + sizeof(Vec3) - 1);
+          }
+        };
+        for (std::uint32_t j = r.begin(); j < std::min(r.end(), r.begin() + kAhead); ++j) ahead(j);
+        std::uint32_t pending = Manifold::kNone;  // a triangle whose normal waits for a partner
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+          ahead(i + kAhead);
+          const FaceID f{i};
+          if (!m.face_in_use(f)) {
+            s.tri[i] = 0;
+            if (s.need_normals) s.fn[i] = Vec3::Zero();
+            continue;
+          }
+          const HalfEdgeID h = m.last(f);
+          s.tri[i] = m.next(m.next(m.next(h))) == h;
+          if (!s.need_normals) continue;
+          if (!s.tri[i]) {
+            s.fn[i] = m.face_normal(f);
+            continue;
+          }
+          if (pending == Manifold::kNone) {
+            pending = i;
+            continue;
+          }
+          auto corners = [&](std::uint32_t g, const Vec3*& p0, const Vec3*& p1, const Vec3*& p2) {
+            const HalfEdgeID x = m.last(FaceID{g}), y = m.next(x), z = m.next(y);
+            p0 = &m.pos(m.vert(x));
+            p1 = &m.pos(m.vert(y));
+            p2 = &m.pos(m.vert(z));
+          };
+          const Vec3 *a0, *a1, *a2, *b0, *b1, *b2;
+          corners(pending, a0, a1, a2);
+          corners(i, b0, b1, b2);
+          tri_normals(*a0, *a1, *a2, *b0, *b1, *b2, s.fn[pending], s.fn[i]);
+          pending = Manifold::kNone;
+        }
+        if (pending != Manifold::kNone) s.fn[pending] = face_unit_normal(m, FaceID{pending});
+      });
   s.all_alive = m.no_edges() == m.no_allocated_edges();
   // Every allocated face in use and a triangle (a count, so any thread order).
   const std::size_t ntri = tbb::parallel_reduce(
@@ -807,15 +856,6 @@ void init_state(State& s) {
       },
       [](std::size_t x, std::size_t y) { return x + y; });
   s.all_tri = ntri == nf;
-  if (s.need_normals) {
-    detail::resize_huge(s.fn, nf);
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& r) {
-                        for (std::uint32_t i = r.begin(); i != r.end(); ++i)
-                          s.fn[i] = m.face_in_use(FaceID{i}) ? face_unit_normal(m, FaceID{i})
-                                                             : Vec3(Vec3::Zero());
-                      });
-  }
 }
 
 /// Greedy descent: rounds of independent improving flips until none is left.
