@@ -23,6 +23,7 @@
 #include <vector>
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
@@ -66,6 +67,8 @@ struct State {
   std::vector<Vec3> fn;             // unit face normals (zero if degenerate), if needed
   std::vector<std::uint8_t> tri;    // face is a triangle (flips keep it so)
   bool need_normals = false;
+  bool all_tri = false;     // every face is a triangle: tri[] need not be read
+  bool all_alive = false;   // no removed edges: edge_in_use() need not be read
 
   /// The quad of edge e if both sides are triangles.
   bool get_quad(std::uint32_t e, Quad& q) const {
@@ -73,7 +76,8 @@ struct State {
     q.ho = HalfEdgeID{2 * e + 1};
     q.f1 = m.face(q.h);
     q.f2 = m.face(q.ho);
-    if (!q.f1.valid() || !q.f2.valid() || !tri[q.f1.index()] || !tri[q.f2.index()]) return false;
+    if (!q.f1.valid() || !q.f2.valid()) return false;
+    if (!all_tri && (!tri[q.f1.index()] || !tri[q.f2.index()])) return false;
     q.hn = m.next(q.h);
     q.hp = m.prev(q.h);
     q.hon = m.next(q.ho);
@@ -291,6 +295,100 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   return r;
 }
 
+#if defined(__SSE2__)
+/// Lane 0: u0 . v0, lane 1: u1 . v1, each summed x + y, then + z, as Eigen's
+/// dot() of two Vec3 does.
+inline __m128d dot_pair(const Vec3& u0, const Vec3& u1, const Vec3& v0, const Vec3& v1) {
+  const __m128d x = _mm_mul_pd(_mm_set_pd(u1.x(), u0.x()), _mm_set_pd(v1.x(), v0.x()));
+  const __m128d y = _mm_mul_pd(_mm_set_pd(u1.y(), u0.y()), _mm_set_pd(v1.y(), v0.y()));
+  const __m128d z = _mm_mul_pd(_mm_set_pd(u1.z(), u0.z()), _mm_set_pd(v1.z(), v0.z()));
+  return _mm_add_pd(_mm_add_pd(x, y), z);
+}
+/// Lane 0: |p0 - q0|, lane 1: |p1 - q1| (Eigen's squaredNorm order, then sqrt).
+inline __m128d dist_pair(const Vec3& p0, const Vec3& q0, const Vec3& p1, const Vec3& q1) {
+  const __m128d x = _mm_sub_pd(_mm_set_pd(p1.x(), p0.x()), _mm_set_pd(q1.x(), q0.x()));
+  const __m128d y = _mm_sub_pd(_mm_set_pd(p1.y(), p0.y()), _mm_set_pd(q1.y(), q0.y()));
+  const __m128d z = _mm_sub_pd(_mm_set_pd(p1.z(), p0.z()), _mm_set_pd(q1.z(), q0.z()));
+  return _mm_sqrt_pd(
+      _mm_add_pd(_mm_add_pd(_mm_mul_pd(x, x), _mm_mul_pd(y, y)), _mm_mul_pd(z, z)));
+}
+
+/// evaluate(s, q, false) for the dihedral and curvature energies, two terms
+/// (one before and one after the flip) per SSE2 register. Every lane goes
+/// through the operations evaluate() applies to its term, in the same order,
+/// so the result has the same bits; it only saves evaluate()'s general
+/// bookkeeping (arrays in memory, branches per energy).
+EvalResult evaluate_edge_energy(const State& s, const Quad& q) {
+  const Manifold& m = s.m;
+  const Params& p = s.p;
+  const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
+  Vec3 g1, g2;
+  tri_normals(pa, pc, pd, pb, pd, pc, g1, g2);
+  const Vec3 zero = Vec3::Zero();
+  const std::uint32_t* fc = m.face_array().data();
+  const Vec3* fn = s.fn.data();
+  const std::uint32_t oa = fc[q.hn.index() ^ 1u], ob = fc[q.hp.index() ^ 1u],
+                      oc = fc[q.hon.index() ^ 1u], od = fc[q.hop.index() ^ 1u];
+  const Vec3& na = oa != Manifold::kNone ? fn[oa] : zero;
+  const Vec3& nb = ob != Manifold::kNone ? fn[ob] : zero;
+  const Vec3& nc = oc != Manifold::kNone ? fn[oc] : zero;
+  const Vec3& nd = od != Manifold::kNone ? fn[od] : zero;
+  const Vec3 &n1 = fn[q.f1.index()], &n2 = fn[q.f2.index()];
+  // Per register: the edge's term before (lane 0) and after (lane 1); the
+  // edges ab | cd, then ac, cb, bd, da.
+  __m128d c[5] = {dot_pair(n1, g1, n2, g2), dot_pair(n1, g1, na, na), dot_pair(n1, g2, nb, nb),
+                  dot_pair(n2, g2, nc, nc), dot_pair(n2, g1, nd, nd)};
+  const __m128d l0 = dist_pair(pa, pb, pc, pd), l1 = dist_pair(pa, pc, pc, pb),
+                l2 = dist_pair(pb, pd, pd, pa);
+  const __m128d len[5] = {l0, _mm_unpacklo_pd(l1, l1), _mm_unpackhi_pd(l1, l1),
+                          _mm_unpacklo_pd(l2, l2), _mm_unpackhi_pd(l2, l2)};
+  const __m128d one = _mm_set1_pd(1.0), minus_one = _mm_set1_pd(-1.0);
+  // clamp_cos: min(c, 1) gives 1 for NaN as std::min(1.0, c) does.
+  for (__m128d& x : c) x = _mm_max_pd(_mm_min_pd(x, one), minus_one);
+  const bool angle = p.energy == Energy::Curvature || p.alpha;
+  __m128d t[5];
+  for (int i = 0; i < 5; ++i) {
+    if (angle) {
+      alignas(16) double v[2];
+      _mm_store_pd(v, c[i]);
+      t[i] = _mm_mul_pd(len[i], _mm_set_pd(std::acos(v[1]), std::acos(v[0])));
+    } else {
+      t[i] = _mm_mul_pd(len[i], _mm_sub_pd(one, c[i]));
+    }
+  }
+  if (p.energy == Energy::Dihedral) {
+    if (p.inv_gamma == 0.25) {
+      for (__m128d& x : t) x = _mm_sqrt_pd(_mm_sqrt_pd(x));
+    } else if (p.inv_gamma == 0.5) {
+      for (__m128d& x : t) x = _mm_sqrt_pd(x);
+    } else if (p.inv_gamma != 1.0) {
+      for (__m128d& x : t) {
+        alignas(16) double v[2];
+        _mm_store_pd(v, x);
+        x = _mm_set_pd(std::pow(v[1], p.inv_gamma), std::pow(v[0], p.inv_gamma));
+      }
+    }
+  }
+  // The outer terms count only where a face lies across. A skipped term adds
+  // +0.0, which leaves the sums' bits unchanged (they are never -0.0).
+  auto keep = [](std::uint32_t f) {
+    return _mm_castsi128_pd(_mm_set1_epi32(f != Manifold::kNone ? -1 : 0));
+  };
+  __m128d sum = t[0];
+  sum = _mm_add_pd(sum, _mm_and_pd(t[1], keep(oa)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[2], keep(ob)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[3], keep(oc)));
+  sum = _mm_add_pd(sum, _mm_and_pd(t[4], keep(od)));
+  alignas(16) double ba[2];
+  _mm_store_pd(ba, sum);
+  EvalResult r;
+  r.delta = ba[1] - ba[0];
+  r.tol = 1e-12 * (ba[0] + ba[1]) + std::numeric_limits<double>::min();
+  r.ok = std::isfinite(r.delta);
+  return r;
+}
+#endif
+
 /// Apply the flip of q (preconditions checked by the caller).
 void apply_flip(State& s, const Quad& q) {
   Manifold& m = s.m;
@@ -328,6 +426,47 @@ struct Cand {
 Cand make_cand(const Quad& q, std::uint32_t e, std::uint64_t key) {
   return Cand{key, e, {q.a.index(), q.b.index(), q.c.index(), q.d.index()}};
 }
+
+/// Move v into fresh storage for n elements that has the huge-page hint
+/// before its first touch (a plain reserve would copy the old elements into
+/// 4 KiB pages first: on virtual machines each first touch of such a page is
+/// a costly fault, and the rounds' lists reach tens of MB).
+template <class T>
+void grow_hinted(std::vector<T>& v, std::size_t n) {
+  std::vector<T> w;
+  detail::reserve_hinted(w, n);
+  w.insert(w.end(), v.begin(), v.end());
+  v.swap(w);
+}
+
+/// v.push_back(x), growing by doubling (at least to 2 MiB) through grow_hinted.
+template <class T>
+void push(std::vector<T>& v, const T& x) {
+  if (v.size() == v.capacity())
+    grow_hinted(v, std::max(2 * v.capacity(), (std::size_t{2} << 20) / sizeof(T)));
+  v.push_back(x);
+}
+
+/// detail::ThreadLists whose lists grow with push() and whose flattening
+/// reserves the whole result at once; the lists keep their storage, so later
+/// rounds reuse it.
+template <class T>
+class HintedLists {
+ public:
+  std::vector<T>& local() { return lists_.local(); }
+  void flatten_into(std::vector<T>& out) {
+    std::size_t n = out.size();
+    for (auto& l : lists_) n += l.size();
+    if (n > out.capacity()) grow_hinted(out, n);
+    for (auto& l : lists_) {
+      out.insert(out.end(), l.begin(), l.end());
+      l.clear();
+    }
+  }
+
+ private:
+  tbb::enumerable_thread_specific<std::vector<T>> lists_;
+};
 
 /// The candidates that are the smallest key at each of their four vertices;
 /// vmin is all kNoKey before and after.
@@ -410,7 +549,7 @@ class Bits {
 void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& vmin,
                     const Bits& vchg, bool all, std::vector<std::uint8_t>& selected,
                     std::vector<std::uint32_t>& active, std::vector<std::uint32_t>& taken,
-                    detail::ThreadLists<std::uint32_t>& lists) {
+                    HintedLists<std::uint32_t>& lists) {
   const std::size_t n = cands.size();
   selected.assign(n, 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048),
@@ -424,7 +563,7 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
                             detail::atomic_min(vmin[v], c.key);
                             any = true;
                           }
-                        if (any) l.push_back(static_cast<std::uint32_t>(i));
+                        if (any) push(l, static_cast<std::uint32_t>(i));
                       }
                     });
   active.clear();
@@ -442,7 +581,7 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
                         for (std::uint32_t v : c.v) best = best && vmin[v] == c.key;
                         if (best) {
                           selected[active[k]] = 1;
-                          l.push_back(active[k]);
+                          push(l, active[k]);
                         }
                       }
                     });
@@ -500,6 +639,12 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   const Vec3* fn = s.fn.data();
   const std::uint8_t* tri = s.tri.data();
   auto pf = [](const void* p) { __builtin_prefetch(p); };
+  // A Vec3 (24 bytes) may straddle two cache lines: fetch both.
+  auto pf3 = [](const Vec3* p) {
+    __builtin_prefetch(p);
+    __builtin_prefetch(reinterpret_cast<const char*>(p) + sizeof(Vec3) - 1);
+  };
+  auto alive = [&](std::uint32_t e) { return s.all_alive || m.edge_in_use(EdgeID{e}); };
   // Level 0: the edge's own halfedges (both in one line of each array).
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t h = 2 * es[i];
@@ -512,42 +657,50 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t h = 2 * es[i];
     const std::uint32_t f1 = fc[h], f2 = fc[h + 1];
-    if (!m.edge_in_use(EdgeID{es[i]}) || f1 == Manifold::kNone || f2 == Manifold::kNone) continue;
-    pf(tri + f1);
-    pf(tri + f2);
+    if (!alive(es[i]) || f1 == Manifold::kNone || f2 == Manifold::kNone) continue;
+    if (!s.all_tri) {
+      pf(tri + f1);
+      pf(tri + f2);
+    }
     const std::uint32_t hn = nx[h], hon = nx[h + 1];
     pf(vt + hn);
     pf(vt + hon);
-    pf(pos + vt[h]);
-    pf(pos + vt[h + 1]);
+    pf3(pos + vt[h]);
+    pf3(pos + vt[h + 1]);
     if (s.need_normals) {
       pf(fc + (hn ^ 1u));
       pf(fc + (hon ^ 1u));
       pf(fc + (pv[h] ^ 1u));
       pf(fc + (pv[h + 1] ^ 1u));
-      pf(fn + f1);
-      pf(fn + f2);
+      pf3(fn + f1);
+      pf3(fn + f2);
     }
   }
   // Level 2: the quads, the other two corners, the outer faces' normals.
   // (Flippability is checked when a candidate is taken.)
   Quad qs[kBatch];
   bool ok[kBatch];
+  [[maybe_unused]] const bool edge_energy =
+      s.p.energy == Energy::Dihedral || s.p.energy == Energy::Curvature;
   for (std::size_t i = 0; i < n; ++i) {
     Quad& q = qs[i];
-    ok[i] = m.edge_in_use(EdgeID{es[i]}) && s.get_quad(es[i], q);
+    ok[i] = alive(es[i]) && s.get_quad(es[i], q);
     if (!ok[i]) continue;
-    pf(pos + q.c.index());
-    pf(pos + q.d.index());
+    pf3(pos + q.c.index());
+    pf3(pos + q.d.index());
     if (s.need_normals)
       for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop})
-        if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf(fn + g);
+        if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf3(fn + g);
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (!ok[i]) continue;
+#if defined(__SSE2__)
+    const EvalResult ev = edge_energy ? evaluate_edge_energy(s, qs[i]) : evaluate(s, qs[i], false);
+#else
     const EvalResult ev = evaluate(s, qs[i], false);
+#endif
     if (ev.ok && ev.delta < -ev.tol)
-      out.push_back(make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
+      push(out, make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
   }
 }
 
@@ -632,27 +785,77 @@ void init_state(State& s) {
                     });
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
   detail::resize_huge(s.tri, nf);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-                        const FaceID f{i};
-                        if (!m.face_in_use(f)) {
-                          s.tri[i] = 0;
-                          continue;
-                        }
-                        const HalfEdgeID h = m.last(f);
-                        s.tri[i] = m.next(m.next(m.next(h))) == h;
-                      }
-                    });
-  if (s.need_normals) {
-    detail::resize_huge(s.fn, nf);
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& r) {
-                        for (std::uint32_t i = r.begin(); i != r.end(); ++i)
-                          s.fn[i] = m.face_in_use(FaceID{i}) ? face_unit_normal(m, FaceID{i})
-                                                             : Vec3(Vec3::Zero());
-                      });
-  }
+  if (s.need_normals) detail::resize_huge(s.fn, nf);
+  // Triangle flags and (if needed) unit normals in one pass over the faces.
+  // The corners of the face kAhead places on are prefetched; two triangles'
+  // normals are computed together (tri_normals gives tri_normal's bits).
+  const std::uint32_t* nx = m.next_array().data();
+  const std::uint32_t* vt = m.vert_array().data();
+  const std::uint32_t* ls = m.last_array().data();
+  const Vec3* pos = m.position_array().data();
+  tbb::parallel_for(
+      tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+      [&](const tbb::blocked_range<std::uint32_t>& r) {
+        constexpr std::uint32_t kAhead = 8;
+        auto ahead = [&](std::uint32_t j) {
+          if (j >= r.end()) return;
+          if (j + kAhead < r.end() && m.face_in_use(FaceID{j + kAhead})) {
+            __builtin_prefetch(nx + ls[j + kAhead]);
+            __builtin_prefetch(vt + ls[j + kAhead]);
+          }
+          if (!s.need_normals || !m.face_in_use(FaceID{j})) return;
+          const std::uint32_t h = ls[j], n = nx[h], nn = nx[n];
+          for (std::uint32_t x : {h, n, nn}) {
+            const Vec3* p = pos + vt[x];
+            __builtin_prefetch(p);
+            __builtin_prefetch(reinterpret_cast<const char*>(p) + sizeof(Vec3) - 1);
+          }
+        };
+        for (std::uint32_t j = r.begin(); j < std::min(r.end(), r.begin() + kAhead); ++j) ahead(j);
+        std::uint32_t pending = Manifold::kNone;  // a triangle whose normal waits for a partner
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+          ahead(i + kAhead);
+          const FaceID f{i};
+          if (!m.face_in_use(f)) {
+            s.tri[i] = 0;
+            if (s.need_normals) s.fn[i] = Vec3::Zero();
+            continue;
+          }
+          const HalfEdgeID h = m.last(f);
+          s.tri[i] = m.next(m.next(m.next(h))) == h;
+          if (!s.need_normals) continue;
+          if (!s.tri[i]) {
+            s.fn[i] = m.face_normal(f);
+            continue;
+          }
+          if (pending == Manifold::kNone) {
+            pending = i;
+            continue;
+          }
+          auto corners = [&](std::uint32_t g, const Vec3*& p0, const Vec3*& p1, const Vec3*& p2) {
+            const HalfEdgeID x = m.last(FaceID{g}), y = m.next(x), z = m.next(y);
+            p0 = &m.pos(m.vert(x));
+            p1 = &m.pos(m.vert(y));
+            p2 = &m.pos(m.vert(z));
+          };
+          const Vec3 *a0, *a1, *a2, *b0, *b1, *b2;
+          corners(pending, a0, a1, a2);
+          corners(i, b0, b1, b2);
+          tri_normals(*a0, *a1, *a2, *b0, *b1, *b2, s.fn[pending], s.fn[i]);
+          pending = Manifold::kNone;
+        }
+        if (pending != Manifold::kNone) s.fn[pending] = face_unit_normal(m, FaceID{pending});
+      });
+  s.all_alive = m.no_edges() == m.no_allocated_edges();
+  // Every allocated face in use and a triangle (a count, so any thread order).
+  const std::size_t ntri = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, nf, 1 << 14), std::size_t{0},
+      [&](const tbb::blocked_range<std::uint32_t>& r, std::size_t acc) {
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i) acc += s.tri[i];
+        return acc;
+      },
+      [](std::size_t x, std::size_t y) { return x + y; });
+  s.all_tri = ntri == nf;
 }
 
 /// Greedy descent: rounds of independent improving flips until none is left.
@@ -666,7 +869,7 @@ void greedy(State& s) {
   dirty.reset(ne);
   std::vector<std::uint8_t> selected;
   std::vector<Cand> cands, next;
-  detail::ThreadLists<Cand> found;
+  HintedLists<Cand> found;
 
   // Evaluate every edge (all) or the flagged ones (clearing the flags), in
   // id order and batches; add the improving ones to `found`.
@@ -704,11 +907,11 @@ void greedy(State& s) {
   vchg.reset(nv);
   bool all = true;
   std::vector<std::uint32_t> active, taken, changed;
-  detail::ThreadLists<std::uint32_t> flagged;
-  detail::ThreadLists<Cand> kept;
+  HintedLists<std::uint32_t> flagged;
+  HintedLists<Cand> kept;
   auto flag = [&](const Cand& c, std::vector<std::uint32_t>& l) {
     for (std::uint32_t v : c.v)
-      if (vchg.claim(v)) l.push_back(v);
+      if (vchg.claim(v)) push(l, v);
   };
 
   for (int round = 0; round < kMaxRounds && !cands.empty(); ++round) {
@@ -729,7 +932,7 @@ void greedy(State& s) {
                         auto& l = flagged.local();
                         for (std::size_t i = r.begin(); i != r.end(); ++i) {
                           if (!selected[i] && !dirty.test(cands[i].e))
-                            k.push_back(cands[i]);
+                            push(k, cands[i]);
                           else
                             flag(cands[i], l);
                         }
@@ -857,7 +1060,7 @@ void anneal(State& s, int max_iter) {
 
 void run(Manifold& m, const Params& p, bool do_anneal, int max_iter) {
   if (m.no_faces() == 0) return;
-  State s{p, m, {}, {}, {}, {}, false};
+  State s{p, m, {}, {}, {}, {}, false, false, false};
   s.need_normals = do_anneal || p.energy == Energy::Curvature || p.energy == Energy::Dihedral;
   init_state(s);
   if (do_anneal)
