@@ -83,3 +83,6 @@ hmesh_test(test_simplify hmesh::parallel nlohmann_json::nlohmann_json)
 
 # issue 7 (batch speed): the measures' serial fast path and area_and_volume
 hmesh_test(test_measures_fast)
+
+# issue 4 (quadric_simplify speed): the patch phase
+hmesh_test(test_simplify_patches hmesh::parallel)

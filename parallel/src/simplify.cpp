@@ -1,4 +1,18 @@
-// Quadric simplification in deterministic parallel rounds, and refine_edges.
+// Quadric simplification, and refine_edges.
+//
+// quadric_simplify runs on a Morton-renumbered copy of the mesh (see the end
+// of this comment) in two phases (Simplifier::patch_phase):
+//  a. patches of 2^14 consecutive vertex ids, in parallel, each with its own
+//     binary heap and the classic greedy loop, taking only collapses whose
+//     whole region lies in the patch, in stages up to a common cost limit,
+//     to 90% of the collapses asked for;
+//  b. the whole mesh as a single patch, sequentially, for the rest (mostly
+//     the patch borders, left dense by phase a).
+// Phase b replaced the rounds below as the finish: starting from the dense
+// borders, the rounds' approximation of the greedy order left a noticeably
+// larger Hausdorff distance than the exact greedy order does. The rounds
+// remain (SimplifyOptions in simplify_internal.h switches between them) and
+// are tested.
 //
 // Round structure (see simplify.h for the contract):
 //  1. every live vertex v holds best[v], the smallest key (cost, edge id) of
@@ -33,6 +47,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -52,6 +67,7 @@
 #include "manifold_access.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
+#include "simplify_internal.h"
 
 namespace hmesh {
 namespace {
@@ -368,6 +384,8 @@ struct Simplifier {
   std::vector<Quadric> q;
   std::vector<std::uint64_t> ekey, best, m1, vmin;
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
+  bool all_tri = true, closed = false;  // set by prepare()
+  std::size_t rounds = 0;               // rounds run() ran
 
   std::uint64_t edge_key(std::uint32_t e) const {
     const HalfEdgeID h{2 * e};
@@ -435,12 +453,12 @@ struct Simplifier {
   /// costs O(#vertices / 8) bytes of scanning plus work near its collapses.
   /// Only leaders take part in the region test; the cheapest proposal of all
   /// always leads, so every round makes progress.
-  std::size_t run(std::size_t work) {
-    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  /// The mesh-wide flags and the vertex quadrics, once before either phase.
+  void prepare() {
     const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
     const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
     // Collapses keep triangles triangles, so one check up front suffices.
-    const bool all_tri = tbb::parallel_reduce(
+    all_tri = tbb::parallel_reduce(
         tbb::blocked_range<std::uint32_t>(0, nf, 8192), true,
         [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
           for (std::uint32_t f = r.begin(); acc && f != r.end(); ++f)
@@ -449,7 +467,7 @@ struct Simplifier {
         },
         [](bool a, bool b) { return a && b; });
     // Without holes (collapses make none) no vertex needs fix_out.
-    const bool closed = tbb::parallel_reduce(
+    closed = tbb::parallel_reduce(
         tbb::blocked_range<std::uint32_t>(0, 2 * ne, 8192), true,
         [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
           for (std::uint32_t h = r.begin(); acc && h != r.end(); ++h)
@@ -458,6 +476,14 @@ struct Simplifier {
         },
         [](bool a, bool b) { return a && b; });
     init_quadrics();
+    detail::assign_huge(ekey, ne, kNoKey);
+    detail::assign_huge(blocked, ne, std::uint8_t{0});
+    detail::assign_huge(hasblk, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
+  }
+
+  std::size_t run(std::size_t work) {
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
     detail::assign_huge(ekey, ne, kNoKey);
     detail::assign_huge(blocked, ne, std::uint8_t{0});
     detail::assign_huge(best, nv, kNoKey);
@@ -621,6 +647,7 @@ struct Simplifier {
     };
 
     while (done < work) {
+      ++rounds;
       // 1. the leaders' proposals, once per edge; each lowers the per-vertex
       // minimum over its region R(e) right away and records itself as
       // [e, key low, key high, n, the n region vertices].
@@ -752,6 +779,210 @@ struct Simplifier {
                             lead[v] = m.vertex_in_use(VertexID{v}) && leads(v);
                           }
                         });
+    }
+    return done;
+  }
+
+  /// The patch phase: the vertex ids are cut into patches of 2^shift
+  /// consecutive ids, and each patch, on its own task, runs the classic
+  /// sequential greedy loop (cheapest collapse first, from a binary heap with
+  /// lazy deletion) over its edges, with the rounds' cost, placement, checks
+  /// and error limit. A collapse is taken only if its whole region (both end
+  /// points and every corner of every face around them) lies in the patch.
+  /// What a collapse reads and writes is then the patch's alone: the
+  /// halfedges around a vertex of the region, the region's positions and
+  /// quadrics, and the costs and flags of edges with both ends in the patch;
+  /// the faces and halfedges next to a patch border stay as they are, since a
+  /// vertex with a neighbour elsewhere never becomes an end point. Each patch
+  /// is therefore a function of the mesh alone, whatever runs beside it.
+  ///
+  /// So that cheap regions lose more vertices than detailed ones (as in a
+  /// mesh-wide greedy order), the patches advance in stages up to a common
+  /// cost: a stage's limit is the key of rank kappa x (collapses still
+  /// wanted) among all the patches' current edge keys, and a patch stops at
+  /// the limit or at its cap, the still wanted collapses times its share of
+  /// the live vertices (so the caps add up to no more than is wanted).
+  /// Stages stop when `want` collapses are done, a stage does almost
+  /// nothing, or after kMaxStages. The kills are recorded per patch and
+  /// applied at the end in patch order (the live counters are plain
+  /// integers). Returns the number of collapses; per_patch[p] gets patch p's.
+  std::size_t patch_phase(std::uint32_t shift, std::uint32_t offset, std::size_t want,
+                          std::vector<std::size_t>& per_patch) {
+    constexpr int kMaxStages = 8;
+    constexpr double kKappa = 2.0;
+    const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    const std::uint32_t np =
+        static_cast<std::uint32_t>((std::uint64_t{nv} + offset + (std::uint64_t{1} << shift) - 1) >> shift);
+    std::fill(blocked.begin(), blocked.end(), std::uint8_t{0});
+    std::fill(hasblk.begin(), hasblk.end(), std::uint8_t{0});
+    struct Patch {
+      std::vector<std::uint64_t> heap;
+      std::vector<Kills> kills;
+      std::size_t live = 0, done = 0, cap = 0;
+    };
+    std::vector<Patch> patches(np);
+    per_patch.assign(np, 0);
+    // Min-heap on keys (cost, then edge id): the same order as the rounds'.
+    auto heap_less = [](std::uint64_t a, std::uint64_t b) { return a > b; };
+    auto inside_of = [shift, offset](std::uint32_t p) {
+      return [p, shift, offset](std::uint32_t u) { return ((std::uint64_t{u} + offset) >> shift) == p; };
+    };
+    auto for_patches = [&](auto&& f) {
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, np, 1), [&](const tbb::blocked_range<std::uint32_t>& pr) {
+        for (std::uint32_t p = pr.begin(); p != pr.end(); ++p) f(p, patches[p]);
+      });
+    };
+    // The patch's edges (both ends inside), each once from its lower end.
+    for_patches([&](std::uint32_t p, Patch& pt) {
+      // Patch p: the ids u with (u + offset) >> shift == p.
+      const auto lo = static_cast<std::uint32_t>(std::max<std::int64_t>(0, (std::int64_t{p} << shift) - offset));
+      const auto hi = static_cast<std::uint32_t>(
+          std::min<std::int64_t>(nv, ((std::int64_t{p} + 1) << shift) - offset));
+      const auto inside = inside_of(p);
+      for (std::uint32_t v = lo; v != hi; ++v) {
+        if (!m.vertex_in_use(VertexID{v})) continue;
+        ++pt.live;
+        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+          const std::uint32_t w = m.vert(h).index();
+          if (w <= v || !inside(w)) return;
+          const std::uint32_t e = h.index() >> 1;
+          ekey[e] = edge_key(e);
+          if (ekey[e] != kNoKey) pt.heap.push_back(ekey[e]);
+        });
+      }
+      std::make_heap(pt.heap.begin(), pt.heap.end(), heap_less);
+    });
+    auto valid = [&](std::uint64_t k) {
+      const auto e = static_cast<std::uint32_t>(k);
+      return ekey[e] == k && !blocked[e];
+    };
+    // One patch's greedy loop up to key `limit` and its cap.
+    auto advance = [&](std::uint32_t p, Patch& pt, std::uint64_t limit) {
+      const auto inside = inside_of(p);
+      auto& heap = pt.heap;
+      auto push = [&](std::uint64_t k) {
+        heap.push_back(k);
+        std::push_heap(heap.begin(), heap.end(), heap_less);
+      };
+      std::size_t done = 0;
+      while (done < pt.cap && !heap.empty() && heap.front() <= limit) {
+        std::pop_heap(heap.begin(), heap.end(), heap_less);
+        const std::uint64_t k = heap.back();
+        heap.pop_back();
+        // Stale entries: the edge died, got a new cost, or is blocked.
+        if (!valid(k)) continue;
+        const auto e = static_cast<std::uint32_t>(k);
+        const HalfEdgeID h{2 * e};
+        const VertexID v0 = m.source(h), v1 = m.vert(h);
+        bool in = true;
+        for_region(m, v0, v1, all_tri, [&](std::uint32_t u) { in = in && inside(u); });
+        if (!in) {
+          // Left to the rounds: a region that reaches out of the patch keeps
+          // doing so while both end points live (the vertices outside never
+          // collapse here).
+          blocked[e] = 2;
+          continue;
+        }
+        bool ok = can_simplify(m, h);
+        Quadric qq;
+        Vec3 x;
+        if (ok) {
+          qq = q[v0.index()] + q[v1.index()];
+          x = place(qq, m.pos(v0), m.pos(v1), singular_thresh).x;
+          ok = keeps_orientation(m, h, x);
+        }
+        if (!ok) {
+          blocked[e] = 1;
+          hasblk[v0.index()] = hasblk[v1.index()] = 1;
+          continue;
+        }
+        Kills& kk = pt.kills.emplace_back();
+        collapse(m, h, x, closed, kk);
+        q[v1.index()] = qq;
+        for (int i = 0; i < kk.ne; ++i) ekey[kk.e[i]] = kNoKey;
+        ++done;
+        // New costs on the edges at v1 (all inside: they were in the region).
+        hasblk[v1.index()] = 0;
+        m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+          const std::uint32_t ey = y.index() >> 1;
+          blocked[ey] = 0;
+          ekey[ey] = edge_key(ey);
+          if (ekey[ey] != kNoKey) push(ekey[ey]);
+        });
+        // The neighbourhood of v1's neighbours changed: their blocked edges
+        // get another chance (as in the rounds).
+        m.for_each_outgoing(v1, [&](HalfEdgeID y) {
+          const VertexID w = m.vert(y);
+          if (!hasblk[w.index()]) return;
+          hasblk[w.index()] = 0;
+          m.for_each_outgoing(w, [&](HalfEdgeID z) {
+            const std::uint32_t ez = z.index() >> 1;
+            if (blocked[ez] != 1) return;
+            blocked[ez] = 0;
+            if (ekey[ez] != kNoKey) push(ekey[ez]);
+          });
+        });
+      }
+      pt.done += done;
+      pt.live -= done;
+    };
+    std::size_t total = 0;
+    std::vector<std::uint64_t> keys;
+    std::vector<std::size_t> offs(np + 1);
+    for (int stage = 0; stage < kMaxStages && total < want; ++stage) {
+      const std::size_t need = want - total;
+      // The stage's limit: the key of rank kappa x need among the current
+      // keys of all patches (gathered in patch order, so the rank is exact).
+      for (std::uint32_t p = 0; p < np; ++p) offs[p + 1] = offs[p] + patches[p].heap.size();
+      keys.resize(offs[np]);
+      std::vector<std::size_t> nvalid(np, 0);
+      for_patches([&](std::uint32_t p, Patch& pt) {
+        std::size_t o = offs[p];
+        for (std::uint64_t k : pt.heap)
+          if (valid(k)) keys[o++] = k;
+        nvalid[p] = o - offs[p];
+      });
+      std::size_t nk = 0, live = 0;
+      for (std::uint32_t p = 0; p < np; ++p) {
+        std::copy_n(keys.begin() + static_cast<std::ptrdiff_t>(offs[p]), nvalid[p],
+                    keys.begin() + static_cast<std::ptrdiff_t>(nk));
+        nk += nvalid[p];
+        live += patches[p].live;
+      }
+      if (nk == 0 || live == 0) break;
+      if (np == 1) {
+        // One patch: the plain greedy order to the end.
+        patches[0].cap = need;
+        advance(0, patches[0], kNoKey);
+        total = patches[0].done;
+        break;
+      }
+      // Never past the cheaper part of what is left: with few keys left the
+      // rest is for the rounds' mesh-wide order.
+      const std::size_t rank = std::min(nk / 4, static_cast<std::size_t>(kKappa * static_cast<double>(need)));
+      std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(rank),
+                       keys.begin() + static_cast<std::ptrdiff_t>(nk));
+      const std::uint64_t limit = keys[rank];
+      for (Patch& pt : patches)
+        pt.cap = static_cast<std::size_t>(static_cast<double>(need) * static_cast<double>(pt.live) /
+                                          static_cast<double>(live));
+      std::size_t before = 0;
+      for (const Patch& pt : patches) before += pt.done;
+      for_patches([&](std::uint32_t p, Patch& pt) { advance(p, pt, limit); });
+      std::size_t after = 0;
+      for (const Patch& pt : patches) after += pt.done;
+      total = after;
+      if (after - before < need / 64) break;  // too little left to gain here
+    }
+    std::size_t done = 0;
+    for (std::uint32_t p = 0; p < np; ++p) {
+      per_patch[p] = patches[p].done;
+      for (const Kills& k : patches[p].kills) {
+        ++done;
+        m.kill_vertex(VertexID{k.v});
+        for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
+        for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
+      }
     }
     return done;
   }
@@ -991,8 +1222,10 @@ void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
 
 }  // namespace
 
-void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
-                      double error_thresh) {
+namespace detail {
+
+void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_thresh,
+                           double error_thresh, const SimplifyOptions& opt, SimplifyStats* stats) {
   if (!(keep_fraction >= 0 && keep_fraction <= 1))
     throw InvalidArgument("quadric_simplify: keep_fraction must be in [0, 1], got " +
                           std::to_string(keep_fraction));
@@ -1024,23 +1257,84 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
       });
   const double radius = 0.5 * (box.second - box.first).norm();
   const double limit2 = error_thresh * radius * error_thresh * radius;
-  // The rounds touch every neighbourhood several times and are bound by
+  if (!(opt.patch_shift >= 1 && opt.patch_shift <= 31) ||
+      !std::all_of(opt.pass_shares.begin(), opt.pass_shares.end(), [](double f) { return f >= 0 && f <= 1; }))
+    throw InvalidArgument("quadric_simplify: internal patch options out of range");
+  // Both phases touch every neighbourhood several times and are bound by
   // memory latency, so they run on a copy whose elements are ordered along a
-  // space-filling curve (about a third less time on the 1.4 M-vertex
-  // armadillo), written back afterwards. The copy, and with it the result,
-  // does not depend on the thread count.
+  // space-filling curve (about a third less time for the rounds on the
+  // 1.4 M-vertex armadillo), written back afterwards; on that copy the
+  // patches of consecutive ids are compact pieces of surface. The copy, and
+  // with it the result, does not depend on the thread count.
+  using Clock = std::chrono::steady_clock;
+  auto t = Clock::now();
+  // Adds the seconds since the last call to *slot (when stats are wanted).
+  auto lap = [&](double SimplifyStats::*slot) {
+    const auto now = Clock::now();
+    if (stats) stats->*slot += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
   Renumbering r;
-  if (!renumber(m, box.first, box.second, r)) {
-    Simplifier s{m, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
-    s.run(work);
-    return;
+  const bool renumbered_ok = renumber(m, box.first, box.second, r);
+  Manifold w = renumbered_ok ? renumbered(m, r) : Manifold{};
+  Manifold& mw = renumbered_ok ? w : m;
+  if (stats && stats->want_patch_of) {
+    stats->patch_of.assign(nv, kNone);
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
-  Manifold w = renumbered(m, r);
   {
-    Simplifier s{w, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
-    s.run(work);
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    lap(&SimplifyStats::t_copy);
+    s.prepare();
+    lap(&SimplifyStats::t_prepare);
+    std::size_t done = 0;
+    if (opt.patch_phase) {
+      std::vector<std::size_t> per_patch;
+      // The patches do a share of the collapses; a second pass on patches
+      // shifted by half a patch takes the first pass's borders; the rounds
+      // are left the second pass's borders and the mesh-wide choice of the
+      // last collapses.
+      for (std::size_t pass = 0; pass < opt.pass_shares.size(); ++pass) {
+        const auto want = static_cast<std::size_t>(opt.pass_shares[pass] * static_cast<double>(work));
+        if (want <= done) continue;
+        const std::uint32_t offset = pass % 2 ? std::uint32_t{1} << (opt.patch_shift - 1) : 0;
+        done += s.patch_phase(opt.patch_shift, offset, want - done, per_patch);
+      }
+      if (opt.final_sequential && done < work) {
+        std::vector<std::size_t> one;
+        done += s.patch_phase(31, 0, work - done, one);
+      }
+      if (stats) {
+        stats->patch_collapses = done;
+        stats->patches = 0;
+        for (std::uint32_t p = 0; p < per_patch.size(); ++p)
+          if ((std::uint64_t{p} << opt.patch_shift) < m.no_vertices()) ++stats->patches;
+      }
+      lap(&SimplifyStats::t_patches);
+    }
+    // After the final sequential pass nothing is left that the rounds could
+    // take (the same checks on the same mesh), so they run only without it.
+    const bool sequential_done = opt.patch_phase && opt.final_sequential;
+    if (opt.rounds && !sequential_done && done < work) {
+      const std::size_t more = s.run(work - done);
+      if (stats) {
+        stats->round_collapses = more;
+        stats->rounds = s.rounds;
+      }
+      lap(&SimplifyStats::t_rounds);
+    }
   }
-  write_back(m, w, r);
+  if (renumbered_ok) write_back(m, w, r);
+  lap(&SimplifyStats::t_write_back);
+}
+
+}  // namespace detail
+
+void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
+                      double error_thresh) {
+  detail::quadric_simplify_with(m, keep_fraction, singular_thresh, error_thresh, detail::SimplifyOptions{},
+                                nullptr);
 }
 
 int refine_edges(Manifold& m, double threshold) {

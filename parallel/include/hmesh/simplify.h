@@ -16,12 +16,17 @@ namespace hmesh {
 /// edge midpoint (so flat or creased regions do not send vertices far away).
 /// The cost of a collapse is the merged quadric's value there.
 ///
-/// The collapses run in deterministic parallel rounds: each vertex proposes
-/// its cheapest incident edge; a proposal is taken when its cost (ties by edge
-/// id) is the smallest among all proposals whose neighbourhoods (the faces
-/// around both end points) overlap its own; the taken collapses are disjoint
-/// and are applied together. The result is bit-identical for any thread count
-/// and close to, but not the same as, GEL's one-at-a-time greedy order.
+/// The collapses run in two phases on a copy of the mesh renumbered along a
+/// space-filling curve. First the vertices are cut into patches of 16384
+/// consecutive ids (compact pieces of surface; the cut depends on the mesh
+/// alone), and each patch, on its own task, takes collapses in the classic
+/// greedy order (cheapest first, ties by edge id) whose neighbourhoods (the
+/// faces around both end points) lie wholly inside it, in stages up to a
+/// common cost limit, until about 90% of the collapses are done. Then one
+/// sequential greedy pass over the whole mesh does the rest, the patch
+/// borders included. The result is bit-identical for any thread count and
+/// close to, but not the same as, GEL's one-at-a-time greedy order over the
+/// whole mesh.
 ///
 /// Every collapse keeps the mesh a valid manifold: the kernel's seven
 /// precond_collapse_edge tests (link condition, no merged holes, no
@@ -39,11 +44,13 @@ namespace hmesh {
 /// @param singular_thresh  finite, >= 0
 /// @param error_thresh     finite, >= 0
 /// @throws hmesh::InvalidArgument on arguments out of range or NaN
-/// Cost O(#edges) once, then per round a scan of one byte per vertex plus work
-/// in the one- and two-rings of its collapses. The rounds run on a copy of the
-/// mesh renumbered along a space-filling curve (for memory locality), written
-/// back at the end: extra memory about 170 bytes per vertex and 50 per edge
-/// while it runs. Attributes and the ids of surviving elements are untouched.
+/// Cost O(#edges) once, then O(log #edges) heap work per collapse plus work in
+/// the one- and two-rings of each collapse; the final sequential pass (about
+/// a tenth of the collapses and a heap over the edges left) does not speed up
+/// with threads. Both phases run on a copy of the mesh renumbered along a
+/// space-filling curve (for memory locality), written back at the end: extra
+/// memory about 170 bytes per vertex and 50 per edge while it runs.
+/// Attributes and the ids of surviving elements are untouched.
 void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh = 1e-4,
                       double error_thresh = 1);
 

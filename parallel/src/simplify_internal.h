@@ -1,0 +1,55 @@
+#pragma once
+// Internal entry point of quadric_simplify with its phases switchable, for
+// tests and measurements (not installed; quadric_simplify() is the public
+// function and always uses the defaults below).
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "hmesh/manifold.h"
+
+namespace hmesh::detail {
+
+/// log2 of the number of consecutive (Morton-ordered) vertex ids in one
+/// patch of the patch phase: fixed, so the patches depend on the mesh alone.
+inline constexpr std::uint32_t kSimplifyPatchShift = 14;  // 16384 vertices
+
+struct SimplifyOptions {
+  /// Run the patch phase before the rounds.
+  bool patch_phase = true;
+  /// Run the rounds after the patch phase (off only to test the patch phase
+  /// alone: then fewer collapses than keep_fraction asks for may be done).
+  bool rounds = true;
+  /// Vertices per patch: 2^patch_shift ids of the renumbered copy.
+  std::uint32_t patch_shift = kSimplifyPatchShift;
+  /// The patch passes: after pass i, the patch phase has done
+  /// pass_shares[i] x the collapses asked for (each pass at most what it
+  /// can); the odd passes cut the patches half a patch further on, so a
+  /// pass works across the borders the pass before it had to leave.
+  std::vector<double> pass_shares{0.9};
+  /// After the passes, one sequential greedy pass over the whole mesh as one
+  /// patch does the rest (the rounds then only run if it runs out of
+  /// collapses).
+  bool final_sequential = true;
+};
+
+struct SimplifyStats {
+  std::size_t patches = 0;            // patches with live vertices
+  std::size_t patch_collapses = 0;    // collapses done in the patch phase
+  std::size_t round_collapses = 0;    // collapses done by the rounds
+  std::size_t rounds = 0;             // rounds run
+  /// Wall seconds of the steps: renumbered copy, quadrics and flags, patch
+  /// phase, rounds, write-back.
+  double t_copy = 0, t_prepare = 0, t_patches = 0, t_rounds = 0, t_write_back = 0;
+  /// Per vertex id of the input mesh: its patch (kNone for dead vertices);
+  /// filled only when `want_patch_of` was set.
+  bool want_patch_of = false;
+  std::vector<std::uint32_t> patch_of;
+};
+
+/// quadric_simplify (same arguments, checks and contract) with the phases
+/// chosen by `opt`; fills `stats` if given.
+void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_thresh,
+                           double error_thresh, const SimplifyOptions& opt, SimplifyStats* stats);
+
+}  // namespace hmesh::detail
