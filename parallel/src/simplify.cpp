@@ -48,6 +48,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -59,6 +60,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
@@ -384,6 +386,7 @@ struct Simplifier {
   std::vector<Quadric> q;
   std::vector<std::uint64_t> ekey, best, m1, vmin;
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
+  std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   bool all_tri = true, closed = false;  // set by prepare()
   std::size_t rounds = 0;               // rounds run() ran
 
@@ -479,6 +482,7 @@ struct Simplifier {
     detail::assign_huge(ekey, ne, kNoKey);
     detail::assign_huge(blocked, ne, std::uint8_t{0});
     detail::assign_huge(hasblk, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
+    detail::assign_huge(known, ne, std::uint8_t{0});
   }
 
   std::size_t run(std::size_t work) {
@@ -816,14 +820,19 @@ struct Simplifier {
     std::fill(blocked.begin(), blocked.end(), std::uint8_t{0});
     std::fill(hasblk.begin(), hasblk.end(), std::uint8_t{0});
     struct Patch {
-      std::vector<std::uint64_t> heap;
+      std::vector<std::uint32_t> edges;  // both ends inside, alive at the start
       std::vector<Kills> kills;
-      std::size_t live = 0, done = 0, cap = 0;
+      std::vector<std::uint64_t> sample;  // every kSample-th usable key
+      std::size_t live = 0, done = 0, cap = 0, usable = 0;
     };
+    constexpr std::size_t kSample = 8;
     std::vector<Patch> patches(np);
     per_patch.assign(np, 0);
     // Min-heap on keys (cost, then edge id): the same order as the rounds'.
+    // Each stage builds it afresh from the patch's edge list in a buffer of
+    // the thread (no stale entries carried over, no fresh memory per patch).
     auto heap_less = [](std::uint64_t a, std::uint64_t b) { return a > b; };
+    tbb::enumerable_thread_specific<std::vector<std::uint64_t>> heaps;
     auto inside_of = [shift, offset](std::uint32_t p) {
       return [p, shift, offset](std::uint32_t u) { return ((std::uint64_t{u} + offset) >> shift) == p; };
     };
@@ -832,54 +841,62 @@ struct Simplifier {
         for (std::uint32_t p = pr.begin(); p != pr.end(); ++p) f(p, patches[p]);
       });
     };
-    // The patch's edges (both ends inside), each once from its lower end.
+    // The patch's edges (both ends inside), each once from its lower end;
+    // costs only where not known from an earlier pass (a known cost is
+    // current: every collapse renews the costs of the edges it changes).
     for_patches([&](std::uint32_t p, Patch& pt) {
       // Patch p: the ids u with (u + offset) >> shift == p.
       const auto lo = static_cast<std::uint32_t>(std::max<std::int64_t>(0, (std::int64_t{p} << shift) - offset));
       const auto hi = static_cast<std::uint32_t>(
           std::min<std::int64_t>(nv, ((std::int64_t{p} + 1) << shift) - offset));
       const auto inside = inside_of(p);
-      for (std::uint32_t v = lo; v != hi; ++v) {
+      for (std::uint32_t v = lo; v < hi; ++v) {
         if (!m.vertex_in_use(VertexID{v})) continue;
         ++pt.live;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
           const std::uint32_t w = m.vert(h).index();
           if (w <= v || !inside(w)) return;
           const std::uint32_t e = h.index() >> 1;
-          ekey[e] = edge_key(e);
-          if (ekey[e] != kNoKey) pt.heap.push_back(ekey[e]);
+          if (!known[e]) {
+            ekey[e] = edge_key(e);
+            known[e] = 1;
+          }
+          pt.edges.push_back(e);
         });
       }
-      std::make_heap(pt.heap.begin(), pt.heap.end(), heap_less);
     });
-    auto valid = [&](std::uint64_t k) {
-      const auto e = static_cast<std::uint32_t>(k);
-      return ekey[e] == k && !blocked[e];
-    };
+    // Usable now: alive (dead edges are marked 3), a cost within the error
+    // limit, not blocked.
+    auto usable = [&](std::uint32_t e) { return ekey[e] != kNoKey && !blocked[e]; };
     // One patch's greedy loop up to key `limit` and its cap.
     auto advance = [&](std::uint32_t p, Patch& pt, std::uint64_t limit) {
       const auto inside = inside_of(p);
-      auto& heap = pt.heap;
+      auto& heap = heaps.local();
+      heap.clear();
+      for (std::uint32_t e : pt.edges)
+        if (usable(e) && ekey[e] <= limit) heap.push_back(ekey[e]);
+      std::make_heap(heap.begin(), heap.end(), heap_less);
       auto push = [&](std::uint64_t k) {
+        if (k > limit) return;  // not this stage's; the next one rebuilds
         heap.push_back(k);
         std::push_heap(heap.begin(), heap.end(), heap_less);
       };
       std::size_t done = 0;
-      while (done < pt.cap && !heap.empty() && heap.front() <= limit) {
+      while (done < pt.cap && !heap.empty()) {
         std::pop_heap(heap.begin(), heap.end(), heap_less);
         const std::uint64_t k = heap.back();
         heap.pop_back();
-        // Stale entries: the edge died, got a new cost, or is blocked.
-        if (!valid(k)) continue;
         const auto e = static_cast<std::uint32_t>(k);
+        // Stale entries: the edge died, got a new cost, or is blocked.
+        if (ekey[e] != k || blocked[e]) continue;
         const HalfEdgeID h{2 * e};
         const VertexID v0 = m.source(h), v1 = m.vert(h);
         bool in = true;
         for_region(m, v0, v1, all_tri, [&](std::uint32_t u) { in = in && inside(u); });
         if (!in) {
-          // Left to the rounds: a region that reaches out of the patch keeps
-          // doing so while both end points live (the vertices outside never
-          // collapse here).
+          // Left to the later passes: a region that reaches out of the patch
+          // keeps doing so while both end points live (the vertices outside
+          // never collapse here).
           blocked[e] = 2;
           continue;
         }
@@ -899,7 +916,10 @@ struct Simplifier {
         Kills& kk = pt.kills.emplace_back();
         collapse(m, h, x, closed, kk);
         q[v1.index()] = qq;
-        for (int i = 0; i < kk.ne; ++i) ekey[kk.e[i]] = kNoKey;
+        for (int i = 0; i < kk.ne; ++i) {
+          ekey[kk.e[i]] = kNoKey;
+          blocked[kk.e[i]] = 3;
+        }
         ++done;
         // New costs on the edges at v1 (all inside: they were in the region).
         hasblk[v1.index()] = 0;
@@ -928,28 +948,11 @@ struct Simplifier {
     };
     std::size_t total = 0;
     std::vector<std::uint64_t> keys;
-    std::vector<std::size_t> offs(np + 1);
     for (int stage = 0; stage < kMaxStages && total < want; ++stage) {
       const std::size_t need = want - total;
-      // The stage's limit: the key of rank kappa x need among the current
-      // keys of all patches (gathered in patch order, so the rank is exact).
-      for (std::uint32_t p = 0; p < np; ++p) offs[p + 1] = offs[p] + patches[p].heap.size();
-      keys.resize(offs[np]);
-      std::vector<std::size_t> nvalid(np, 0);
-      for_patches([&](std::uint32_t p, Patch& pt) {
-        std::size_t o = offs[p];
-        for (std::uint64_t k : pt.heap)
-          if (valid(k)) keys[o++] = k;
-        nvalid[p] = o - offs[p];
-      });
-      std::size_t nk = 0, live = 0;
-      for (std::uint32_t p = 0; p < np; ++p) {
-        std::copy_n(keys.begin() + static_cast<std::ptrdiff_t>(offs[p]), nvalid[p],
-                    keys.begin() + static_cast<std::ptrdiff_t>(nk));
-        nk += nvalid[p];
-        live += patches[p].live;
-      }
-      if (nk == 0 || live == 0) break;
+      std::size_t live = 0;
+      for (const Patch& pt : patches) live += pt.live;
+      if (live == 0) break;
       if (np == 1) {
         // One patch: the plain greedy order to the end.
         patches[0].cap = need;
@@ -957,12 +960,34 @@ struct Simplifier {
         total = patches[0].done;
         break;
       }
+      // The stage's limit: about the key of rank kappa x need among the
+      // usable keys of all patches, from every kSample-th of them in patch
+      // and list order (a function of the mesh alone). Dead edges leave the
+      // lists here.
+      for_patches([&](std::uint32_t, Patch& pt) {
+        pt.sample.clear();
+        pt.usable = 0;
+        std::size_t kept = 0;
+        for (std::uint32_t e : pt.edges) {
+          if (blocked[e] == 3) continue;
+          pt.edges[kept++] = e;
+          if (usable(e) && pt.usable++ % kSample == 0) pt.sample.push_back(ekey[e]);
+        }
+        pt.edges.resize(kept);
+      });
+      keys.clear();
+      std::size_t nk = 0;
+      for (const Patch& pt : patches) {
+        keys.insert(keys.end(), pt.sample.begin(), pt.sample.end());
+        nk += pt.usable;
+      }
+      if (keys.empty()) break;
       // Never past the cheaper part of what is left: with few keys left the
-      // rest is for the rounds' mesh-wide order.
+      // rest is for the later passes' order.
       const std::size_t rank = std::min(nk / 4, static_cast<std::size_t>(kKappa * static_cast<double>(need)));
-      std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(rank),
-                       keys.begin() + static_cast<std::ptrdiff_t>(nk));
-      const std::uint64_t limit = keys[rank];
+      const std::size_t srank = std::min(keys.size() - 1, rank / kSample);
+      std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(srank), keys.end());
+      const std::uint64_t limit = keys[srank];
       for (Patch& pt : patches)
         pt.cap = static_cast<std::size_t>(static_cast<double>(need) * static_cast<double>(pt.live) /
                                           static_cast<double>(live));
@@ -1268,10 +1293,23 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   // with it the result, does not depend on the thread count.
   using Clock = std::chrono::steady_clock;
   auto t = Clock::now();
-  // Adds the seconds since the last call to *slot (when stats are wanted).
+  auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  double c = stats ? cpu_now() : 0;
+  // Adds the wall seconds since the last call to *slot and the process CPU
+  // seconds to stats->cpu[what] (when stats are wanted).
   auto lap = [&](double SimplifyStats::*slot) {
     const auto now = Clock::now();
-    if (stats) stats->*slot += std::chrono::duration<double>(now - t).count();
+    if (stats) {
+      stats->*slot += std::chrono::duration<double>(now - t).count();
+      const double cn = cpu_now();
+      (stats->*(&SimplifyStats::cpu_total)) += cn - c;
+      stats->cpu_of[slot == &SimplifyStats::t_copy ? 0 : slot == &SimplifyStats::t_prepare ? 1 : slot == &SimplifyStats::t_patches ? 2 : slot == &SimplifyStats::t_final ? 3 : slot == &SimplifyStats::t_rounds ? 4 : 5] += cn - c;
+      c = cn;
+    }
     t = now;
   };
   Renumbering r;
@@ -1284,7 +1322,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
@@ -1301,17 +1339,20 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
         const std::uint32_t offset = pass % 2 ? std::uint32_t{1} << (opt.patch_shift - 1) : 0;
         done += s.patch_phase(opt.patch_shift, offset, want - done, per_patch);
       }
+      lap(&SimplifyStats::t_patches);
       if (opt.final_sequential && done < work) {
         std::vector<std::size_t> one;
-        done += s.patch_phase(31, 0, work - done, one);
+        const std::size_t more = s.patch_phase(31, 0, work - done, one);
+        done += more;
+        if (stats) stats->final_collapses = more;
       }
+      lap(&SimplifyStats::t_final);
       if (stats) {
         stats->patch_collapses = done;
         stats->patches = 0;
         for (std::uint32_t p = 0; p < per_patch.size(); ++p)
           if ((std::uint64_t{p} << opt.patch_shift) < m.no_vertices()) ++stats->patches;
       }
-      lap(&SimplifyStats::t_patches);
     }
     // After the final sequential pass nothing is left that the rounds could
     // take (the same checks on the same mesh), so they run only without it.

@@ -35,12 +35,16 @@ struct SimplifyOptions {
 
 struct SimplifyStats {
   std::size_t patches = 0;            // patches with live vertices
-  std::size_t patch_collapses = 0;    // collapses done in the patch phase
+  std::size_t patch_collapses = 0;    // collapses done in the patch phase (final pass included)
+  std::size_t final_collapses = 0;    // of these, by the final sequential pass
   std::size_t round_collapses = 0;    // collapses done by the rounds
   std::size_t rounds = 0;             // rounds run
   /// Wall seconds of the steps: renumbered copy, quadrics and flags, patch
-  /// phase, rounds, write-back.
-  double t_copy = 0, t_prepare = 0, t_patches = 0, t_rounds = 0, t_write_back = 0;
+  /// passes, final sequential pass, rounds, write-back.
+  double t_copy = 0, t_prepare = 0, t_patches = 0, t_final = 0, t_rounds = 0, t_write_back = 0;
+  /// Process CPU seconds of the same six steps, and their sum.
+  double cpu_of[6] = {0, 0, 0, 0, 0, 0};
+  double cpu_total = 0;
   /// Per vertex id of the input mesh: its patch (kNone for dead vertices);
   /// filled only when `want_patch_of` was set.
   bool want_patch_of = false;
