@@ -27,13 +27,16 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numbers>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
@@ -65,6 +68,13 @@ constexpr std::uint32_t kClusterSize = 8;
 // Clusters per group, the primitives of Embree's closest-point scene (see
 // Impl::Group).
 constexpr std::uint32_t kGroupSize = 16;
+// Points per bundle of the batch signed distance: consecutive points of the
+// Morton order share one Embree query (see Impl::search_bundle).
+constexpr std::uint32_t kBundle = 16;
+// A bundle whose points lie farther than this many times the smallest
+// initial bound from their centre is searched point by point: its enclosing
+// sphere would reach far more groups than the points need.
+constexpr double kMaxSpread = 1.0;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
 constexpr double kMaxCoord = 1e17;
@@ -428,6 +438,42 @@ void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py
   }
 }
 
+// A group's oriented box in float, relative to the centre of the mesh's
+// bounding box: centre c, unit axes u[k], half extents h[k] (rounded up).
+// One cache line, read once per bundle.
+struct alignas(64) GroupObb {
+  float c[3];
+  float u[3][3];
+  float h[3];
+  float unused;
+};
+
+// Squared distances from kBundle points (relative to the mesh's centre, one
+// coordinate array each) to one group's oriented box, in float and
+// branch-free (as group_lb2_lanes, across points instead of boxes). The
+// caller allows for the rounding.
+__attribute__((target_clones("avx2", "default")))
+void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kBundle; ++i) {
+    const float qx = px[i] - g.c[0], qy = py[i] - g.c[1], qz = pz[i] - g.c[2];
+    const float x0 = qx * g.u[0][0] + qy * g.u[0][1] + qz * g.u[0][2];
+    const float x1 = qx * g.u[1][0] + qy * g.u[1][1] + qz * g.u[1][2];
+    const float x2 = qx * g.u[2][0] + qy * g.u[2][1] + qz * g.u[2][2];
+    const float e0 = std::max(std::fabs(x0) - g.h[0], 0.0f);
+    const float e1 = std::max(std::fabs(x1) - g.h[1], 0.0f);
+    const float e2 = std::max(std::fabs(x2) - g.h[2], 0.0f);
+    out[i] = e0 * e0 + e1 * e1 + e2 * e2;
+  }
+}
+
+// Embree callback of a bundle's query: collect every group whose box
+// reaches the sphere; the radius stays.
+bool collect_cb(RTCPointQueryFunctionArguments* args) {
+  static_cast<std::vector<std::uint32_t>*>(args->userPtr)->push_back(args->primID);
+  return false;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------ Impl
@@ -539,6 +585,9 @@ struct MeshDistance::Impl {
     float f[kObbLanes][kGroupSize];
   };
   std::vector<GroupBlock> gblk_;
+  // The groups' oriented boxes in float about ctr_, for bundles.
+  Vec3 ctr_;
+  std::vector<GroupObb> gobb_;
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
@@ -619,9 +668,12 @@ struct MeshDistance::Impl {
   // bound. Returns whether q.ub2 shrank.
   // lb2: a lower bound on the squared distance to the cluster's oriented box.
   // pl: p - the group's origin, in float; margin: the float pass's error
-  // bound (see point_query_cb).
-  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin) const {
+  // bound (see point_query_cb); thr: (sqrt(q.ub2) + margin)^2 rounded up to
+  // float, so that a float distance beyond it rules the cluster out without
+  // a square root.
+  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin, float thr) const {
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
+      (void)thr;
       const double before = q.ub2;
       test_cluster(q, ci);
       return q.ub2 < before;
@@ -631,6 +683,7 @@ struct MeshDistance::Impl {
     block_dist2(blk_[ci], pl[0], pl[1], pl[2], d2f);
     float fmin = d2f[0];
     for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
+    if (fmin > thr) return false;
     const double df = std::sqrt(static_cast<double>(fmin));
     const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
     if (lo2 > q.ub2) return false;
@@ -653,8 +706,17 @@ struct MeshDistance::Impl {
     Query& q = *static_cast<Query*>(args->userPtr);
     const Impl& m = *q.impl;
     const std::uint32_t gi = args->primID;
+    if (box_dist2(m.grp_[gi], q.p) > q.ub2) return false;
+    if (!m.visit_group(q, gi)) return false;
+    args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    return true;
+  }
+
+  // File the clusters of group gi that may hold q's answer (see
+  // point_query_cb); returns whether q.ub2 shrank.
+  bool visit_group(Query& q, std::uint32_t gi) const {
+    const Impl& m = *this;
     const Group& g = m.grp_[gi];
-    if (box_dist2(g, q.p) > q.ub2) return false;
     // The clusters' boxes in float, all at once.
     const Vec3 pl = q.p - g.org;
     const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
@@ -673,15 +735,20 @@ struct MeshDistance::Impl {
     };
     float thr = threshold();
     bool shrunk = false;
-    for (std::uint32_t i = 0; i < g.end - g.begin; ++i) {
+    // The lanes within the bound as a bit mask (vectorised compares), then
+    // only those lanes, each checked again as the bound shrinks.
+    std::uint32_t mask = 0;
+    for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
+    mask &= (std::uint32_t{1} << (g.end - g.begin)) - 1;  // real clusters only
+    for (; mask != 0; mask &= mask - 1) {
+      const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
       if (lbf[i] > thr) continue;
       const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
-      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin)) {
+      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin, thr)) {
         shrunk = true;
         thr = threshold();
       }
     }
-    if (shrunk) args->query->radius = pad(std::sqrt(q.ub2), q.slack);
     return shrunk;
   }
 
@@ -704,13 +771,20 @@ struct MeshDistance::Impl {
   // One unsigned search; seed = a triangle whose distance bounds the answer
   // (kNone: start from upper). Returns the triangle or kNone beyond upper.
   std::uint32_t search(Query& q, double upper, std::uint32_t seed) const {
+    begin_search(q, upper, seed);
+    return search_begun(q);
+  }
+
+  // The state of a search before any traversal: the bound from upper and
+  // the seed triangle.
+  void begin_search(Query& q, double upper, std::uint32_t seed) const {
     q.impl = this;
     q.best = kNone;
     q.best_d2 = upper * upper;
     q.n_cand = 0;
     q.feature = kFace;
     q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
-    double r = upper;
+    q.ub2 = q.best_d2;
     if (seed != kNone) {
       const Closest c = closest_to(q.p, seed);
       if (c.d2 <= q.best_d2) {
@@ -718,10 +792,19 @@ struct MeshDistance::Impl {
         q.best = seed;
         q.feature = c.f;
         q.c = c.c;
-        r = std::sqrt(c.d2);
+        q.ub2 = c.d2;
       }
     }
-    if (!(q.p.cwiseAbs().maxCoeff() < 1e18)) {
+  }
+
+  // Points this far out are searched without Embree (see search_begun).
+  static bool far_point(const Vec3& p) { return !(p.cwiseAbs().maxCoeff() < 1e18); }
+
+  // The rest of search() after begin_search.
+  std::uint32_t search_begun(Query& q) const {
+    // the radius: upper, or the seed's distance (ub2 == best_d2 here)
+    const double r = std::sqrt(q.best_d2);
+    if (far_point(q.p)) {
       // Beyond float's comfortable range Embree's boxes say nothing: scan
       // every cluster (only absurdly far points come here).
       // The float pass would overflow here: exact tests only.
@@ -747,13 +830,127 @@ struct MeshDistance::Impl {
     pq.radius = pad(r, q.slack);
     RTCPointQueryContext ctx;
     rtcInitPointQueryContext(&ctx);
-    q.ub2 = q.best_d2;
     rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
+    return finish_search(q);
+  }
+
+  // The exact tests of the filed clusters, nearest bound first.
+  std::uint32_t finish_search(Query& q) const {
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
     });
     for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
     return q.best;
+  }
+
+  // Scratch of one bundle of consecutive Morton-order points.
+  struct GroupRef {
+    double lb2;  // squared lower bound from the group's oriented box
+    std::uint32_t group;
+  };
+  struct Bundle {
+    Query q[kBundle];
+    std::vector<std::uint32_t> groups;  // what Embree found
+    std::vector<GroupRef> list[kBundle];  // per point: the groups to visit
+  };
+
+  // Closest triangles of the m <= kBundle points b.q[j].p, all searches
+  // begun with the same seed. One Embree query with the sphere enclosing
+  // every point's sphere (centre c, radius max |p_j - c| + r_j, r_j the
+  // point's initial bound) collects the groups that any point may need;
+  // each point then bounds those groups with their oriented boxes (in float,
+  // all points at once) and visits the ones within its own bound, nearest
+  // first, with the same cluster and exact triangle tests as search(). The
+  // answers are those of search(): the minimum of (distance, triangle) over
+  // all triangles within the initial bound, however they are reached.
+  // Bundles spread widely compared with their radii, and far points, are
+  // searched point by point. Returns the last point's triangle (or kNone).
+  std::uint32_t search_bundle(Bundle& b, std::uint32_t m, double upper, std::uint32_t seed) const {
+    Vec3 lo = b.q[0].p, hi = lo;
+    bool far = false;
+    double rmin = std::numeric_limits<double>::infinity();
+    for (std::uint32_t j = 0; j < m; ++j) {
+      Query& q = b.q[j];
+      begin_search(q, upper, seed);
+      far = far || far_point(q.p);
+      lo = lo.cwiseMin(q.p);
+      hi = hi.cwiseMax(q.p);
+      rmin = std::min(rmin, q.best_d2);
+    }
+    rmin = std::sqrt(rmin);
+    const Vec3 c = 0.5 * (lo + hi);
+    double R = 0, spread = 0;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const double s = (b.q[j].p - c).norm();
+      spread = std::max(spread, s);
+      R = std::max(R, s + std::sqrt(b.q[j].best_d2));
+    }
+    if (far || !(R < 1e37) || spread > kMaxSpread * rmin) {
+      // point by point, each seeded with its predecessor's answer
+      std::uint32_t t = search_begun(b.q[0]);
+      for (std::uint32_t j = 1; j < m; ++j) {
+        const std::uint32_t s = t != kNone ? t : seed;
+        if (s != seed) begin_search(b.q[j], upper, s);
+        const std::uint32_t u = search_begun(b.q[j]);
+        if (u != kNone) t = u;
+      }
+      return t;
+    }
+    alignas(16) RTCPointQuery pq;
+    pq.x = static_cast<float>(c.x());
+    pq.y = static_cast<float>(c.y());
+    pq.z = static_cast<float>(c.z());
+    pq.time = 0.0f;
+    pq.radius = pad(R, static_cast<float>((max_abs_ + c.cwiseAbs().maxCoeff()) * 0x1p-20));
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    b.groups.clear();
+    rtcPointQuery(cscene_, &pq, &ctx, collect_cb, &b.groups);
+
+    // Every group's box against every point, in float relative to ctr_:
+    // coordinates up to |p - ctr_| + diag_, far below the margin's scale.
+    alignas(64) float px[kBundle], py[kBundle], pz[kBundle], thr[kBundle], lbf[kBundle];
+    double reach = 0;
+    for (std::uint32_t j = 0; j < kBundle; ++j) {
+      const Vec3 d = b.q[j < m ? j : 0].p - ctr_;
+      px[j] = static_cast<float>(d.x());
+      py[j] = static_cast<float>(d.y());
+      pz[j] = static_cast<float>(d.z());
+      reach = std::max(reach, d.norm());
+    }
+    const double margin = (reach + diag_) * 0x1p-16;
+    for (std::uint32_t j = 0; j < kBundle; ++j) {
+      const double t = std::sqrt(b.q[j < m ? j : 0].ub2) + margin;
+      thr[j] = static_cast<float>(t * t * (1 + 0x1p-20));
+      b.list[j].clear();
+    }
+    const std::uint32_t live = (std::uint32_t{1} << m) - 1;  // m <= kBundle < 32
+    for (const std::uint32_t gi : b.groups) {
+      bundle_lb2_lanes(gobb_[gi], px, py, pz, lbf);
+      std::uint32_t mask = 0;
+      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint32_t>(lbf[j] <= thr[j]) << j;
+      for (mask &= live; mask != 0; mask &= mask - 1) {
+        const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
+        const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[j])) - margin);
+        b.list[j].push_back({lb * lb, gi});
+      }
+    }
+    std::uint32_t t = kNone;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      Query& q = b.q[j];
+      const std::vector<GroupRef>& l = b.list[j];
+      // The nearest group first: it brings the bound close to the answer,
+      // so the order of the others matters little (no sort).
+      std::size_t first = 0;
+      for (std::size_t i = 1; i < l.size(); ++i)
+        if (l[i].lb2 < l[first].lb2) first = i;
+      if (!l.empty()) visit_group(q, l[first].group);
+      for (std::size_t i = 0; i < l.size(); ++i)
+        if (i != first && !(l[i].lb2 > q.ub2)) visit_group(q, l[i].group);
+      const std::uint32_t u = finish_search(q);
+      if (u != kNone) t = u;
+    }
+    return t;
   }
 
   double signed_from(const Query& q, double upper) const {
@@ -1198,6 +1395,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   const std::size_t ng = (nc + kGroupSize - 1) / kGroupSize;
   resize_hinted(I.grp_, ng);
   resize_hinted(I.gblk_, ng);
+  I.ctr_ = 0.5 * (lo + hi);
+  resize_hinted(I.gobb_, ng);
   std::vector<RTCBounds> gbox(ng);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ng, 64), [&](const auto& r) {
     const float inf = std::numeric_limits<float>::infinity();
@@ -1219,6 +1418,18 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
         B.upper_x = std::max(B.upper_x, cbox[c].upper_x);
         B.upper_y = std::max(B.upper_y, cbox[c].upper_y);
         B.upper_z = std::max(B.upper_z, cbox[c].upper_z);
+      }
+      {
+        GroupObb& O = I.gobb_[gi];
+        Vec3 centre = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          centre += 0.5 * (G.lo[k] + G.hi[k]) * G.ax[k];
+          O.h[k] = std::nextafter(static_cast<float>(0.5 * (G.hi[k] - G.lo[k])), inf);
+          for (int j = 0; j < 3; ++j) O.u[k][j] = static_cast<float>(G.ax[k][j]);
+        }
+        const Vec3 rel = centre - I.ctr_;
+        for (int j = 0; j < 3; ++j) O.c[j] = static_cast<float>(rel[j]);
+        O.unused = 0.0f;
       }
       Impl::GroupBlock& Gb = I.gblk_[gi];
       for (std::uint32_t i = 0; i < kGroupSize; ++i) {
@@ -1295,21 +1506,25 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
       [&](const auto& r) {
+        auto b = std::make_unique<Impl::Bundle>();
         for (std::size_t c = r.begin(); c != r.end(); ++c) {
           std::uint32_t seed = kNone;
-          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
-            const std::uint32_t idx = order[i];
+          // The chunk's first point alone (it has no seed), then bundles of
+          // kBundle consecutive points: the bundles depend on the position
+          // in the Morton order only, never on the threads.
+          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e;) {
+            const auto m = static_cast<std::uint32_t>(seed == kNone ? 1 : std::min<std::size_t>(kBundle, e - i));
             // The Morton order scatters the points and answers in memory:
-            // fetch those of a few queries ahead.
-            if (i + 8 < e) {
-              __builtin_prefetch(&pts[order[i + 8]]);
-              __builtin_prefetch(&out[order[i + 8]], 1);
+            // fetch those of the next bundle.
+            for (std::size_t k = i + m, ke = std::min(e, i + m + kBundle); k < ke; ++k) {
+              __builtin_prefetch(&pts[order[k]]);
+              __builtin_prefetch(&out[order[k]], 1);
             }
-            Impl::Query q;
-            q.p = pts[idx];
-            const std::uint32_t t = I.search(q, upper, seed);
+            for (std::uint32_t j = 0; j < m; ++j) b->q[j].p = pts[order[i + j]];
+            const std::uint32_t t = m == 1 ? I.search(b->q[0], upper, seed) : I.search_bundle(*b, m, upper, seed);
             if (t != kNone) seed = t;
-            out[idx] = I.signed_from(q, upper);
+            for (std::uint32_t j = 0; j < m; ++j) out[order[i + j]] = I.signed_from(b->q[j], upper);
+            i += m;
           }
         }
       },
