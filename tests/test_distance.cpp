@@ -582,6 +582,76 @@ INSTANTIATE_TEST_SUITE_P(Sizes, Groups,
                            return "torus_" + std::to_string(info.param.nu) + "x" + std::to_string(info.param.nv);
                          });
 
+// ------------------------------------------------------------ bundles
+// Batches search 16 consecutive points of their Morton order with one Embree
+// query when the points lie close together compared with their distances to
+// the surface (and point by point otherwise). Dense clouds make both kinds:
+// far outside the box, deep inside the solid, straddling the surface
+// (inside, outside and exactly on it), beyond float range; a small `upper`
+// cuts some searches short. Every answer must match brute force and the
+// single-point call bit for bit, for any thread count.
+std::vector<Vec3> cloud(const Vec3& centre, double side, int n, std::uint64_t seed) {
+  std::vector<Vec3> c;
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::uint64_t>(3 * i);
+    c.push_back(centre + side * Vec3(hash01(k, seed) - 0.5, hash01(k + 1, seed) - 0.5, hash01(k + 2, seed) - 0.5));
+  }
+  return c;
+}
+
+TEST(Bundles, DenseCloudsMatchBruteForceAndSinglePointCalls) {
+  const Manifold m = hmesh::shapes::torus(60, 30, 1.0, 0.35);  // 3600 triangles, 29 groups
+  const auto ts = triangles(m);
+  const Box b = bbox(ts);
+  const double diag = b.diag();
+  const Vec3 mid = 0.5 * (b.lo + b.hi);
+  std::vector<Vec3> pts;
+  auto add = [&](const std::vector<Vec3>& c) { pts.insert(pts.end(), c.begin(), c.end()); };
+  add(cloud(mid + 3 * diag * Vec3(0.6, 0.3, 0.74).normalized(), 0.01 * diag, 1200, 31));  // far outside
+  add(cloud(Vec3(0, 1, 0), 0.2, 1200, 32));    // inside the tube (its centre circle has radius 1)
+  const Vec3 s = ts[ts.size() / 3].a;          // a vertex: the cloud straddles the surface
+  add(cloud(s, 0.03 * diag, 1200, 33));
+  for (const Tri& t : ts)                      // exactly on the surface there
+    if ((t.a - s).norm() < 0.03 * diag) {
+      pts.push_back(t.a);
+      pts.push_back(0.5 * (t.a + t.b));
+      pts.push_back((t.a + t.b + t.c) / 3.0);
+    }
+  add(cloud(mid, 1.2 * diag, 600, 34));        // scattered over and around the box
+  for (int i = 0; i < 40; ++i)                 // far out, some beyond float range
+    pts.push_back(mid + std::pow(10.0, 1 + i % 20) * diag * Vec3(1, 0.5 - 0.025 * i, 0.3).normalized());
+  std::vector<double> d1, d2;
+  hmesh::with_threads(1, [&] { d1 = MeshDistance(m).signed_distance(pts); });
+  hmesh::with_threads(2, [&] { d2 = MeshDistance(m).signed_distance(pts); });
+  EXPECT_TRUE(hmesh::test::same_bytes(d1, d2));
+  const MeshDistance md(m);
+  const double up = 0.05 * diag;
+  const std::vector<double> du = md.signed_distance(pts, up);
+  ASSERT_EQ(du.size(), pts.size());
+  int on_surface = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double ref = brute_distance(ts, pts[i]);
+    EXPECT_LE(std::fabs(std::fabs(d1[i]) - ref), 1e-7 * diag + 1e-13 * ref) << "point " << i;
+    EXPECT_EQ(md.signed_distance(pts[i]), d1[i]) << "point " << i;
+    if (ref < 1e-12 * diag) {
+      ++on_surface;
+      EXPECT_LE(std::fabs(d1[i]), 1e-12 * diag) << "point " << i;
+    }
+    if (i % 3 == 0 && ref > 1e-5 * diag && ref < 1e3 * diag) {
+      EXPECT_EQ(d1[i] < 0, winding(ts, pts[i]) > 0.5) << "point " << i;
+    }
+    // upper: exact within it, +-upper beyond it (the sign from the rays)
+    EXPECT_EQ(md.signed_distance(pts[i], up), du[i]) << "point " << i;
+    if (ref < up * (1 - 1e-9)) {
+      EXPECT_EQ(du[i], d1[i]) << "point " << i;
+    } else if (ref > up * (1 + 1e-9)) {
+      EXPECT_EQ(std::fabs(du[i]), up) << "point " << i;
+      if (ref < 1e3 * diag) { EXPECT_EQ(du[i] < 0, winding(ts, pts[i]) > 0.5) << "point " << i; }
+    }
+  }
+  EXPECT_GT(on_surface, 10);
+}
+
 // ------------------------------------------------------------ lazy ray scene
 // The triangle BVH for rays is built by the first query that casts one;
 // concurrent first queries, and batches started from inside a parallel

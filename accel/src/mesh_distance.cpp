@@ -594,12 +594,19 @@ struct MeshDistance::Impl {
     if (cscene_) rtcReleaseScene(cscene_);
   }
 
+  // A lower bound on the squared distance from p to an oriented box, in
+  // double: each axis's excess less the rounding of the projection
+  // (err, from the size of p and of the mesh's coordinates), so that it
+  // stays a bound for points far from the mesh, where the rounding of
+  // ax . p reaches the size of the box.
   template <class Box>
-  static double box_dist2(const Box& c, const Vec3& p) {
+  double box_lb2(const Box& c, const Vec3& p) const {
+    const double err = 0x1p-48 * (p.cwiseAbs().sum() + 3 * max_abs_);
     double s = 0;
     for (int k = 0; k < 3; ++k) {
       const double x = c.ax[k].dot(p);
-      const double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      e = std::max(0.0, e - err);
       s += e * e;
     }
     return s;
@@ -620,9 +627,21 @@ struct MeshDistance::Impl {
     Feature feature;
     Vec3 c;
     float slack;
+    // The error bound of every float pass of this query (oriented boxes and
+    // triangles, relative to a group's origin or to ctr_), and the float
+    // threshold (sqrt(ub2) + margin)^2 rounded up: a float squared distance
+    // beyond it is beyond ub2. Kept in step with ub2 by set_ub2.
+    double margin;
+    float thr;
     int n_cand;
     Candidate cand[kMaxCandidates];
   };
+
+  static void set_ub2(Query& q, double ub2) {
+    q.ub2 = ub2;
+    const double t = std::sqrt(ub2) + q.margin;
+    q.thr = static_cast<float>(t * t * (1 + 0x1p-20));
+  }
 
   static void block_dist2(const Block& B, float px, float py, float pz, float* out) {
     block_dist2_lanes(B.f, px, py, pz, out);
@@ -653,7 +672,7 @@ struct MeshDistance::Impl {
         lim2 = lim * lim;
       }
     }
-    q.ub2 = std::min(q.ub2, q.best_d2);
+    if (q.best_d2 < q.ub2) set_ub2(q, q.best_d2);
   }
 
   // Radius for Embree: r rounded up and padded by the float error of the
@@ -666,14 +685,11 @@ struct MeshDistance::Impl {
   // File cluster ci for the exact tests of the query, unless its oriented
   // box is beyond the bound; tightens q.ub2 with the float pass's upper
   // bound. Returns whether q.ub2 shrank.
-  // lb2: a lower bound on the squared distance to the cluster's oriented box.
-  // pl: p - the group's origin, in float; margin: the float pass's error
-  // bound (see point_query_cb); thr: (sqrt(q.ub2) + margin)^2 rounded up to
-  // float, so that a float distance beyond it rules the cluster out without
-  // a square root.
-  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin, float thr) const {
+  // lbf: the squared distance to the cluster's oriented box in float (less
+  // q.margin, a lower bound). pl: p - the group's origin, in float. A float
+  // distance beyond q.thr rules the cluster out without a square root.
+  bool file_cluster(Query& q, std::uint32_t ci, float lbf, const float (&pl)[3]) const {
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
-      (void)thr;
       const double before = q.ub2;
       test_cluster(q, ci);
       return q.ub2 < before;
@@ -681,16 +697,19 @@ struct MeshDistance::Impl {
     // The float pass bounds the cluster's exact distance from both sides.
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], pl[0], pl[1], pl[2], d2f);
-    float fmin = d2f[0];
-    for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
-    if (fmin > thr) return false;
+    static_assert(kClusterSize == 8);
+    const float fmin = std::min(std::min(std::min(d2f[0], d2f[4]), std::min(d2f[1], d2f[5])),
+                                std::min(std::min(d2f[2], d2f[6]), std::min(d2f[3], d2f[7])));
+    if (fmin > q.thr) return false;
+    const double margin = q.margin;
     const double df = std::sqrt(static_cast<double>(fmin));
-    const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
+    const double lb = std::sqrt(static_cast<double>(lbf)) - margin;
+    const double lo = std::max(lb, df - margin), lo2 = lo > 0 ? lo * lo : 0.0;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
-    q.ub2 = hi * hi;
+    set_ub2(q, hi * hi);
     return true;
   }
 
@@ -706,7 +725,7 @@ struct MeshDistance::Impl {
     Query& q = *static_cast<Query*>(args->userPtr);
     const Impl& m = *q.impl;
     const std::uint32_t gi = args->primID;
-    if (box_dist2(m.grp_[gi], q.p) > q.ub2) return false;
+    if (m.box_lb2(m.grp_[gi], q.p) > q.ub2) return false;
     if (!m.visit_group(q, gi)) return false;
     args->query->radius = pad(std::sqrt(q.ub2), q.slack);
     return true;
@@ -725,29 +744,19 @@ struct MeshDistance::Impl {
     // The float passes of the group's clusters and the bounds above work on
     // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
     // clusters' boxes have centres within g.rad and half extents below
-    // g.rad): far below this margin.
-    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
-    // A cluster is skipped when its float bound less the margin is beyond
-    // the bound: the threshold in float, rounded up.
-    auto threshold = [&] {
-      const double t = std::sqrt(q.ub2) + margin;
-      return static_cast<float>(t * t * (1 + 0x1p-20));
-    };
-    float thr = threshold();
+    // g.rad), which q.margin bounds (see begin_search). A cluster is skipped
+    // when its float bound is beyond q.thr.
     bool shrunk = false;
     // The lanes within the bound as a bit mask (vectorised compares), then
     // only those lanes, each checked again as the bound shrinks.
+    const float thr = q.thr;
     std::uint32_t mask = 0;
     for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
     mask &= (std::uint32_t{1} << (g.end - g.begin)) - 1;  // real clusters only
     for (; mask != 0; mask &= mask - 1) {
       const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
-      if (lbf[i] > thr) continue;
-      const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
-      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin, thr)) {
-        shrunk = true;
-        thr = threshold();
-      }
+      if (lbf[i] > q.thr) continue;
+      shrunk = m.file_cluster(q, g.begin + i, lbf[i], plf) || shrunk;
     }
     return shrunk;
   }
@@ -784,7 +793,12 @@ struct MeshDistance::Impl {
     q.n_cand = 0;
     q.feature = kFace;
     q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
-    q.ub2 = q.best_d2;
+    // Coordinates of the float passes: relative to a group's origin (within
+    // the box, so |p - g.org| <= |p - ctr_| + diag_ / 2, and the boxes reach
+    // at most diag_ further) or relative to ctr_: all below
+    // |p - ctr_| + 1.5 diag_. Float rounding there is below 2^-20 of it.
+    q.margin = ((q.p - ctr_).norm() + 1.5 * diag_) * 0x1p-16;
+    set_ub2(q, q.best_d2);
     if (seed != kNone) {
       const Closest c = closest_to(q.p, seed);
       if (c.d2 <= q.best_d2) {
@@ -792,7 +806,7 @@ struct MeshDistance::Impl {
         q.best = seed;
         q.feature = c.f;
         q.c = c.c;
-        q.ub2 = c.d2;
+        set_ub2(q, c.d2);
       }
     }
   }
@@ -809,7 +823,7 @@ struct MeshDistance::Impl {
       // every cluster (only absurdly far points come here).
       // The float pass would overflow here: exact tests only.
       for (std::uint32_t ci = 0; ci < cl_.size(); ++ci) {
-        if (box_dist2(cl_[ci], q.p) > q.best_d2) continue;
+        if (box_lb2(cl_[ci], q.p) > q.best_d2) continue;
         for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) {
           const Closest c = closest_to(q.p, t);
           if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
@@ -845,7 +859,7 @@ struct MeshDistance::Impl {
 
   // Scratch of one bundle of consecutive Morton-order points.
   struct GroupRef {
-    double lb2;  // squared lower bound from the group's oriented box
+    float lbf;  // squared distance to the group's oriented box, in float
     std::uint32_t group;
   };
   struct Bundle {
@@ -907,21 +921,17 @@ struct MeshDistance::Impl {
     b.groups.clear();
     rtcPointQuery(cscene_, &pq, &ctx, collect_cb, &b.groups);
 
-    // Every group's box against every point, in float relative to ctr_:
-    // coordinates up to |p - ctr_| + diag_, far below the margin's scale.
+    // Every group's box against every point, in float relative to ctr_
+    // (coordinates up to |p - ctr_| + diag_: q.margin bounds the rounding);
+    // a group is skipped for a point when its float bound is beyond q.thr.
     alignas(64) float px[kBundle], py[kBundle], pz[kBundle], thr[kBundle], lbf[kBundle];
-    double reach = 0;
     for (std::uint32_t j = 0; j < kBundle; ++j) {
-      const Vec3 d = b.q[j < m ? j : 0].p - ctr_;
+      const Query& q = b.q[j < m ? j : 0];
+      const Vec3 d = q.p - ctr_;
       px[j] = static_cast<float>(d.x());
       py[j] = static_cast<float>(d.y());
       pz[j] = static_cast<float>(d.z());
-      reach = std::max(reach, d.norm());
-    }
-    const double margin = (reach + diag_) * 0x1p-16;
-    for (std::uint32_t j = 0; j < kBundle; ++j) {
-      const double t = std::sqrt(b.q[j < m ? j : 0].ub2) + margin;
-      thr[j] = static_cast<float>(t * t * (1 + 0x1p-20));
+      thr[j] = q.thr;
       b.list[j].clear();
     }
     const std::uint32_t live = (std::uint32_t{1} << m) - 1;  // m <= kBundle < 32
@@ -931,8 +941,7 @@ struct MeshDistance::Impl {
       for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint32_t>(lbf[j] <= thr[j]) << j;
       for (mask &= live; mask != 0; mask &= mask - 1) {
         const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
-        const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[j])) - margin);
-        b.list[j].push_back({lb * lb, gi});
+        b.list[j].push_back({lbf[j], gi});
       }
     }
     std::uint32_t t = kNone;
@@ -943,10 +952,10 @@ struct MeshDistance::Impl {
       // so the order of the others matters little (no sort).
       std::size_t first = 0;
       for (std::size_t i = 1; i < l.size(); ++i)
-        if (l[i].lb2 < l[first].lb2) first = i;
+        if (l[i].lbf < l[first].lbf) first = i;
       if (!l.empty()) visit_group(q, l[first].group);
       for (std::size_t i = 0; i < l.size(); ++i)
-        if (i != first && !(l[i].lb2 > q.ub2)) visit_group(q, l[i].group);
+        if (i != first && l[i].lbf <= q.thr) visit_group(q, l[i].group);
       const std::uint32_t u = finish_search(q);
       if (u != kNone) t = u;
     }
