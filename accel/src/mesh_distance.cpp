@@ -375,10 +375,10 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
 // cluster's triangles, in float, branch-free so that it vectorises (this
 // file is compiled with -fno-trapping-math, which lets GCC turn the
 // comparisons into masks): barycentrics of the projection on the plane if
-// it falls inside, else the nearest edge. Cloned for AVX2 (8 lanes at a
-// time), chosen at load time; the default clone runs on any x86-64.
-__attribute__((target_clones("avx2", "default")))
-void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+// it falls inside, else the nearest edge. Compiled twice (see the
+// wrappers below): for AVX2 with FMA (8 lanes at a time) and for any x86-64.
+[[gnu::always_inline]] inline void block_dist2_body(const float (&f)[kLanes][kClusterSize], float px, float py,
+                                                    float pz, float* out) {
 #pragma GCC ivdep
   for (std::uint32_t i = 0; i < kClusterSize; ++i) {
     const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
@@ -423,8 +423,8 @@ enum ObbLane { kOx, kOy, kOz, kU0x, kU0y, kU0z, kU1x, kU1y, kU1z, kU2x, kU2y, kU
 // boxes of a group's clusters, in float and branch-free (as
 // block_dist2_lanes): the per-axis excess of |(p' - centre) . axis| over the
 // half extent. The caller allows for the rounding.
-__attribute__((target_clones("avx2", "default")))
-void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+[[gnu::always_inline]] inline void group_lb2_body(const float (&f)[kObbLanes][kGroupSize], float px, float py,
+                                                  float pz, float* out) {
 #pragma GCC ivdep
   for (std::uint32_t i = 0; i < kGroupSize; ++i) {
     const float qx = px - f[kOx][i], qy = py - f[kOy][i], qz = pz - f[kOz][i];
@@ -452,8 +452,8 @@ struct alignas(64) GroupObb {
 // coordinate array each) to one group's oriented box, in float and
 // branch-free (as group_lb2_lanes, across points instead of boxes). The
 // caller allows for the rounding.
-__attribute__((target_clones("avx2", "default")))
-void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+[[gnu::always_inline]] inline void bundle_lb2_body(const GroupObb& g, const float* px, const float* py,
+                                                   const float* pz, float* out) {
 #pragma GCC ivdep
   for (std::uint32_t i = 0; i < kBundle; ++i) {
     const float qx = px[i] - g.c[0], qy = py[i] - g.c[1], qz = pz[i] - g.c[2];
@@ -465,6 +465,53 @@ void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const
     const float e2 = std::max(std::fabs(x2) - g.h[2], 0.0f);
     out[i] = e0 * e0 + e1 * e1 + e2 * e2;
   }
+}
+
+// The float passes above, compiled for AVX2 with FMA (contracted: their
+// rounding stays far inside the margins the callers allow) and for any
+// x86-64, chosen by one predictable branch on what the processor supports.
+// The exact double-precision tests live elsewhere and are never contracted
+// into FMAs, so the answers do not depend on the processor.
+const bool kAvx2Fma = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}();
+
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=fast")
+__attribute__((target("avx2,fma"))) void block_dist2_fma(const float (&f)[kLanes][kClusterSize], float px, float py,
+                                                          float pz, float* out) {
+  block_dist2_body(f, px, py, pz, out);
+}
+__attribute__((target("avx2,fma"))) void group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px, float py,
+                                                        float pz, float* out) {
+  group_lb2_body(f, px, py, pz, out);
+}
+__attribute__((target("avx2,fma"))) void bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
+                                                         const float* pz, float* out) {
+  bundle_lb2_body(g, px, py, pz, out);
+}
+#pragma GCC pop_options
+void block_dist2_base(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+  block_dist2_body(f, px, py, pz, out);
+}
+void group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+  group_lb2_body(f, px, py, pz, out);
+}
+void bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+  bundle_lb2_body(g, px, py, pz, out);
+}
+inline void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+  if (kAvx2Fma) block_dist2_fma(f, px, py, pz, out);
+  else block_dist2_base(f, px, py, pz, out);
+}
+inline void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+  if (kAvx2Fma) group_lb2_fma(f, px, py, pz, out);
+  else group_lb2_base(f, px, py, pz, out);
+}
+inline void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+  if (kAvx2Fma) bundle_lb2_fma(g, px, py, pz, out);
+  else bundle_lb2_base(g, px, py, pz, out);
 }
 
 // Embree callback of a bundle's query: collect every group whose box
@@ -934,11 +981,12 @@ struct MeshDistance::Impl {
       thr[j] = q.thr;
       b.list[j].clear();
     }
-    const std::uint32_t live = (std::uint32_t{1} << m) - 1;  // m <= kBundle < 32
+    static_assert(kBundle <= 32);
+    const std::uint64_t live = (std::uint64_t{1} << m) - 1;
     for (const std::uint32_t gi : b.groups) {
       bundle_lb2_lanes(gobb_[gi], px, py, pz, lbf);
-      std::uint32_t mask = 0;
-      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint32_t>(lbf[j] <= thr[j]) << j;
+      std::uint64_t mask = 0;
+      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint64_t>(lbf[j] <= thr[j]) << j;
       for (mask &= live; mask != 0; mask &= mask - 1) {
         const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
         b.list[j].push_back({lbf[j], gi});
@@ -948,6 +996,18 @@ struct MeshDistance::Impl {
     for (std::uint32_t j = 0; j < m; ++j) {
       Query& q = b.q[j];
       const std::vector<GroupRef>& l = b.list[j];
+      // The previous point's triangle is usually a far better bound than
+      // the bundle's seed: test it first.
+      if (t != kNone && t != q.best) {
+        const Closest c = closest_to(q.p, t);
+        if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+          q.best_d2 = c.d2;
+          q.best = t;
+          q.feature = c.f;
+          q.c = c.c;
+          if (c.d2 < q.ub2) set_ub2(q, c.d2);
+        }
+      }
       // The nearest group first: it brings the bound close to the answer,
       // so the order of the others matters little (no sort).
       std::size_t first = 0;
