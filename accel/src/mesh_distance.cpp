@@ -733,9 +733,11 @@ struct MeshDistance::Impl {
   // box is beyond the bound; tightens q.ub2 with the float pass's upper
   // bound. Returns whether q.ub2 shrank.
   // lbf: the squared distance to the cluster's oriented box in float (less
-  // q.margin, a lower bound). pl: p - the group's origin, in float. A float
-  // distance beyond q.thr rules the cluster out without a square root.
-  bool file_cluster(Query& q, std::uint32_t ci, float lbf, const float (&pl)[3]) const {
+  // margin, a lower bound). pl: p - the group's origin, in float; margin:
+  // the error bound of the float passes relative to that origin (tighter
+  // than q.margin, which is for thresholds). A float distance beyond q.thr
+  // rules the cluster out without a square root.
+  bool file_cluster(Query& q, std::uint32_t ci, float lbf, const float (&pl)[3], double margin) const {
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
       const double before = q.ub2;
       test_cluster(q, ci);
@@ -748,7 +750,6 @@ struct MeshDistance::Impl {
     const float fmin = std::min(std::min(std::min(d2f[0], d2f[4]), std::min(d2f[1], d2f[5])),
                                 std::min(std::min(d2f[2], d2f[6]), std::min(d2f[3], d2f[7])));
     if (fmin > q.thr) return false;
-    const double margin = q.margin;
     const double df = std::sqrt(static_cast<double>(fmin));
     const double lb = std::sqrt(static_cast<double>(lbf)) - margin;
     const double lo = std::max(lb, df - margin), lo2 = lo > 0 ? lo * lo : 0.0;
@@ -796,6 +797,10 @@ struct MeshDistance::Impl {
     bool shrunk = false;
     // The lanes within the bound as a bit mask (vectorised compares), then
     // only those lanes, each checked again as the bound shrinks.
+    // The error bound of the float passes about g.org (the 1-norm bounds
+    // |p - g.org| without a square root).
+    const double margin =
+        (std::fabs(pl.x()) + std::fabs(pl.y()) + std::fabs(pl.z()) + 2 * g.rad) * 0x1p-16;
     const float thr = q.thr;
     std::uint32_t mask = 0;
     for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
@@ -803,7 +808,7 @@ struct MeshDistance::Impl {
     for (; mask != 0; mask &= mask - 1) {
       const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
       if (lbf[i] > q.thr) continue;
-      shrunk = m.file_cluster(q, g.begin + i, lbf[i], plf) || shrunk;
+      shrunk = m.file_cluster(q, g.begin + i, lbf[i], plf, margin) || shrunk;
     }
     return shrunk;
   }
