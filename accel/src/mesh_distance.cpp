@@ -21,7 +21,8 @@
 // nor on the initial radius as long as that radius is an upper bound;
 // batches exploit this by seeding each search with the distance to the
 // previous point's triangle along a Morton curve, which cuts the traversal
-// to a few nodes.
+// to a few nodes, and by sharing one traversal among 16 consecutive points
+// of that curve (Impl::search_bundle).
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
