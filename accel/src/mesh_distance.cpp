@@ -21,19 +21,23 @@
 // nor on the initial radius as long as that radius is an upper bound;
 // batches exploit this by seeding each search with the distance to the
 // previous point's triangle along a Morton curve, which cuts the traversal
-// to a few nodes.
+// to a few nodes, and by sharing one traversal among 16 consecutive points
+// of that curve (Impl::search_bundle).
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numbers>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
@@ -65,6 +69,13 @@ constexpr std::uint32_t kClusterSize = 8;
 // Clusters per group, the primitives of Embree's closest-point scene (see
 // Impl::Group).
 constexpr std::uint32_t kGroupSize = 16;
+// Points per bundle of the batch signed distance: consecutive points of the
+// Morton order share one Embree query (see Impl::search_bundle).
+constexpr std::uint32_t kBundle = 16;
+// A bundle whose points lie farther than this many times the smallest
+// initial bound from their centre is searched point by point: its enclosing
+// sphere would reach far more groups than the points need.
+constexpr double kMaxSpread = 1.0;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
 constexpr double kMaxCoord = 1e17;
@@ -365,10 +376,10 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
 // cluster's triangles, in float, branch-free so that it vectorises (this
 // file is compiled with -fno-trapping-math, which lets GCC turn the
 // comparisons into masks): barycentrics of the projection on the plane if
-// it falls inside, else the nearest edge. Cloned for AVX2 (8 lanes at a
-// time), chosen at load time; the default clone runs on any x86-64.
-__attribute__((target_clones("avx2", "default")))
-void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+// it falls inside, else the nearest edge. Compiled twice (see the
+// wrappers below): for AVX2 with FMA (8 lanes at a time) and for any x86-64.
+[[gnu::always_inline]] inline void block_dist2_body(const float (&f)[kLanes][kClusterSize], float px, float py,
+                                                    float pz, float* out) {
 #pragma GCC ivdep
   for (std::uint32_t i = 0; i < kClusterSize; ++i) {
     const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
@@ -413,8 +424,8 @@ enum ObbLane { kOx, kOy, kOz, kU0x, kU0y, kU0z, kU1x, kU1y, kU1z, kU2x, kU2y, kU
 // boxes of a group's clusters, in float and branch-free (as
 // block_dist2_lanes): the per-axis excess of |(p' - centre) . axis| over the
 // half extent. The caller allows for the rounding.
-__attribute__((target_clones("avx2", "default")))
-void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+[[gnu::always_inline]] inline void group_lb2_body(const float (&f)[kObbLanes][kGroupSize], float px, float py,
+                                                  float pz, float* out) {
 #pragma GCC ivdep
   for (std::uint32_t i = 0; i < kGroupSize; ++i) {
     const float qx = px - f[kOx][i], qy = py - f[kOy][i], qz = pz - f[kOz][i];
@@ -426,6 +437,89 @@ void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py
     const float e2 = std::max(std::fabs(x2) - f[kH2][i], 0.0f);
     out[i] = e0 * e0 + e1 * e1 + e2 * e2;
   }
+}
+
+// A group's oriented box in float, relative to the centre of the mesh's
+// bounding box: centre c, unit axes u[k], half extents h[k] (rounded up).
+// One cache line, read once per bundle.
+struct alignas(64) GroupObb {
+  float c[3];
+  float u[3][3];
+  float h[3];
+  float unused;
+};
+
+// Squared distances from kBundle points (relative to the mesh's centre, one
+// coordinate array each) to one group's oriented box, in float and
+// branch-free (as group_lb2_lanes, across points instead of boxes). The
+// caller allows for the rounding.
+[[gnu::always_inline]] inline void bundle_lb2_body(const GroupObb& g, const float* px, const float* py,
+                                                   const float* pz, float* out) {
+#pragma GCC ivdep
+  for (std::uint32_t i = 0; i < kBundle; ++i) {
+    const float qx = px[i] - g.c[0], qy = py[i] - g.c[1], qz = pz[i] - g.c[2];
+    const float x0 = qx * g.u[0][0] + qy * g.u[0][1] + qz * g.u[0][2];
+    const float x1 = qx * g.u[1][0] + qy * g.u[1][1] + qz * g.u[1][2];
+    const float x2 = qx * g.u[2][0] + qy * g.u[2][1] + qz * g.u[2][2];
+    const float e0 = std::max(std::fabs(x0) - g.h[0], 0.0f);
+    const float e1 = std::max(std::fabs(x1) - g.h[1], 0.0f);
+    const float e2 = std::max(std::fabs(x2) - g.h[2], 0.0f);
+    out[i] = e0 * e0 + e1 * e1 + e2 * e2;
+  }
+}
+
+// The float passes above, compiled for AVX2 with FMA (contracted: their
+// rounding stays far inside the margins the callers allow) and for any
+// x86-64, chosen by one predictable branch on what the processor supports.
+// The exact double-precision tests live elsewhere and are never contracted
+// into FMAs, so the answers do not depend on the processor.
+const bool kAvx2Fma = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}();
+
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=fast")
+__attribute__((target("avx2,fma"))) void block_dist2_fma(const float (&f)[kLanes][kClusterSize], float px, float py,
+                                                          float pz, float* out) {
+  block_dist2_body(f, px, py, pz, out);
+}
+__attribute__((target("avx2,fma"))) void group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px, float py,
+                                                        float pz, float* out) {
+  group_lb2_body(f, px, py, pz, out);
+}
+__attribute__((target("avx2,fma"))) void bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
+                                                         const float* pz, float* out) {
+  bundle_lb2_body(g, px, py, pz, out);
+}
+#pragma GCC pop_options
+void block_dist2_base(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+  block_dist2_body(f, px, py, pz, out);
+}
+void group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+  group_lb2_body(f, px, py, pz, out);
+}
+void bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+  bundle_lb2_body(g, px, py, pz, out);
+}
+inline void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
+  if (kAvx2Fma) block_dist2_fma(f, px, py, pz, out);
+  else block_dist2_base(f, px, py, pz, out);
+}
+inline void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+  if (kAvx2Fma) group_lb2_fma(f, px, py, pz, out);
+  else group_lb2_base(f, px, py, pz, out);
+}
+inline void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+  if (kAvx2Fma) bundle_lb2_fma(g, px, py, pz, out);
+  else bundle_lb2_base(g, px, py, pz, out);
+}
+
+// Embree callback of a bundle's query: collect every group whose box
+// reaches the sphere; the radius stays.
+bool collect_cb(RTCPointQueryFunctionArguments* args) {
+  static_cast<std::vector<std::uint32_t>*>(args->userPtr)->push_back(args->primID);
+  return false;
 }
 
 }  // namespace
@@ -539,18 +633,28 @@ struct MeshDistance::Impl {
     float f[kObbLanes][kGroupSize];
   };
   std::vector<GroupBlock> gblk_;
+  // The groups' oriented boxes in float about ctr_, for bundles.
+  Vec3 ctr_;
+  std::vector<GroupObb> gobb_;
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
     if (cscene_) rtcReleaseScene(cscene_);
   }
 
+  // A lower bound on the squared distance from p to an oriented box, in
+  // double: each axis's excess less the rounding of the projection
+  // (err, from the size of p and of the mesh's coordinates), so that it
+  // stays a bound for points far from the mesh, where the rounding of
+  // ax . p reaches the size of the box.
   template <class Box>
-  static double box_dist2(const Box& c, const Vec3& p) {
+  double box_lb2(const Box& c, const Vec3& p) const {
+    const double err = 0x1p-48 * (p.cwiseAbs().sum() + 3 * max_abs_);
     double s = 0;
     for (int k = 0; k < 3; ++k) {
       const double x = c.ax[k].dot(p);
-      const double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      double e = x < c.lo[k] ? c.lo[k] - x : (x > c.hi[k] ? x - c.hi[k] : 0.0);
+      e = std::max(0.0, e - err);
       s += e * e;
     }
     return s;
@@ -571,9 +675,21 @@ struct MeshDistance::Impl {
     Feature feature;
     Vec3 c;
     float slack;
+    // The error bound of every float pass of this query (oriented boxes and
+    // triangles, relative to a group's origin or to ctr_), and the float
+    // threshold (sqrt(ub2) + margin)^2 rounded up: a float squared distance
+    // beyond it is beyond ub2. Kept in step with ub2 by set_ub2.
+    double margin;
+    float thr;
     int n_cand;
     Candidate cand[kMaxCandidates];
   };
+
+  static void set_ub2(Query& q, double ub2) {
+    q.ub2 = ub2;
+    const double t = std::sqrt(ub2) + q.margin;
+    q.thr = static_cast<float>(t * t * (1 + 0x1p-20));
+  }
 
   static void block_dist2(const Block& B, float px, float py, float pz, float* out) {
     block_dist2_lanes(B.f, px, py, pz, out);
@@ -604,7 +720,7 @@ struct MeshDistance::Impl {
         lim2 = lim * lim;
       }
     }
-    q.ub2 = std::min(q.ub2, q.best_d2);
+    if (q.best_d2 < q.ub2) set_ub2(q, q.best_d2);
   }
 
   // Radius for Embree: r rounded up and padded by the float error of the
@@ -617,10 +733,12 @@ struct MeshDistance::Impl {
   // File cluster ci for the exact tests of the query, unless its oriented
   // box is beyond the bound; tightens q.ub2 with the float pass's upper
   // bound. Returns whether q.ub2 shrank.
-  // lb2: a lower bound on the squared distance to the cluster's oriented box.
-  // pl: p - the group's origin, in float; margin: the float pass's error
-  // bound (see point_query_cb).
-  bool file_cluster(Query& q, std::uint32_t ci, double lb2, const float (&pl)[3], double margin) const {
+  // lbf: the squared distance to the cluster's oriented box in float (less
+  // margin, a lower bound). pl: p - the group's origin, in float; margin:
+  // the error bound of the float passes relative to that origin (tighter
+  // than q.margin, which is for thresholds). A float distance beyond q.thr
+  // rules the cluster out without a square root.
+  bool file_cluster(Query& q, std::uint32_t ci, float lbf, const float (&pl)[3], double margin) const {
     if (q.n_cand == kMaxCandidates) {  // buffer full: test now
       const double before = q.ub2;
       test_cluster(q, ci);
@@ -629,15 +747,18 @@ struct MeshDistance::Impl {
     // The float pass bounds the cluster's exact distance from both sides.
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], pl[0], pl[1], pl[2], d2f);
-    float fmin = d2f[0];
-    for (std::uint32_t i = 1; i < kClusterSize; ++i) fmin = std::min(fmin, d2f[i]);
+    static_assert(kClusterSize == 8);
+    const float fmin = std::min(std::min(std::min(d2f[0], d2f[4]), std::min(d2f[1], d2f[5])),
+                                std::min(std::min(d2f[2], d2f[6]), std::min(d2f[3], d2f[7])));
+    if (fmin > q.thr) return false;
     const double df = std::sqrt(static_cast<double>(fmin));
-    const double lo = std::max(std::sqrt(lb2), df - margin), lo2 = lo * lo;
+    const double lb = std::sqrt(static_cast<double>(lbf)) - margin;
+    const double lo = std::max(lb, df - margin), lo2 = lo > 0 ? lo * lo : 0.0;
     if (lo2 > q.ub2) return false;
     q.cand[q.n_cand++] = {lo2, ci};
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
-    q.ub2 = hi * hi;
+    set_ub2(q, hi * hi);
     return true;
   }
 
@@ -653,8 +774,17 @@ struct MeshDistance::Impl {
     Query& q = *static_cast<Query*>(args->userPtr);
     const Impl& m = *q.impl;
     const std::uint32_t gi = args->primID;
+    if (m.box_lb2(m.grp_[gi], q.p) > q.ub2) return false;
+    if (!m.visit_group(q, gi)) return false;
+    args->query->radius = pad(std::sqrt(q.ub2), q.slack);
+    return true;
+  }
+
+  // File the clusters of group gi that may hold q's answer (see
+  // point_query_cb); returns whether q.ub2 shrank.
+  bool visit_group(Query& q, std::uint32_t gi) const {
+    const Impl& m = *this;
     const Group& g = m.grp_[gi];
-    if (box_dist2(g, q.p) > q.ub2) return false;
     // The clusters' boxes in float, all at once.
     const Vec3 pl = q.p - g.org;
     const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
@@ -663,25 +793,24 @@ struct MeshDistance::Impl {
     // The float passes of the group's clusters and the bounds above work on
     // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
     // clusters' boxes have centres within g.rad and half extents below
-    // g.rad): far below this margin.
-    const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
-    // A cluster is skipped when its float bound less the margin is beyond
-    // the bound: the threshold in float, rounded up.
-    auto threshold = [&] {
-      const double t = std::sqrt(q.ub2) + margin;
-      return static_cast<float>(t * t * (1 + 0x1p-20));
-    };
-    float thr = threshold();
+    // g.rad), which q.margin bounds (see begin_search). A cluster is skipped
+    // when its float bound is beyond q.thr.
     bool shrunk = false;
-    for (std::uint32_t i = 0; i < g.end - g.begin; ++i) {
-      if (lbf[i] > thr) continue;
-      const double lb = std::max(0.0, std::sqrt(static_cast<double>(lbf[i])) - margin);
-      if (m.file_cluster(q, g.begin + i, lb * lb, plf, margin)) {
-        shrunk = true;
-        thr = threshold();
-      }
+    // The lanes within the bound as a bit mask (vectorised compares), then
+    // only those lanes, each checked again as the bound shrinks.
+    // The error bound of the float passes about g.org (the 1-norm bounds
+    // |p - g.org| without a square root).
+    const double margin =
+        (std::fabs(pl.x()) + std::fabs(pl.y()) + std::fabs(pl.z()) + 2 * g.rad) * 0x1p-16;
+    const float thr = q.thr;
+    std::uint32_t mask = 0;
+    for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
+    mask &= (std::uint32_t{1} << (g.end - g.begin)) - 1;  // real clusters only
+    for (; mask != 0; mask &= mask - 1) {
+      const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
+      if (lbf[i] > q.thr) continue;
+      shrunk = m.file_cluster(q, g.begin + i, lbf[i], plf, margin) || shrunk;
     }
-    if (shrunk) args->query->radius = pad(std::sqrt(q.ub2), q.slack);
     return shrunk;
   }
 
@@ -704,13 +833,25 @@ struct MeshDistance::Impl {
   // One unsigned search; seed = a triangle whose distance bounds the answer
   // (kNone: start from upper). Returns the triangle or kNone beyond upper.
   std::uint32_t search(Query& q, double upper, std::uint32_t seed) const {
+    begin_search(q, upper, seed);
+    return search_begun(q);
+  }
+
+  // The state of a search before any traversal: the bound from upper and
+  // the seed triangle.
+  void begin_search(Query& q, double upper, std::uint32_t seed) const {
     q.impl = this;
     q.best = kNone;
     q.best_d2 = upper * upper;
     q.n_cand = 0;
     q.feature = kFace;
     q.slack = static_cast<float>((max_abs_ + q.p.cwiseAbs().maxCoeff()) * 0x1p-20);
-    double r = upper;
+    // Coordinates of the float passes: relative to a group's origin (within
+    // the box, so |p - g.org| <= |p - ctr_| + diag_ / 2, and the boxes reach
+    // at most diag_ further) or relative to ctr_: all below
+    // |p - ctr_| + 1.5 diag_. Float rounding there is below 2^-20 of it.
+    q.margin = ((q.p - ctr_).norm() + 1.5 * diag_) * 0x1p-16;
+    set_ub2(q, q.best_d2);
     if (seed != kNone) {
       const Closest c = closest_to(q.p, seed);
       if (c.d2 <= q.best_d2) {
@@ -718,15 +859,24 @@ struct MeshDistance::Impl {
         q.best = seed;
         q.feature = c.f;
         q.c = c.c;
-        r = std::sqrt(c.d2);
+        set_ub2(q, c.d2);
       }
     }
-    if (!(q.p.cwiseAbs().maxCoeff() < 1e18)) {
+  }
+
+  // Points this far out are searched without Embree (see search_begun).
+  static bool far_point(const Vec3& p) { return !(p.cwiseAbs().maxCoeff() < 1e18); }
+
+  // The rest of search() after begin_search.
+  std::uint32_t search_begun(Query& q) const {
+    // the radius: upper, or the seed's distance (ub2 == best_d2 here)
+    const double r = std::sqrt(q.best_d2);
+    if (far_point(q.p)) {
       // Beyond float's comfortable range Embree's boxes say nothing: scan
       // every cluster (only absurdly far points come here).
       // The float pass would overflow here: exact tests only.
       for (std::uint32_t ci = 0; ci < cl_.size(); ++ci) {
-        if (box_dist2(cl_[ci], q.p) > q.best_d2) continue;
+        if (box_lb2(cl_[ci], q.p) > q.best_d2) continue;
         for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) {
           const Closest c = closest_to(q.p, t);
           if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
@@ -747,13 +897,135 @@ struct MeshDistance::Impl {
     pq.radius = pad(r, q.slack);
     RTCPointQueryContext ctx;
     rtcInitPointQueryContext(&ctx);
-    q.ub2 = q.best_d2;
     rtcPointQuery(cscene_, &pq, &ctx, point_query_cb, &q);
+    return finish_search(q);
+  }
+
+  // The exact tests of the filed clusters, nearest bound first.
+  std::uint32_t finish_search(Query& q) const {
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
     });
     for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
     return q.best;
+  }
+
+  // Scratch of one bundle of consecutive Morton-order points.
+  struct GroupRef {
+    float lbf;  // squared distance to the group's oriented box, in float
+    std::uint32_t group;
+  };
+  struct Bundle {
+    Query q[kBundle];
+    std::vector<std::uint32_t> groups;  // what Embree found
+    std::vector<GroupRef> list[kBundle];  // per point: the groups to visit
+  };
+
+  // Closest triangles of the m <= kBundle points b.q[j].p, all searches
+  // begun with the same seed. One Embree query with the sphere enclosing
+  // every point's sphere (centre c, radius max |p_j - c| + r_j, r_j the
+  // point's initial bound) collects the groups that any point may need;
+  // each point then bounds those groups with their oriented boxes (in float,
+  // all points at once) and visits the ones within its own bound, nearest
+  // first, with the same cluster and exact triangle tests as search(). The
+  // answers are those of search(): the minimum of (distance, triangle) over
+  // all triangles within the initial bound, however they are reached.
+  // Bundles spread widely compared with their radii, and far points, are
+  // searched point by point. Returns the last point's triangle (or kNone).
+  std::uint32_t search_bundle(Bundle& b, std::uint32_t m, double upper, std::uint32_t seed) const {
+    Vec3 lo = b.q[0].p, hi = lo;
+    bool far = false;
+    double rmin = std::numeric_limits<double>::infinity();
+    for (std::uint32_t j = 0; j < m; ++j) {
+      Query& q = b.q[j];
+      begin_search(q, upper, seed);
+      far = far || far_point(q.p);
+      lo = lo.cwiseMin(q.p);
+      hi = hi.cwiseMax(q.p);
+      rmin = std::min(rmin, q.best_d2);
+    }
+    rmin = std::sqrt(rmin);
+    const Vec3 c = 0.5 * (lo + hi);
+    double R = 0, spread = 0;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      const double s = (b.q[j].p - c).norm();
+      spread = std::max(spread, s);
+      R = std::max(R, s + std::sqrt(b.q[j].best_d2));
+    }
+    if (far || !(R < 1e37) || spread > kMaxSpread * rmin) {
+      // point by point, each seeded with its predecessor's answer
+      std::uint32_t t = search_begun(b.q[0]);
+      for (std::uint32_t j = 1; j < m; ++j) {
+        const std::uint32_t s = t != kNone ? t : seed;
+        if (s != seed) begin_search(b.q[j], upper, s);
+        const std::uint32_t u = search_begun(b.q[j]);
+        if (u != kNone) t = u;
+      }
+      return t;
+    }
+    alignas(16) RTCPointQuery pq;
+    pq.x = static_cast<float>(c.x());
+    pq.y = static_cast<float>(c.y());
+    pq.z = static_cast<float>(c.z());
+    pq.time = 0.0f;
+    pq.radius = pad(R, static_cast<float>((max_abs_ + c.cwiseAbs().maxCoeff()) * 0x1p-20));
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    b.groups.clear();
+    rtcPointQuery(cscene_, &pq, &ctx, collect_cb, &b.groups);
+
+    // Every group's box against every point, in float relative to ctr_
+    // (coordinates up to |p - ctr_| + diag_: q.margin bounds the rounding);
+    // a group is skipped for a point when its float bound is beyond q.thr.
+    alignas(64) float px[kBundle], py[kBundle], pz[kBundle], thr[kBundle], lbf[kBundle];
+    for (std::uint32_t j = 0; j < kBundle; ++j) {
+      const Query& q = b.q[j < m ? j : 0];
+      const Vec3 d = q.p - ctr_;
+      px[j] = static_cast<float>(d.x());
+      py[j] = static_cast<float>(d.y());
+      pz[j] = static_cast<float>(d.z());
+      thr[j] = q.thr;
+      b.list[j].clear();
+    }
+    static_assert(kBundle <= 32);
+    const std::uint64_t live = (std::uint64_t{1} << m) - 1;
+    for (const std::uint32_t gi : b.groups) {
+      bundle_lb2_lanes(gobb_[gi], px, py, pz, lbf);
+      std::uint64_t mask = 0;
+      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint64_t>(lbf[j] <= thr[j]) << j;
+      for (mask &= live; mask != 0; mask &= mask - 1) {
+        const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
+        b.list[j].push_back({lbf[j], gi});
+      }
+    }
+    std::uint32_t t = kNone;
+    for (std::uint32_t j = 0; j < m; ++j) {
+      Query& q = b.q[j];
+      const std::vector<GroupRef>& l = b.list[j];
+      // The previous point's triangle is usually a far better bound than
+      // the bundle's seed: test it first.
+      if (t != kNone && t != q.best) {
+        const Closest c = closest_to(q.p, t);
+        if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
+          q.best_d2 = c.d2;
+          q.best = t;
+          q.feature = c.f;
+          q.c = c.c;
+          if (c.d2 < q.ub2) set_ub2(q, c.d2);
+        }
+      }
+      // The nearest group first: it brings the bound close to the answer,
+      // so the order of the others matters little (no sort).
+      std::size_t first = 0;
+      for (std::size_t i = 1; i < l.size(); ++i)
+        if (l[i].lbf < l[first].lbf) first = i;
+      if (!l.empty()) visit_group(q, l[first].group);
+      for (std::size_t i = 0; i < l.size(); ++i)
+        if (i != first && l[i].lbf <= q.thr) visit_group(q, l[i].group);
+      const std::uint32_t u = finish_search(q);
+      if (u != kNone) t = u;
+    }
+    return t;
   }
 
   double signed_from(const Query& q, double upper) const {
@@ -1198,6 +1470,8 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
   const std::size_t ng = (nc + kGroupSize - 1) / kGroupSize;
   resize_hinted(I.grp_, ng);
   resize_hinted(I.gblk_, ng);
+  I.ctr_ = 0.5 * (lo + hi);
+  resize_hinted(I.gobb_, ng);
   std::vector<RTCBounds> gbox(ng);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ng, 64), [&](const auto& r) {
     const float inf = std::numeric_limits<float>::infinity();
@@ -1219,6 +1493,18 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
         B.upper_x = std::max(B.upper_x, cbox[c].upper_x);
         B.upper_y = std::max(B.upper_y, cbox[c].upper_y);
         B.upper_z = std::max(B.upper_z, cbox[c].upper_z);
+      }
+      {
+        GroupObb& O = I.gobb_[gi];
+        Vec3 centre = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          centre += 0.5 * (G.lo[k] + G.hi[k]) * G.ax[k];
+          O.h[k] = std::nextafter(static_cast<float>(0.5 * (G.hi[k] - G.lo[k])), inf);
+          for (int j = 0; j < 3; ++j) O.u[k][j] = static_cast<float>(G.ax[k][j]);
+        }
+        const Vec3 rel = centre - I.ctr_;
+        for (int j = 0; j < 3; ++j) O.c[j] = static_cast<float>(rel[j]);
+        O.unused = 0.0f;
       }
       Impl::GroupBlock& Gb = I.gblk_[gi];
       for (std::uint32_t i = 0; i < kGroupSize; ++i) {
@@ -1295,21 +1581,25 @@ std::vector<double> MeshDistance::signed_distance(std::span<const Vec3> pts, dou
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, (n + kChunk - 1) / kChunk, 1),
       [&](const auto& r) {
+        auto b = std::make_unique<Impl::Bundle>();
         for (std::size_t c = r.begin(); c != r.end(); ++c) {
           std::uint32_t seed = kNone;
-          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
-            const std::uint32_t idx = order[i];
+          // The chunk's first point alone (it has no seed), then bundles of
+          // kBundle consecutive points: the bundles depend on the position
+          // in the Morton order only, never on the threads.
+          for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e;) {
+            const auto m = static_cast<std::uint32_t>(seed == kNone ? 1 : std::min<std::size_t>(kBundle, e - i));
             // The Morton order scatters the points and answers in memory:
-            // fetch those of a few queries ahead.
-            if (i + 8 < e) {
-              __builtin_prefetch(&pts[order[i + 8]]);
-              __builtin_prefetch(&out[order[i + 8]], 1);
+            // fetch those of the next bundle.
+            for (std::size_t k = i + m, ke = std::min(e, i + m + kBundle); k < ke; ++k) {
+              __builtin_prefetch(&pts[order[k]]);
+              __builtin_prefetch(&out[order[k]], 1);
             }
-            Impl::Query q;
-            q.p = pts[idx];
-            const std::uint32_t t = I.search(q, upper, seed);
+            for (std::uint32_t j = 0; j < m; ++j) b->q[j].p = pts[order[i + j]];
+            const std::uint32_t t = m == 1 ? I.search(b->q[0], upper, seed) : I.search_bundle(*b, m, upper, seed);
             if (t != kNone) seed = t;
-            out[idx] = I.signed_from(q, upper);
+            for (std::uint32_t j = 0; j < m; ++j) out[order[i + j]] = I.signed_from(b->q[j], upper);
+            i += m;
           }
         }
       },
