@@ -580,12 +580,19 @@ struct FaceTotals {
 // have passed (every live halfedge's vertex in range, the source of next(h)
 // the target of h).
 FaceTotals face_leaf(const Arrays& a, const Vec3& c, std::size_t b, std::size_t e) {
+  // The arrays in locals: the loop's stores (the counts) cannot move them.
+  const std::uint32_t *next = a.next, *vert = a.vert, *face = a.face, *last = a.last;
+  const Vec3* pos = a.pos;
+  const std::uint32_t nh = a.nh;
+  const Manifold& m = a.m;
   FaceTotals t;
+  double area = 0, volume = 0;
+  std::size_t loops = 0;
   for (std::size_t i = b; i != e; ++i) {
     const auto f = static_cast<std::uint32_t>(i);
-    if (!a.f_live(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
-    const std::uint32_t h0 = a.last[f];
-    if (h0 >= a.nh || !a.h_live(h0) || a.face[h0] != f) {
+    if (!m.face_in_use(FaceID{f})) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+    const std::uint32_t h0 = last[f];
+    if (h0 >= nh || !m.halfedge_in_use(HalfEdgeID{h0}) || face[h0] != f) {
       t.bad = true;
       break;
     }
@@ -593,24 +600,27 @@ FaceTotals face_leaf(const Arrays& a, const Vec3& c, std::size_t b, std::size_t 
     std::size_t k = 0;
     std::uint32_t h = h0;
     do {
-      const Vec3& pa = a.pos[a.vert[h ^ 1u]];
-      const Vec3& pb = a.pos[a.vert[h]];
+      const Vec3& pa = pos[vert[h ^ 1u]];
+      const Vec3& pb = pos[vert[h]];
       nrm += pa.cross(pb);
       cen += pb;
-      h = a.next[h];
+      h = next[h];
       ++k;
-    } while (h != h0 && k <= a.nh);
+    } while (h != h0 && k <= nh);
     if (h != h0 || k < 3) {
       t.bad = true;
       break;
     }
-    t.loops += k;
+    loops += k;
     t.count(k);
     const Vec3 centroid = cen / static_cast<int>(k);
     const Vec3 av = 0.5 * nrm;
-    t.area += av.norm();
-    t.volume += (centroid - c).dot(av);
+    area += av.norm();
+    volume += (centroid - c).dot(av);
   }
+  t.area = area;
+  t.volume = volume;
+  t.loops = loops;
   return t;
 }
 
@@ -648,9 +658,9 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   const std::uint32_t *next = a.next, *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
   const Vec3* pos = a.pos;
   const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
-  auto h_live = [&](std::uint32_t h) { return a.h_live(h); };
-  auto v_live = [&](std::uint32_t v) { return a.v_live(v); };
-  auto f_live = [&](std::uint32_t f) { return a.f_live(f); };
+  auto h_live = [&](std::uint32_t h) { return m.halfedge_in_use(HalfEdgeID{h}); };  // h < nh
+  auto v_live = [&](std::uint32_t v) { return m.vertex_in_use(VertexID{v}); };
+  auto f_live = [&](std::uint32_t f) { return m.face_in_use(FaceID{f}); };
 
   // Small meshes reuse this thread's buffers; large ones (one thread) do not
   // leave theirs behind.
@@ -696,15 +706,18 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   std::uint32_t* mark = scratch.mark.data();
   std::size_t cycles = 0, used = 0;
   auto vertex_leaf = [&](std::size_t b, std::size_t e) {
+    // Locals, not the captured totals, in the loop (they stay in registers).
     Box box;
-    for (auto v = static_cast<std::uint32_t>(b); v != e && !bad; ++v) {
+    bool leaf_bad = false;
+    std::size_t leaf_cycles = 0, leaf_used = 0;
+    for (auto v = static_cast<std::uint32_t>(b); v != e; ++v) {
       if (!v_live(v)) continue;
       box.add(pos[v]);
       const std::uint32_t h0 = out[v];
       if (h0 == kNone) continue;  // isolated
-      ++used;
+      ++leaf_used;
       if (h0 >= nh32 || !h_live(h0) || vert[h0 ^ 1u] != v) {
-        bad = true;
+        leaf_bad = true;
         break;
       }
       std::size_t k = 0;
@@ -712,18 +725,22 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
       std::uint32_t h = h0;
       do {
         const std::uint32_t w = vert[h];
-        bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
+        leaf_bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
         mark[w] = v;
         on_boundary |= face[h] == kNone;
         h = prev[h] ^ 1u;
         ++k;
       } while (h != h0 && k <= live_h);
-      bad |= (h != h0) | (on_boundary && face[h0] != kNone);
-      cycles += k;
+      leaf_bad |= (h != h0) | (on_boundary && face[h0] != kNone);
+      if (leaf_bad) break;
+      leaf_cycles += k;
     }
+    bad |= leaf_bad;
+    cycles += leaf_cycles;
+    used += leaf_used;
     return box;
   };
-  Box box = nv == 0 ? Box{} : det_tree<Box>(0, nv, kBoxGrain, vertex_leaf, Box::joined);
+  Box box = nv <= kBoxGrain ? vertex_leaf(0, nv) : det_tree<Box>(0, nv, kBoxGrain, vertex_leaf, Box::joined);
   if (bad || cycles != live_h) return false;
   if (m.no_vertices() == 0) box = Box::zero();
   const Vec3 lo = box.lo, hi = box.hi;
