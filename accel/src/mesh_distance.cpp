@@ -685,6 +685,18 @@ struct MeshDistance::Impl {
     Candidate cand[kMaxCandidates];
   };
 
+  // Keep triangle t (c: its closest point to q.p) if it is nearer than q's
+  // best, or as near with a smaller id (the order-independent answer: the
+  // minimum of (distance, triangle)). Returns whether it was kept.
+  static bool offer(Query& q, std::uint32_t t, const Closest& c) {
+    if (!(c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best)))) return false;
+    q.best_d2 = c.d2;
+    q.best = t;
+    q.feature = c.f;
+    q.c = c.c;
+    return true;
+  }
+
   static void set_ub2(Query& q, double ub2) {
     q.ub2 = ub2;
     const double t = std::sqrt(ub2) + q.margin;
@@ -710,12 +722,7 @@ struct MeshDistance::Impl {
       if (static_cast<double>(d2f[i]) > lim2) continue;
       const std::uint32_t t = cl.begin + i;
       const std::uint32_t* v = &tri_[3 * std::size_t{t}];
-      const Closest c = closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]);
-      if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
-        q.best_d2 = c.d2;
-        q.best = t;
-        q.feature = c.f;
-        q.c = c.c;
+      if (offer(q, t, closest_on_triangle(q.p, pos_[v[0]], pos_[v[1]], pos_[v[2]]))) {
         lim = std::sqrt(q.best_d2) + margin;
         lim2 = lim * lim;
       }
@@ -877,15 +884,7 @@ struct MeshDistance::Impl {
       // The float pass would overflow here: exact tests only.
       for (std::uint32_t ci = 0; ci < cl_.size(); ++ci) {
         if (box_lb2(cl_[ci], q.p) > q.best_d2) continue;
-        for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) {
-          const Closest c = closest_to(q.p, t);
-          if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
-            q.best_d2 = c.d2;
-            q.best = t;
-            q.feature = c.f;
-            q.c = c.c;
-          }
-        }
+        for (std::uint32_t t = cl_[ci].begin; t < cl_[ci].end; ++t) offer(q, t, closest_to(q.p, t));
       }
       return q.best;
     }
@@ -1004,16 +1003,8 @@ struct MeshDistance::Impl {
       const std::vector<GroupRef>& l = b.list[j];
       // The previous point's triangle is usually a far better bound than
       // the bundle's seed: test it first.
-      if (t != kNone && t != q.best) {
-        const Closest c = closest_to(q.p, t);
-        if (c.d2 < q.best_d2 || (c.d2 == q.best_d2 && (q.best == kNone || t < q.best))) {
-          q.best_d2 = c.d2;
-          q.best = t;
-          q.feature = c.f;
-          q.c = c.c;
-          if (c.d2 < q.ub2) set_ub2(q, c.d2);
-        }
-      }
+      if (t != kNone && t != q.best && offer(q, t, closest_to(q.p, t)) && q.best_d2 < q.ub2)
+        set_ub2(q, q.best_d2);
       // The nearest group first: it brings the bound close to the answer,
       // so the order of the others matters little (no sort).
       std::size_t first = 0;
