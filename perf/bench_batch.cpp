@@ -49,6 +49,20 @@ const Manifold* small_mesh(int id) {
   return bunny.get();
 }
 
+// The timed loop of both benchmarks: summarize(m) per iteration, then
+// counters halfedges and items = halfedges.
+void time_summarize(benchmark::State& st, const Manifold& m) {
+  bool ok = false;
+  for (auto _ : st) {
+    const hmesh::MeshSummary s = hmesh::summarize(m);
+    ok = s.valid;
+    benchmark::DoNotOptimize(s.area);
+  }
+  if (!ok) st.SkipWithError("summarize() found the benchmark mesh invalid");
+  st.counters["halfedges"] = static_cast<double>(m.no_halfedges());
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m.no_halfedges()));
+}
+
 void BM_summarize(benchmark::State& st) {
   static std::deque<std::string> messages;  // SkipWithError may keep the pointer
   hmesh::set_num_threads(static_cast<int>(st.range(0)));
@@ -65,17 +79,9 @@ void BM_summarize(benchmark::State& st) {
     st.SkipWithError(messages.back().c_str());
     return;
   }
-  bool ok = false;
-  for (auto _ : st) {
-    const hmesh::MeshSummary s = hmesh::summarize(*m);
-    ok = s.valid;
-    benchmark::DoNotOptimize(s.area);
-  }
-  if (!ok) st.SkipWithError("summarize() found the benchmark mesh invalid");
+  time_summarize(st, *m);
   st.SetLabel(st.range(1) == 0 ? "torus 60x58" : "igl-bunny.off");
   st.counters["threads"] = hmesh::num_threads();
-  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
-  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_halfedges()));
 }
 
 }  // namespace
@@ -95,16 +101,7 @@ namespace {
 void BM_summarize_large(benchmark::State& st) {
   const Manifold* m = perf::prepare(
       st, {{2, "armadillo-loop2-692k", []() -> const Manifold& { return perf::armadillo_loop(2); }}});
-  if (!m) return;
-  bool ok = false;
-  for (auto _ : st) {
-    const hmesh::MeshSummary s = hmesh::summarize(*m);
-    ok = s.valid;
-    benchmark::DoNotOptimize(s.area);
-  }
-  if (!ok) st.SkipWithError("summarize() found the benchmark mesh invalid");
-  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
-  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_halfedges()));
+  if (m) time_summarize(st, *m);
 }
 
 }  // namespace
