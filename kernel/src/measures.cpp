@@ -119,6 +119,42 @@ Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
   if (centroid) *centroid = c / k;
   return 0.5 * n;
 }
+// valid()'s check of the fan of a vertex v with out(v) set: the cycle walked
+// from out(v) by opp(prev(h)) leaves v at every step and closes within
+// live_h steps, out(v) is on the boundary where the fan has one, and no
+// neighbour comes twice (compared with the earlier ones, sorted where the fan
+// is longer than 32; many is scratch). Returns the cycle's length, or 0 where
+// a check fails. Needs next/prev to be checked already (valid()'s halfedge pass).
+std::size_t checked_fan(const Manifold& m, VertexID v, std::size_t live_h, std::vector<std::uint32_t>& many) {
+  const HalfEdgeID h0 = m.out(v);
+  if (!m.halfedge_in_use(h0) || m.source(h0) != v) return 0;
+  std::uint32_t seen[32];
+  std::size_t k = 0;
+  bool boundary = false;
+  many.clear();
+  HalfEdgeID h = h0;
+  do {
+    if (m.source(h) != v) return 0;
+    const std::uint32_t w = m.vert(h).index();
+    if (k < 32) {
+      for (std::size_t j = 0; j < k; ++j)
+        if (seen[j] == w) return 0;
+      seen[k] = w;
+    } else {
+      if (many.empty()) many.assign(seen, seen + 32);
+      many.push_back(w);
+    }
+    boundary |= !m.face(h).valid();
+    h = Manifold::opp(m.prev(h));
+    ++k;
+  } while (h != h0 && k <= live_h);
+  if (h != h0 || (boundary && m.face(h0).valid())) return 0;
+  if (!many.empty()) {
+    std::sort(many.begin(), many.end());
+    if (std::adjacent_find(many.begin(), many.end()) != many.end()) return 0;
+  }
+  return k;
+}
 }  // namespace
 
 bool valid(const Manifold& m) {
@@ -197,38 +233,12 @@ bool valid(const Manifold& m) {
       nv, 4096, std::size_t{0},
       [&](const Range& r, std::size_t acc) {
         if (acc == kFail) return acc;
-        std::uint32_t small[32];
-        std::vector<std::uint32_t> big;
+        std::vector<std::uint32_t> many;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const VertexID v{static_cast<std::uint32_t>(i)};
-          if (!m.vertex_in_use(v)) continue;
-          const HalfEdgeID h0 = m.out(v);
-          if (!h0.valid()) continue;  // isolated
-          if (!h_ok(h0.index()) || m.source(h0) != v) return kFail;
-          std::size_t k = 0;
-          bool boundary = false;
-          big.clear();
-          HalfEdgeID h = h0;
-          do {
-            if (m.source(h) != v) return kFail;
-            const std::uint32_t w = m.vert(h).index();
-            if (k < 32) {
-              for (std::size_t j = 0; j < k; ++j)
-                if (small[j] == w) return kFail;
-              small[k] = w;
-            } else {
-              if (big.empty()) big.assign(small, small + 32);
-              big.push_back(w);
-            }
-            boundary |= !m.face(h).valid();
-            h = Manifold::opp(m.prev(h));
-            ++k;
-          } while (h != h0 && k <= live_h);
-          if (h != h0 || (boundary && m.face(h0).valid())) return kFail;
-          if (!big.empty()) {
-            std::sort(big.begin(), big.end());
-            if (std::adjacent_find(big.begin(), big.end()) != big.end()) return kFail;
-          }
+          if (!m.vertex_in_use(v) || !m.out(v).valid()) continue;  // dead or isolated
+          const std::size_t k = checked_fan(m, v, live_h, many);
+          if (k == 0) return kFail;
           acc += k;
         }
         return acc;
@@ -838,45 +848,20 @@ bool fused_summary_parallel(const Manifold& m, MeshSummary& s) {
         for (std::uint32_t f = 0; f < a.nf; ++f) components += a.f_live(f) && parent[f] == f;
       },
       [&] {
-        // Vertices: the fan checks (a neighbour twice: compared with the
-        // earlier ones, sorted where the fan is long), the used count, the box.
+        // Vertices: valid()'s fan checks (checked_fan), the used count, the box.
         vt = tbb::parallel_deterministic_reduce(
             Range(0, a.nv, kBoxGrain), VertexTotals{},
             [&](const Range& r, VertexTotals t) {
-              std::uint32_t seen[32];
               std::vector<std::uint32_t> many;
-              for (auto v = static_cast<std::uint32_t>(r.begin()); v != r.end() && !t.bad; ++v) {
+              for (auto v = static_cast<std::uint32_t>(r.begin()); v != r.end(); ++v) {
                 if (!a.v_live(v)) continue;
                 t.box.add(a.pos[v]);
-                const std::uint32_t h0 = a.out[v];
-                if (h0 == kNone) continue;  // isolated
+                if (a.out[v] == kNone) continue;  // isolated
                 ++t.used;
-                if (h0 >= a.nh || !a.h_live(h0) || a.vert[h0 ^ 1u] != v) {
+                const std::size_t k = checked_fan(m, VertexID{v}, live_h, many);
+                if (k == 0) {
                   t.bad = true;
                   break;
-                }
-                std::size_t k = 0;
-                bool on_boundary = false;
-                many.clear();
-                std::uint32_t h = h0;
-                do {
-                  const std::uint32_t w = a.vert[h];
-                  t.bad |= a.vert[h ^ 1u] != v;
-                  if (k < 32) {
-                    for (std::size_t j = 0; j < k; ++j) t.bad |= seen[j] == w;
-                    seen[k] = w;
-                  } else {
-                    if (many.empty()) many.assign(seen, seen + 32);
-                    many.push_back(w);
-                  }
-                  on_boundary |= a.face[h] == kNone;
-                  h = a.prev[h] ^ 1u;
-                  ++k;
-                } while (h != h0 && k <= live_h);
-                t.bad |= (h != h0) | (on_boundary && a.face[h0] != kNone);
-                if (!many.empty()) {
-                  std::sort(many.begin(), many.end());
-                  t.bad |= std::adjacent_find(many.begin(), many.end()) != many.end();
                 }
                 t.cycles += k;
               }
