@@ -596,11 +596,17 @@ void select_changed(const std::vector<Cand>& cands, std::vector<std::uint64_t>& 
 /// triangle). Valency: every edge whose quad contains one of the four
 /// vertices. Everything read lies in faces around the quad's vertices, which
 /// the other flips of the round (disjoint quad vertices) do not touch, so
-/// this may run while they are being applied.
-void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bits& dirty) {
+/// this may run while they are being applied. Each edge this call flags
+/// first (its bit was clear) is appended to `fresh`, so the flips' lists
+/// together hold every flagged edge once, each next to the flip that
+/// flagged it.
+void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bits& dirty,
+               std::vector<std::uint32_t>& fresh) {
   const Manifold& m = s.m;
   const Energy en = s.p.energy;
-  auto mark = [&](HalfEdgeID h) { dirty.set(h.index() >> 1); };
+  auto mark = [&](HalfEdgeID h) {
+    if (dirty.claim(h.index() >> 1)) push(fresh, h.index() >> 1);
+  };
   if (en == Energy::Valency) {
     for (std::uint32_t x : v)
       m.for_each_outgoing(VertexID{x}, [&](HalfEdgeID h) {
@@ -709,11 +715,12 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
 constexpr std::size_t kApplyBatch = 16;
 
 /// Check and apply the selected candidates cands[idx[0, n)] (n <=
-/// kApplyBatch), flagging the edges to evaluate again in dirty. Taken flips have disjoint quads, and the test
+/// kApplyBatch), flagging the edges to evaluate again in dirty and listing
+/// them in fresh (see mark_flip). Taken flips have disjoint quads, and the test
 /// reads only the rings of the quad's vertices, so the outcome is that of
 /// doing them one by one in any order.
 void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* idx,
-                 std::size_t n, Bits& dirty) {
+                 std::size_t n, Bits& dirty, std::vector<std::uint32_t>& fresh) {
   const Manifold& m = s.m;
   const std::uint32_t* nx = m.next_array().data();
   const std::uint32_t* pv = m.prev_array().data();
@@ -756,13 +763,47 @@ void apply_batch(State& s, const std::vector<Cand>& cands, const std::uint32_t* 
         pf(vt + o);
       }
   }
+  // s.flippable() of every candidate, the adjacency walks of all of them
+  // advanced in lockstep so that their cache misses overlap (each walk's
+  // steps depend on each other). A walk stops at the first hit: the answer
+  // is the same.
+  Quad qs[kApplyBatch];
+  bool ok[kApplyBatch];
+  std::uint32_t cur[kApplyBatch], first[kApplyBatch], target[kApplyBatch];
+  std::size_t walking[kApplyBatch], nw = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    Quad q;
+    Quad& q = qs[i];
     s.get_quad(cands[idx[i]].e, q);
-    if (s.flippable(q)) {
-      apply_flip(s, q);
-      mark_flip(s, cands[idx[i]].e, cands[idx[i]].v, dirty);
+    ok[i] = !((s.val[q.a.index()] < 4 && !s.bnd[q.a.index()]) ||
+              (s.val[q.b.index()] < 4 && !s.bnd[q.b.index()]) || q.c == q.d);
+    if (!ok[i]) continue;
+    // Walk around the end with the smaller valency, as flippable() does.
+    const bool c_smaller = s.val[q.c.index()] <= s.val[q.d.index()];
+    const std::uint32_t x = (c_smaller ? q.c : q.d).index();
+    target[i] = (c_smaller ? q.d : q.c).index();
+    first[i] = cur[i] = out[x];
+    if (first[i] != Manifold::kNone) walking[nw++] = i;
+  }
+  while (nw != 0) {
+    std::size_t left = 0;
+    for (std::size_t k = 0; k < nw; ++k) {
+      const std::size_t i = walking[k];
+      const std::uint32_t h = cur[i];
+      if (vt[h] == target[i]) {
+        ok[i] = false;  // c and d are adjacent already
+        continue;
+      }
+      const std::uint32_t g = pv[h] ^ 1u;  // opp(prev(h)): the next outgoing halfedge
+      if (g == first[i]) continue;
+      cur[i] = g;
+      walking[left++] = i;
     }
+    nw = left;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!ok[i]) continue;
+    apply_flip(s, qs[i]);
+    mark_flip(s, cands[idx[i]].e, cands[idx[i]].v, dirty, fresh);
   }
 }
 
@@ -871,35 +912,33 @@ void greedy(State& s) {
   std::vector<Cand> cands, next;
   HintedLists<Cand> found;
 
-  // Evaluate every edge (all) or the flagged ones (clearing the flags), in
-  // id order and batches; add the improving ones to `found`.
-  auto evaluate_edges = [&](bool all) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, dirty.words(), 64),
+  // Evaluate every edge, in id order and batches; add the improving ones to
+  // `found`.
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 2048),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      auto& l = found.local();
+                      std::uint32_t es[kBatch];
+                      for (std::uint32_t e = r.begin(); e < r.end(); e += kBatch) {
+                        const auto n = std::min<std::size_t>(kBatch, r.end() - e);
+                        for (std::size_t i = 0; i < n; ++i) es[i] = e + static_cast<std::uint32_t>(i);
+                        evaluate_batch(s, es, n, l);
+                      }
+                    });
+  found.flatten_into(cands);
+  // Later rounds evaluate the edges the round's flips flagged, in the order
+  // of the flips that flagged them (see mark_flip): the edges next to one
+  // flip share most of their reads, which are then still in the cache. The
+  // order changes no result: the candidates are used as a set.
+  HintedLists<std::uint32_t> fresh;
+  std::vector<std::uint32_t> todo;
+  auto evaluate_todo = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, todo.size(), 1024),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         auto& l = found.local();
-                        std::uint32_t es[kBatch];
-                        std::size_t n = 0;
-                        auto add = [&](std::uint32_t e) {
-                          es[n++] = e;
-                          if (n == kBatch) {
-                            evaluate_batch(s, es, n, l);
-                            n = 0;
-                          }
-                        };
-                        for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                          const auto e0 = static_cast<std::uint32_t>(64 * k);
-                          if (all) {
-                            for (std::uint32_t e = e0; e < std::min(ne, e0 + 64); ++e) add(e);
-                            continue;
-                          }
-                          for (std::uint64_t w = dirty.take_word(k); w != 0; w &= w - 1)
-                            add(e0 + static_cast<std::uint32_t>(std::countr_zero(w)));
-                        }
-                        if (n) evaluate_batch(s, es, n, l);
+                        for (std::size_t k = r.begin(); k < r.end(); k += kBatch)
+                          evaluate_batch(s, todo.data() + k, std::min(kBatch, r.end() - k), l);
                       });
   };
-  evaluate_edges(true);
-  found.flatten_into(cands);
 
   // Vertices whose candidate set changed since the last selection (every
   // vertex before the first round).
@@ -920,9 +959,10 @@ void greedy(State& s) {
     all = false;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, taken.size(), kApplyBatch),
                       [&](const tbb::blocked_range<std::size_t>& r) {
+                        auto& fl = fresh.local();
                         for (std::size_t k = r.begin(); k < r.end(); k += kApplyBatch)
                           apply_batch(s, cands, taken.data() + k,
-                                      std::min(kApplyBatch, r.end() - k), dirty);
+                                      std::min(kApplyBatch, r.end() - k), dirty, fl);
                       });
     // Survivors: unselected candidates whose quad did not change. The
     // vertices of the others (taken or stale) get a changed candidate set.
@@ -939,7 +979,10 @@ void greedy(State& s) {
                       });
     next.clear();
     kept.flatten_into(next);
-    evaluate_edges(false);
+    todo.clear();
+    fresh.flatten_into(todo);
+    dirty.clear_all();
+    evaluate_todo();
     const std::size_t old_size = next.size();
     found.flatten_into(next);
     // So do the vertices of the new candidates.
