@@ -13,12 +13,14 @@
 #include "hmesh/flips.h"
 
 #include <algorithm>
+#include <bit>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -29,6 +31,9 @@
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
 #endif
 
 #include "flip_rounds.h"
@@ -295,97 +300,117 @@ EvalResult evaluate(const State& s, const Quad& q, bool want_min_cos) {
   return r;
 }
 
-#if defined(__SSE2__)
-/// Lane 0: u0 . v0, lane 1: u1 . v1, each summed x + y, then + z, as Eigen's
-/// dot() of two Vec3 does.
-inline __m128d dot_pair(const Vec3& u0, const Vec3& u1, const Vec3& v0, const Vec3& v1) {
-  const __m128d x = _mm_mul_pd(_mm_set_pd(u1.x(), u0.x()), _mm_set_pd(v1.x(), v0.x()));
-  const __m128d y = _mm_mul_pd(_mm_set_pd(u1.y(), u0.y()), _mm_set_pd(v1.y(), v0.y()));
-  const __m128d z = _mm_mul_pd(_mm_set_pd(u1.z(), u0.z()), _mm_set_pd(v1.z(), v0.z()));
-  return _mm_add_pd(_mm_add_pd(x, y), z);
-}
-/// Lane 0: |p0 - q0|, lane 1: |p1 - q1| (Eigen's squaredNorm order, then sqrt).
-inline __m128d dist_pair(const Vec3& p0, const Vec3& q0, const Vec3& p1, const Vec3& q1) {
-  const __m128d x = _mm_sub_pd(_mm_set_pd(p1.x(), p0.x()), _mm_set_pd(q1.x(), q0.x()));
-  const __m128d y = _mm_sub_pd(_mm_set_pd(p1.y(), p0.y()), _mm_set_pd(q1.y(), q0.y()));
-  const __m128d z = _mm_sub_pd(_mm_set_pd(p1.z(), p0.z()), _mm_set_pd(q1.z(), q0.z()));
-  return _mm_sqrt_pd(
-      _mm_add_pd(_mm_add_pd(_mm_mul_pd(x, x), _mm_mul_pd(y, y)), _mm_mul_pd(z, z)));
+
+/// Which term an edge energy sums, as a template argument (the energy's
+/// branches leave the inner loops): the kAngle bit for acos(c) (curvature,
+/// alpha) instead of 1 - c; the low bits for the power 1 / gamma applied
+/// (dihedral): kPowNone (none: curvature, or gamma 1), kPowQuarter, kPowHalf
+/// or kPowAny. kNotEdge: not an edge energy.
+constexpr int kNotEdge = -1, kPowNone = 0, kPowQuarter = 1, kPowHalf = 2, kPowAny = 3,
+              kAngle = 4;
+
+int term_kind(const Params& p) {
+  if (p.energy != Energy::Curvature && p.energy != Energy::Dihedral) return kNotEdge;
+  int k = (p.energy == Energy::Curvature || p.alpha) ? kAngle : 0;
+  if (p.energy == Energy::Dihedral)
+    k |= p.inv_gamma == 0.25  ? kPowQuarter
+         : p.inv_gamma == 0.5 ? kPowHalf
+         : p.inv_gamma != 1.0 ? kPowAny
+                              : kPowNone;
+  return k;
 }
 
-/// evaluate(s, q, false) for the dihedral and curvature energies, two terms
-/// (one before and one after the flip) per SSE2 register. Every lane goes
-/// through the operations evaluate() applies to its term, in the same order,
-/// so the result has the same bits; it only saves evaluate()'s general
-/// bookkeeping (arrays in memory, branches per energy).
-EvalResult evaluate_edge_energy(const State& s, const Quad& q) {
-  const Manifold& m = s.m;
-  const Params& p = s.p;
-  const Vec3 &pa = m.pos(q.a), &pb = m.pos(q.b), &pc = m.pos(q.c), &pd = m.pos(q.d);
-  Vec3 g1, g2;
-  tri_normals(pa, pc, pd, pb, pd, pc, g1, g2);
-  const Vec3 zero = Vec3::Zero();
-  const std::uint32_t* fc = m.face_array().data();
-  const Vec3* fn = s.fn.data();
-  const std::uint32_t oa = fc[q.hn.index() ^ 1u], ob = fc[q.hp.index() ^ 1u],
-                      oc = fc[q.hon.index() ^ 1u], od = fc[q.hop.index() ^ 1u];
-  const Vec3& na = oa != Manifold::kNone ? fn[oa] : zero;
-  const Vec3& nb = ob != Manifold::kNone ? fn[ob] : zero;
-  const Vec3& nc = oc != Manifold::kNone ? fn[oc] : zero;
-  const Vec3& nd = od != Manifold::kNone ? fn[od] : zero;
-  const Vec3 &n1 = fn[q.f1.index()], &n2 = fn[q.f2.index()];
-  // Per register: the edge's term before (lane 0) and after (lane 1); the
-  // edges ab | cd, then ac, cb, bd, da.
-  __m128d c[5] = {dot_pair(n1, g1, n2, g2), dot_pair(n1, g1, na, na), dot_pair(n1, g2, nb, nb),
-                  dot_pair(n2, g2, nc, nc), dot_pair(n2, g1, nd, nd)};
-  const __m128d l0 = dist_pair(pa, pb, pc, pd), l1 = dist_pair(pa, pc, pc, pb),
-                l2 = dist_pair(pb, pd, pd, pa);
-  const __m128d len[5] = {l0, _mm_unpacklo_pd(l1, l1), _mm_unpackhi_pd(l1, l1),
-                          _mm_unpacklo_pd(l2, l2), _mm_unpackhi_pd(l2, l2)};
-  const __m128d one = _mm_set1_pd(1.0), minus_one = _mm_set1_pd(-1.0);
-  // clamp_cos: min(c, 1) gives 1 for NaN as std::min(1.0, c) does.
-  for (__m128d& x : c) x = _mm_max_pd(_mm_min_pd(x, one), minus_one);
-  const bool angle = p.energy == Energy::Curvature || p.alpha;
-  __m128d t[5];
-  for (int i = 0; i < 5; ++i) {
-    if (angle) {
-      alignas(16) double v[2];
-      _mm_store_pd(v, c[i]);
-      t[i] = _mm_mul_pd(len[i], _mm_set_pd(std::acos(v[1]), std::acos(v[0])));
-    } else {
-      t[i] = _mm_mul_pd(len[i], _mm_sub_pd(one, c[i]));
-    }
+/// f(std::integral_constant<int, k>()) for k = a term_kind() value.
+template <class F>
+void with_term_kind(int k, F&& f) {
+  switch (k) {
+    case 0: return f(std::integral_constant<int, 0>());
+    case 1: return f(std::integral_constant<int, 1>());
+    case 2: return f(std::integral_constant<int, 2>());
+    case 3: return f(std::integral_constant<int, 3>());
+    case 4: return f(std::integral_constant<int, 4>());
+    case 5: return f(std::integral_constant<int, 5>());
+    case 6: return f(std::integral_constant<int, 6>());
+    case 7: return f(std::integral_constant<int, 7>());
+    default: return f(std::integral_constant<int, kNotEdge>());
   }
-  if (p.energy == Energy::Dihedral) {
-    if (p.inv_gamma == 0.25) {
-      for (__m128d& x : t) x = _mm_sqrt_pd(_mm_sqrt_pd(x));
-    } else if (p.inv_gamma == 0.5) {
-      for (__m128d& x : t) x = _mm_sqrt_pd(x);
-    } else if (p.inv_gamma != 1.0) {
-      for (__m128d& x : t) {
-        alignas(16) double v[2];
-        _mm_store_pd(v, x);
-        x = _mm_set_pd(std::pow(v[1], p.inv_gamma), std::pow(v[0], p.inv_gamma));
-      }
-    }
-  }
-  // The outer terms count only where a face lies across. A skipped term adds
-  // +0.0, which leaves the sums' bits unchanged (they are never -0.0).
-  auto keep = [](std::uint32_t f) {
-    return _mm_castsi128_pd(_mm_set1_epi32(f != Manifold::kNone ? -1 : 0));
-  };
-  __m128d sum = t[0];
-  sum = _mm_add_pd(sum, _mm_and_pd(t[1], keep(oa)));
-  sum = _mm_add_pd(sum, _mm_and_pd(t[2], keep(ob)));
-  sum = _mm_add_pd(sum, _mm_and_pd(t[3], keep(oc)));
-  sum = _mm_add_pd(sum, _mm_and_pd(t[4], keep(od)));
-  alignas(16) double ba[2];
-  _mm_store_pd(ba, sum);
-  EvalResult r;
-  r.delta = ba[1] - ba[0];
-  r.tol = 1e-12 * (ba[0] + ba[1]) + std::numeric_limits<double>::min();
-  r.ok = std::isfinite(r.delta);
-  return r;
+}
+
+/// Edges evaluated together: their memory reads are issued (prefetched) level
+/// by level for the whole batch before any is used, so the cache misses of
+/// different edges overlap instead of following one another.
+constexpr std::size_t kBatch = 32;
+
+#if defined(__SSE2__)
+/// A batch of edge-energy evaluations, one edge per lane (see
+/// flip_terms.inc). Corners a, b, c, d; normals of the two faces (n) and of
+/// the faces across ac, cb, bd, da (no, zero where none, with keep all ones
+/// there and zero elsewhere); the terms, in the order ab, ac, cb, bd, da
+/// before the flip, cd, ac, cb, bd, da after it.
+struct TermBatch {
+  alignas(32) double p[4][3][kBatch];
+  alignas(32) double n[2][3][kBatch];
+  alignas(32) double no[4][3][kBatch];
+  alignas(32) double keep[4][kBatch];
+  alignas(32) double len[10][kBatch];
+  alignas(32) double t[10][kBatch];
+  alignas(32) double delta[kBatch];
+  alignas(32) double tol[kBatch];
+};
+
+/// Lanes computed for n edges: a multiple of every register width.
+inline std::size_t padded_lanes(std::size_t n) { return (n + 3) & ~std::size_t{3}; }
+
+namespace sse2 {
+using vd = __m128d;
+constexpr std::size_t kW = 2;
+inline vd ld(const double* p) { return _mm_load_pd(p); }
+inline void st(double* p, vd v) { _mm_store_pd(p, v); }
+inline vd set1(double x) { return _mm_set1_pd(x); }
+inline vd add(vd a, vd b) { return _mm_add_pd(a, b); }
+inline vd sub(vd a, vd b) { return _mm_sub_pd(a, b); }
+inline vd mul(vd a, vd b) { return _mm_mul_pd(a, b); }
+inline vd div(vd a, vd b) { return _mm_div_pd(a, b); }
+inline vd sqrt(vd a) { return _mm_sqrt_pd(a); }
+inline vd min_(vd a, vd b) { return _mm_min_pd(a, b); }  // b where either is NaN
+inline vd max_(vd a, vd b) { return _mm_max_pd(a, b); }
+inline vd and_(vd a, vd b) { return _mm_and_pd(a, b); }
+inline vd gt(vd a, vd b) { return _mm_cmpgt_pd(a, b); }
+#include "flip_terms.inc"
+}  // namespace sse2
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define HMESH_FLIPS_AVX2 1
+#pragma GCC push_options
+#pragma GCC target("avx2")
+namespace avx2 {
+using vd = __m256d;
+constexpr std::size_t kW = 4;
+inline vd ld(const double* p) { return _mm256_load_pd(p); }
+inline void st(double* p, vd v) { _mm256_store_pd(p, v); }
+inline vd set1(double x) { return _mm256_set1_pd(x); }
+inline vd add(vd a, vd b) { return _mm256_add_pd(a, b); }
+inline vd sub(vd a, vd b) { return _mm256_sub_pd(a, b); }
+inline vd mul(vd a, vd b) { return _mm256_mul_pd(a, b); }
+inline vd div(vd a, vd b) { return _mm256_div_pd(a, b); }
+inline vd sqrt(vd a) { return _mm256_sqrt_pd(a); }
+inline vd min_(vd a, vd b) { return _mm256_min_pd(a, b); }  // b where either is NaN
+inline vd max_(vd a, vd b) { return _mm256_max_pd(a, b); }
+inline vd and_(vd a, vd b) { return _mm256_and_pd(a, b); }
+inline vd gt(vd a, vd b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+#include "flip_terms.inc"
+}  // namespace avx2
+#pragma GCC pop_options
+#endif
+
+/// batch_terms<K> with the widest registers this processor has.
+template <int K>
+void batch_terms_best(TermBatch& b, std::size_t n, double inv_gamma) {
+#if defined(HMESH_FLIPS_AVX2)
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  if (have_avx2) return avx2::batch_terms<K>(b, n, inv_gamma);
+#endif
+  sse2::batch_terms<K>(b, n, inv_gamma);
 }
 #endif
 
@@ -627,13 +652,11 @@ void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bit
   }
 }
 
-/// Edges evaluated together: their memory reads are issued (prefetched) level
-/// by level for the whole batch before any is used, so the cache misses of
-/// different edges overlap instead of following one another.
-constexpr std::size_t kBatch = 32;
 
 /// Evaluate the edges es[0, n) (n <= kBatch) for the greedy descent; the
 /// improving ones go to out. The results are those of evaluate() edge by edge.
+/// K is term_kind(s.p): the edge energies go through batch_terms.
+template <int K>
 void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
                     std::vector<Cand>& out) {
   const Manifold& m = s.m;
@@ -686,8 +709,6 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
   // (Flippability is checked when a candidate is taken.)
   Quad qs[kBatch];
   bool ok[kBatch];
-  [[maybe_unused]] const bool edge_energy =
-      s.p.energy == Energy::Dihedral || s.p.energy == Energy::Curvature;
   for (std::size_t i = 0; i < n; ++i) {
     Quad& q = qs[i];
     ok[i] = alive(es[i]) && s.get_quad(es[i], q);
@@ -698,13 +719,62 @@ void evaluate_batch(const State& s, const std::uint32_t* es, std::size_t n,
       for (HalfEdgeID x : {q.hn, q.hp, q.hon, q.hop})
         if (const std::uint32_t g = fc[x.index() ^ 1u]; g != Manifold::kNone) pf3(fn + g);
   }
+#if defined(__SSE2__)
+  if constexpr (K != kNotEdge) {
+    // The edges' inputs lane by lane, then their energy changes together.
+    TermBatch b;
+    std::uint32_t lane_of[kBatch];
+    std::size_t lanes = 0;
+    const double all_ones = std::bit_cast<double>(~std::uint64_t{0});
+    auto put = [&](double (&dst)[3][kBatch], std::size_t j, const Vec3& v) {
+      dst[0][j] = v.x();
+      dst[1][j] = v.y();
+      dst[2][j] = v.z();
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!ok[i]) continue;
+      const Quad& q = qs[i];
+      const std::size_t j = lanes++;
+      lane_of[j] = static_cast<std::uint32_t>(i);
+      put(b.p[0], j, pos[q.a.index()]);
+      put(b.p[1], j, pos[q.b.index()]);
+      put(b.p[2], j, pos[q.c.index()]);
+      put(b.p[3], j, pos[q.d.index()]);
+      put(b.n[0], j, fn[q.f1.index()]);
+      put(b.n[1], j, fn[q.f2.index()]);
+      const HalfEdgeID outer[4] = {q.hn, q.hp, q.hon, q.hop};
+      for (int k = 0; k < 4; ++k) {
+        const std::uint32_t g = fc[outer[k].index() ^ 1u];
+        const bool there = g != Manifold::kNone;
+        put(b.no[k], j, there ? fn[g] : Vec3(Vec3::Zero()));
+        b.keep[k][j] = there ? all_ones : 0.0;
+      }
+    }
+    if (lanes == 0) return;
+    // Zero the padding lanes (their results are not used).
+    for (std::size_t j = lanes; j < padded_lanes(lanes); ++j) {
+      for (int k = 0; k < 4; ++k) {
+        put(b.p[k], j, Vec3::Zero());
+        put(b.no[k], j, Vec3::Zero());
+        b.keep[k][j] = 0.0;
+      }
+      put(b.n[0], j, Vec3::Zero());
+      put(b.n[1], j, Vec3::Zero());
+    }
+    batch_terms_best<K>(b, lanes, s.p.inv_gamma);
+    for (std::size_t j = 0; j < lanes; ++j) {
+      const double delta = b.delta[j];
+      if (std::isfinite(delta) && delta < -b.tol[j]) {
+        const std::uint32_t i = lane_of[j];
+        push(out, make_cand(qs[i], es[i], detail::make_key(delta, es[i])));
+      }
+    }
+    return;
+  }
+#endif
   for (std::size_t i = 0; i < n; ++i) {
     if (!ok[i]) continue;
-#if defined(__SSE2__)
-    const EvalResult ev = edge_energy ? evaluate_edge_energy(s, qs[i]) : evaluate(s, qs[i], false);
-#else
     const EvalResult ev = evaluate(s, qs[i], false);
-#endif
     if (ev.ok && ev.delta < -ev.tol)
       push(out, make_cand(qs[i], es[i], detail::make_key(ev.delta, es[i])));
   }
@@ -911,6 +981,10 @@ void greedy(State& s) {
   std::vector<std::uint8_t> selected;
   std::vector<Cand> cands, next;
   HintedLists<Cand> found;
+  const int kind = term_kind(s.p);
+  auto eval = [&](const std::uint32_t* es, std::size_t n, std::vector<Cand>& l) {
+    with_term_kind(kind, [&](auto k) { evaluate_batch<decltype(k)::value>(s, es, n, l); });
+  };
 
   // Evaluate every edge, in id order and batches; add the improving ones to
   // `found`.
@@ -921,7 +995,7 @@ void greedy(State& s) {
                       for (std::uint32_t e = r.begin(); e < r.end(); e += kBatch) {
                         const auto n = std::min<std::size_t>(kBatch, r.end() - e);
                         for (std::size_t i = 0; i < n; ++i) es[i] = e + static_cast<std::uint32_t>(i);
-                        evaluate_batch(s, es, n, l);
+                        eval(es, n, l);
                       }
                     });
   found.flatten_into(cands);
@@ -936,7 +1010,7 @@ void greedy(State& s) {
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         auto& l = found.local();
                         for (std::size_t k = r.begin(); k < r.end(); k += kBatch)
-                          evaluate_batch(s, todo.data() + k, std::min(kBatch, r.end() - k), l);
+                          eval(todo.data() + k, std::min(kBatch, r.end() - k), l);
                       });
   };
 
