@@ -464,11 +464,18 @@ void grow_hinted(std::vector<T>& v, std::size_t n) {
   v.swap(w);
 }
 
+/// Double v's capacity (at least to 2 MiB) through grow_hinted; kept out of
+/// line so that push() inlines.
+template <class T>
+[[gnu::noinline]] void grow_for_push(std::vector<T>& v) {
+  grow_hinted(v, std::max(2 * v.capacity(), (std::size_t{2} << 20) / sizeof(T)));
+}
+
 /// v.push_back(x), growing by doubling (at least to 2 MiB) through grow_hinted.
 template <class T>
-void push(std::vector<T>& v, const T& x) {
-  if (v.size() == v.capacity())
-    grow_hinted(v, std::max(2 * v.capacity(), (std::size_t{2} << 20) / sizeof(T)));
+inline void push(std::vector<T>& v, const T& x) {
+  if (v.size() == v.capacity()) [[unlikely]]
+    grow_for_push(v);
   v.push_back(x);
 }
 
@@ -647,7 +654,15 @@ void mark_flip(const State& s, std::uint32_t e, const std::uint32_t (&v)[4], Bit
     mark(x);
     if (en == Energy::MinAngle) continue;
     const HalfEdgeID y = Manifold::opp(x);
-    if (!m.face(y).valid()) continue;
+    const FaceID g = m.face(y);
+    if (!g.valid()) continue;
+    if (s.all_tri || s.tri[g.index()]) {
+      // A triangle: its other two edges are next(y) and prev(y), both read
+      // from the lines of y (no dependent miss on next(next(y))).
+      mark(m.next(y));
+      mark(m.prev(y));
+      continue;
+    }
     for (HalfEdgeID z = m.next(y); z != y; z = m.next(z)) mark(z);
   }
 }
