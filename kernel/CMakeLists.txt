@@ -23,3 +23,9 @@ target_include_directories(hmesh_kernel PUBLIC
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(hmesh_kernel PUBLIC TBB::tbb Eigen3::Eigen
                       PRIVATE $<BUILD_INTERFACE:hmesh_warnings>)
+
+# The fused summary (summarize()) and area()/volume() compute the same
+# floating-point operations in different code (SIMD lanes, scalar Eigen);
+# without contraction into fused multiply-adds they are the same bits
+# whatever -march says.
+set_source_files_properties(src/measures.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

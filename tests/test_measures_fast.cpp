@@ -25,8 +25,13 @@ namespace {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-// Newell's vector area of a face, written out as the kernel does.
+// A face's vector area, written out as the kernel does: a triangle's from
+// its edge vectors at the target of last(f), any other face's by Newell's sum
+// from last(f).
 Vec3 face_vector_area(const Manifold& m, FaceID f) {
+  std::vector<Vec3> p;
+  m.for_each_face_halfedge(f, [&](HalfEdgeID h) { p.push_back(m.pos(m.vert(h))); });
+  if (p.size() == 3) return 0.5 * (p[1] - p[0]).cross(p[2] - p[0]);
   Vec3 n = Vec3::Zero();
   m.for_each_face_halfedge(f, [&](HalfEdgeID h) { n += m.pos(m.source(h)).cross(m.pos(m.vert(h))); });
   return 0.5 * n;
@@ -254,6 +259,114 @@ TEST(Summarize, InvalidMeshesFallBackToTheSeparateMeasures) {
   }
   ASSERT_FALSE(valid(m));
   expect_summary_matches(m, "interior out() on the boundary");
+}
+
+// The serial pass's fan walk checks every link of a halfedge through prev,
+// takes a walk without range tests where every prev/vert/face entry is in
+// range, and counts boundary halfedges and components in an edge loop. Each
+// corruption below breaks one of those conditions; the mesh must come out
+// invalid with every other field the separate measures' (a wrong "valid"
+// would show up as a mismatch with valid()). Only corruptions that keep the
+// face loops closed and the ids in range go through summarize(): on an
+// invalid mesh it returns the separate measures, and those (area(),
+// connected_components(), ...) walk face loops without bounds. The others
+// are checked through valid() alone.
+TEST(Summarize, SerialPassSeesEachCorruption) {
+  struct Case {
+    std::string name;
+    Manifold mesh;
+  };
+  std::vector<Case> cases, valid_only;
+  for (const auto& [what, good] : {std::pair<std::string, Manifold>{"icosphere(2)", shapes::icosphere(2)},
+                                   {"triangle grid 9 x 7", shapes::triangle_grid(9, 7)},
+                                   {"torus 12 x 8 (quads)", shapes::torus(12, 8)}}) {
+    const auto nh = static_cast<std::uint32_t>(good.no_allocated_halfedges());
+    const auto nv = static_cast<std::uint32_t>(good.no_allocated_vertices());
+    const auto nf = static_cast<std::uint32_t>(good.no_allocated_faces());
+    const HalfEdgeID h{nh / 2 + 1};  // some live halfedge, odd
+    auto add = [&](std::vector<Case>& to, const std::string& n, auto&& edit) {
+      Manifold m = good;
+      edit(m);
+      to.push_back({n + ", " + what, std::move(m)});
+    };
+    add(cases, "vertex of a halfedge changed", [&](Manifold& m) { m.set_vert(h, m.vert(m.next(h))); });
+    add(cases, "face of one halfedge changed",
+        [&](Manifold& m) { m.set_face(h, m.face(m.next(Manifold::opp(h)))); });
+    add(cases, "out() out of range", [&](Manifold& m) { m.set_out(m.vert(h), HalfEdgeID{nh + 7}); });
+    add(cases, "out() on a halfedge into the vertex", [&](Manifold& m) { m.set_out(m.vert(h), h); });
+    add(cases, "edge killed but still linked", [&](Manifold& m) { m.kill_edge(edge_of(h)); });
+    add(cases, "vertex killed but still used", [&](Manifold& m) { m.kill_vertex(m.vert(h)); });
+    add(cases, "face killed but still used",
+        [&](Manifold& m) { m.kill_face(m.face(h).valid() ? m.face(h) : m.face(Manifold::opp(h))); });
+    add(cases, "an edge with no face on either side", [&](Manifold& m) {
+      m.set_face(h, FaceID{Manifold::kNone});
+      m.set_face(Manifold::opp(h), FaceID{Manifold::kNone});
+    });
+    add(valid_only, "next/prev not inverse", [&](Manifold& m) { m.link(h, m.next(m.next(h))); });
+    add(valid_only, "vertex out of range", [&](Manifold& m) { m.set_vert(h, VertexID{nv + 5}); });
+    add(valid_only, "face out of range", [&](Manifold& m) { m.set_face(h, FaceID{nf + 5}); });
+    add(valid_only, "last() out of range", [&](Manifold& m) { m.set_last(FaceID{3}, HalfEdgeID{nh + 3}); });
+    add(valid_only, "a face loop of two halfedges", [&](Manifold& m) { m.link(m.next(h), h); });
+  }
+  for (const Case& c : cases) {
+    ASSERT_FALSE(valid(c.mesh)) << c.name;
+    expect_summary_matches(c.mesh, c.name);
+  }
+  for (const Case& c : valid_only)
+    for (int t : {1, 2}) with_threads(t, [&] { EXPECT_FALSE(valid(c.mesh)) << c.name << ", " << t << " threads"; });
+}
+
+// Valid meshes off the common path: dead halfedges whose stale entries are out
+// of range (the walk with range tests), a vertex on two holes (its fan has two
+// gaps; its faces are joined only through other edges), a double edge (torus
+// 2 x 3: each vertex meets one neighbour twice, which valid() rejects),
+// triangles between polygons in index order (the face pass pairs triangles
+// and must add their terms in face order), and pentagons.
+TEST(Summarize, SerialPassOffTheCommonPath) {
+  {
+    Manifold m = shapes::triangle_grid(6, 5);  // faces at the rim take edges with them
+    for (std::uint32_t f : {0u, 1u, 2u, 30u}) ASSERT_TRUE(m.remove_face(FaceID{f}));
+    ASSERT_TRUE(valid(m));
+    const auto nh = static_cast<std::uint32_t>(m.no_allocated_halfedges());
+    bool stale = false;
+    for (std::uint32_t i = 0; i < nh; ++i) {
+      const HalfEdgeID h{i};
+      if (m.halfedge_in_use(h)) continue;
+      m.set_vert(h, VertexID{0xfffffff0u});
+      m.set_face(h, FaceID{0xfffffff0u});
+      stale = true;
+    }
+    ASSERT_TRUE(stale) << "remove_face left no dead halfedge";
+    ASSERT_TRUE(valid(m));
+    expect_summary_matches(m, "dead halfedges with out-of-range entries");
+  }
+  {
+    Manifold m = shapes::grid(4, 4);  // quads; remove two that meet at one corner only
+    ASSERT_TRUE(m.remove_face(FaceID{5}));   // (1,1)-(2,2)
+    ASSERT_TRUE(m.remove_face(FaceID{10}));  // (2,2)-(3,3)
+    expect_summary_matches(m, "a vertex on two holes");
+  }
+  expect_summary_matches(shapes::torus(2, 3), "torus 2 x 3 (double edges)");
+  {
+    Manifold m;
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 40; ++i) {
+      const int k = 3 + (i % 7 == 2 ? 1 : 0) + (i % 11 == 5 ? 2 : 0);  // mostly triangles
+      pts.clear();
+      for (int j = 0; j < k; ++j)
+        pts.push_back(Vec3(i + std::cos(6.283185307179586 * j / k), 0.3 * i + std::sin(6.283185307179586 * j / k), 0.1 * j * (i % 3)));
+      m.add_face(pts);
+    }
+    ASSERT_TRUE(valid(m));
+    expect_summary_matches(m, "triangles between quads and pentagons");
+    m.remove_face(FaceID{0});
+    m.remove_face(FaceID{17});
+    expect_summary_matches(m, "the same with faces removed");
+  }
+  expect_summary_matches(shapes::single_triangle(), "one triangle");
+  expect_summary_matches(shapes::single_quad(), "one quad");
+  expect_summary_matches(shapes::bowtie(), "bowtie (repaired)");
+  expect_summary_matches(shapes::nonmanifold_edge(), "three triangles on one edge (repaired)");
 }
 
 // Meshes above the serial threshold (32768 allocated halfedges): with one

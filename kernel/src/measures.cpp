@@ -10,6 +10,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -106,18 +110,41 @@ struct Box {
 };
 constexpr std::size_t kBoxGrain = 8192;
 
-Vec3 vector_area(const Manifold& m, FaceID f, Vec3* centroid) {
-  Vec3 n = Vec3::Zero(), c = Vec3::Zero();
+// A face's terms of area() and volume(): the length of its vector area, and
+// the dot product of its vector area with (a point of the face - c), c the
+// bbox centre (the divergence theorem, volume = the sum / 3). A triangle
+// (p0 the target of last(f), p1 and p2 the next ones) has the vector area
+// 0.5 (p1 - p0) x (p2 - p0) and the point p0 (on a plane face every point
+// gives the same product; edge vectors keep the cross product accurate away
+// from the origin and need neither the centroid's divisions nor a zero
+// start). Any other face has Newell's vector area, summed from last(f), and
+// its centroid, which makes the volume that of the fan of triangles around
+// the centroid (no triangulation choice). summarize()'s face pass computes
+// the same operations in the same order (two triangles at a time in SIMD
+// lanes, one IEEE operation per lane for each scalar one; this file is
+// compiled without floating-point contraction), so its sums are these bits.
+struct FaceTerms {
+  double area = 0, volume = 0;
+};
+FaceTerms triangle_terms(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& c) {
+  const Vec3 av = 0.5 * (p1 - p0).cross(p2 - p0);
+  return {av.norm(), (p0 - c).dot(av)};
+}
+FaceTerms face_terms(const Manifold& m, FaceID f, const Vec3& c) {
+  const HalfEdgeID h0 = m.last(f), h1 = m.next(h0), h2 = m.next(h1);
+  if (m.next(h2) == h0 && h1 != h0) return triangle_terms(m.pos(m.vert(h0)), m.pos(m.vert(h1)), m.pos(m.vert(h2)), c);
+  Vec3 n = Vec3::Zero(), s = Vec3::Zero();
   int k = 0;
   m.for_each_face_halfedge(f, [&](HalfEdgeID h) {
     const Vec3& a = m.pos(m.source(h));
     const Vec3& b = m.pos(m.vert(h));
     n += a.cross(b);
-    c += b;
+    s += b;
     ++k;
   });
-  if (centroid) *centroid = c / k;
-  return 0.5 * n;
+  const Vec3 av = 0.5 * n;
+  const Vec3 centroid = s / k;
+  return {av.norm(), (centroid - c).dot(av)};
 }
 // valid()'s check of the fan of a vertex v with out(v) set: the cycle walked
 // from out(v) by opp(prev(h)) leaves v at every step and closes within
@@ -272,27 +299,22 @@ bool closed(const Manifold& m) {
 double area(const Manifold& m) {
   return det_sum(m.no_allocated_faces(), [&](std::size_t i) {
     const FaceID f{static_cast<std::uint32_t>(i)};
-    return m.face_in_use(f) ? vector_area(m, f, nullptr).norm() : 0.0;
+    return m.face_in_use(f) ? face_terms(m, f, Vec3::Zero()).area : 0.0;
   });
 }
 
 double volume(const Manifold& m) {
-  // Divergence theorem with each face's vector area at its centroid, which
-  // equals the volume of the fan of triangles around the centroid (so no
-  // triangulation choice is involved). Relative to the bbox centre for accuracy.
+  // Divergence theorem (face_terms), relative to the bbox centre for accuracy.
   const auto [lo, hi] = bbox(m);
   const Vec3 c = 0.5 * (lo + hi);
   return det_sum(m.no_allocated_faces(), [&](std::size_t i) {
            const FaceID f{static_cast<std::uint32_t>(i)};
-           if (!m.face_in_use(f)) return 0.0;
-           Vec3 centroid;
-           const Vec3 a = vector_area(m, f, &centroid);
-           return (centroid - c).dot(a);
+           return m.face_in_use(f) ? face_terms(m, f, c).volume : 0.0;
          }) / 3.0;
 }
 
 std::pair<double, double> area_and_volume(const Manifold& m) {
-  // The terms of area() and volume() from one vector_area per face, summed
+  // The terms of area() and volume() from one face_terms() per face, summed
   // component-wise in det_sum's tree: each component sees the same terms in
   // the same order as the single-measure sum, so the results are the same bits.
   struct Sums {
@@ -308,9 +330,8 @@ std::pair<double, double> area_and_volume(const Manifold& m) {
   const Sums s = det_sum_of<Sums>(m.no_allocated_faces(), [&](std::size_t i) {
     const FaceID f{static_cast<std::uint32_t>(i)};
     if (!m.face_in_use(f)) return Sums{};
-    Vec3 centroid;
-    const Vec3 a = vector_area(m, f, &centroid);
-    return Sums{a.norm(), (centroid - c).dot(a)};
+    const FaceTerms t = face_terms(m, f, c);
+    return Sums{t.area, t.volume};
   });
   return {s.area, s.volume / 3.0};
 }
@@ -517,6 +538,7 @@ inline std::uint32_t uf_find(std::uint32_t* parent, std::uint32_t x) {
 struct SummaryScratch {
   std::vector<std::uint32_t> parent;  // union-find over faces
   std::vector<std::uint32_t> mark;    // per vertex: the last fan centre that reached it
+  std::vector<std::uint8_t> edge_live;  // the edges' alive flags, copied
 };
 SummaryScratch& summary_scratch() {
   thread_local SummaryScratch s;
@@ -540,16 +562,23 @@ struct Arrays {
   bool h_live(std::uint32_t h) const { return m.halfedge_in_use(HalfEdgeID{h}); }  // h < nh
   bool v_live(std::uint32_t v) const { return m.vertex_in_use(VertexID{v}); }
   bool f_live(std::uint32_t f) const { return m.face_in_use(FaceID{f}); }
+  /// One alive flag per allocated edge, vertex and face (the raw loops index
+  /// the flags with ids checked against nh, nv, nf only).
+  /// The arrays the raw loops index with ids checked against nh, nv, nf only.
+  bool consistent() const {
+    return nh % 2 == 0 && m.position_array().size() == nv && m.prev_array().size() == nh &&
+           m.vert_array().size() == nh && m.face_array().size() == nh && m.out_array().size() == nv;
+  }
 };
 
 // The face pass's results over a range of faces: the area and volume terms
-// of area_and_volume() (vector_area's sums in for_each_face_halfedge's order,
-// from last(f)), summed leaf by leaf in index order and joined in
+// of area_and_volume() (face_terms()), summed leaf by leaf in index order and joined in
 // det_sum_of's tree, and valid()'s loop checks and the degrees.
 struct FaceTotals {
   static constexpr std::size_t kSmallDegree = 16;
   double area = 0, volume = 0;
   std::size_t loops = 0;  // halfedges on the face loops
+  std::size_t faces = 0;  // live faces
   bool bad = false;
   std::size_t small[kSmallDegree] = {};
   std::vector<std::size_t> large;  // [k] for k >= kSmallDegree, where any
@@ -567,6 +596,7 @@ struct FaceTotals {
     area += r.area;
     volume += r.volume;
     loops += r.loops;
+    faces += r.faces;
     bad |= r.bad;
     for (std::size_t k = 0; k < kSmallDegree; ++k) small[k] += r.small[k];
     if (r.large.size() > large.size()) large.resize(r.large.size(), 0);
@@ -586,51 +616,145 @@ struct FaceTotals {
   }
 };
 
-// Faces [b, e), relative to the box centre c. Needs the halfedge checks to
-// have passed (every live halfedge's vertex in range, the source of next(h)
-// the target of h).
-FaceTotals face_leaf(const Arrays& a, const Vec3& c, std::size_t b, std::size_t e) {
+// Two triangles' face_terms() side by side: lane 0 one triangle, lane 1 the
+// next (the same operations in the same order as triangle_terms(), one IEEE
+// operation per lane for each scalar one, so each lane is the same bits).
+#if defined(__SSE2__)
+/// The area terms in area, the volume terms in volume: lane 0 for the
+/// triangle (a0, a1, a2), lane 1 for (b0, b1, b2).
+inline void triangle_pair_terms(const Vec3& a0, const Vec3& a1, const Vec3& a2, const Vec3& b0,
+                                const Vec3& b1, const Vec3& b2, const Vec3& c, __m128d& area,
+                                __m128d& volume) {
+  auto lanes = [](const double& lo, const double& hi) { return _mm_loadh_pd(_mm_load_sd(&lo), &hi); };
+  const __m128d x0 = lanes(a0.x(), b0.x()), y0 = lanes(a0.y(), b0.y()), z0 = lanes(a0.z(), b0.z());
+  const __m128d ux = _mm_sub_pd(lanes(a1.x(), b1.x()), x0), uy = _mm_sub_pd(lanes(a1.y(), b1.y()), y0),
+                uz = _mm_sub_pd(lanes(a1.z(), b1.z()), z0);
+  const __m128d wx = _mm_sub_pd(lanes(a2.x(), b2.x()), x0), wy = _mm_sub_pd(lanes(a2.y(), b2.y()), y0),
+                wz = _mm_sub_pd(lanes(a2.z(), b2.z()), z0);
+  const __m128d half = _mm_set1_pd(0.5);
+  // av = 0.5 * (u x w), Eigen's cross: (uy wz - uz wy, uz wx - ux wz, ux wy - uy wx)
+  const __m128d ax = _mm_mul_pd(half, _mm_sub_pd(_mm_mul_pd(uy, wz), _mm_mul_pd(uz, wy)));
+  const __m128d ay = _mm_mul_pd(half, _mm_sub_pd(_mm_mul_pd(uz, wx), _mm_mul_pd(ux, wz)));
+  const __m128d az = _mm_mul_pd(half, _mm_sub_pd(_mm_mul_pd(ux, wy), _mm_mul_pd(uy, wx)));
+  // Eigen's norm() and dot(): x and y first, then z.
+  area = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(ax, ax), _mm_mul_pd(ay, ay)), _mm_mul_pd(az, az)));
+  const __m128d dx = _mm_sub_pd(x0, _mm_set1_pd(c.x())), dy = _mm_sub_pd(y0, _mm_set1_pd(c.y())),
+                dz = _mm_sub_pd(z0, _mm_set1_pd(c.z()));
+  volume = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, ax), _mm_mul_pd(dy, ay)), _mm_mul_pd(dz, az));
+}
+#endif
+
+// Which elements are alive, as face_leaf() and the serial walks ask: through
+// the Manifold (MeshFlags), or the edges from a raw copy of their flags
+// (WalkFlags), which keeps the fan walk's step free of a bounds test and of
+// reloads of the Manifold's vectors (about 0.2 M instructions of 1.9 M on a
+// 21 k-halfedge mesh; the copy costs a fifth of that).
+struct MeshFlags {
+  const Manifold& m;
+  bool edge(std::uint32_t e) const { return m.edge_in_use(EdgeID{e}); }
+  bool vertex(std::uint32_t v) const { return m.vertex_in_use(VertexID{v}); }
+  bool face(std::uint32_t f) const { return m.face_in_use(FaceID{f}); }
+};
+struct WalkFlags {
+  const Manifold& m;
+  const std::uint8_t* e;  // a copy of the edge flags, one per allocated edge
+  bool edge(std::uint32_t i) const { return e[i] != 0; }
+  bool vertex(std::uint32_t v) const { return m.vertex_in_use(VertexID{v}); }
+  bool face(std::uint32_t f) const { return m.face_in_use(FaceID{f}); }
+};
+
+// Faces [b, e), relative to the box centre c: face_terms() summed in face
+// order, the loop checks and the degrees. Needs the halfedge checks to have
+// passed: next is then a permutation of the live halfedges (so a loop walked
+// from a live halfedge closes, no step bound needed), every live halfedge's
+// vertex is in range, and the source of next(h) is the target of h (so a
+// walk can take each corner's position from the previous edge: the same
+// element, the same bits). Triangles, nearly all faces of most meshes, go
+// in pairs through triangle_pair_terms() where SSE2 is there.
+template <class Flags>
+FaceTotals face_leaf(const Arrays& a, const Flags& alive, const Vec3& c, std::size_t b, std::size_t e) {
   // The arrays in locals: the loop's stores (the counts) cannot move them.
   const std::uint32_t *next = a.next, *vert = a.vert, *face = a.face, *last = a.last;
+  const Flags live = alive;
   const Vec3* pos = a.pos;
   const std::uint32_t nh = a.nh;
-  const Manifold& m = a.m;
   FaceTotals t;
   double area = 0, volume = 0;
-  std::size_t loops = 0;
+  std::size_t loops = 0, faces = 0, triangles = 0;
+#if defined(__SSE2__)
+  const Vec3 *q0 = nullptr, *q1 = nullptr, *q2 = nullptr;  // a triangle whose terms are not added yet
+  auto add_pair = [&](const Vec3& p0, const Vec3& p1, const Vec3& p2, bool both) {
+    __m128d ta, tv;
+    triangle_pair_terms(*q0, *q1, *q2, p0, p1, p2, c, ta, tv);
+    area += _mm_cvtsd_f64(ta);
+    volume += _mm_cvtsd_f64(tv);
+    if (both) {
+      area += _mm_cvtsd_f64(_mm_unpackhi_pd(ta, ta));
+      volume += _mm_cvtsd_f64(_mm_unpackhi_pd(tv, tv));
+    }
+    q0 = nullptr;
+  };
+#endif
   for (std::size_t i = b; i != e; ++i) {
     const auto f = static_cast<std::uint32_t>(i);
-    if (!m.face_in_use(FaceID{f})) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+    if (!live.face(f)) continue;  // det_sum adds 0.0: no change to a sum that starts at +0
+    ++faces;
     const std::uint32_t h0 = last[f];
-    if (h0 >= nh || !m.halfedge_in_use(HalfEdgeID{h0}) || face[h0] != f) {
+    if (h0 >= nh || !live.edge(h0 >> 1) || face[h0] != f) {
       t.bad = true;
-      break;
+      return t;
     }
+    const std::uint32_t h1 = next[h0], h2 = next[h1];
+    if (next[h2] == h0 && h1 != h0) {  // a triangle (a loop of length 1 or 2 fails one test)
+      ++triangles;
+      const Vec3 &p0 = pos[vert[h0]], &p1 = pos[vert[h1]], &p2 = pos[vert[h2]];
+#if defined(__SSE2__)
+      if (!q0) {
+        q0 = &p0, q1 = &p1, q2 = &p2;
+      } else {
+        add_pair(p0, p1, p2, true);
+      }
+#else
+      const FaceTerms ft = triangle_terms(p0, p1, p2, c);
+      area += ft.area;
+      volume += ft.volume;
+#endif
+      continue;
+    }
+#if defined(__SSE2__)
+    if (q0) add_pair(*q0, *q1, *q2, false);  // the held triangle's terms come first (lane 1 a copy)
+#endif
     Vec3 nrm = Vec3::Zero(), cen = Vec3::Zero();
+    const Vec3* pa = &pos[vert[h0 ^ 1u]];
     std::size_t k = 0;
     std::uint32_t h = h0;
     do {
-      const Vec3& pa = pos[vert[h ^ 1u]];
-      const Vec3& pb = pos[vert[h]];
-      nrm += pa.cross(pb);
-      cen += pb;
+      const Vec3* pb = &pos[vert[h]];
+      nrm += pa->cross(*pb);
+      cen += *pb;
+      pa = pb;
       h = next[h];
       ++k;
-    } while (h != h0 && k <= nh);
-    if (h != h0 || k < 3) {
+    } while (h != h0);
+    if (k < 3) {
       t.bad = true;
-      break;
+      return t;
     }
-    loops += k;
     t.count(k);
-    const Vec3 centroid = cen / static_cast<int>(k);
+    loops += k;
     const Vec3 av = 0.5 * nrm;
+    const Vec3 centroid = cen / static_cast<int>(k);
     area += av.norm();
     volume += (centroid - c).dot(av);
   }
+#if defined(__SSE2__)
+  if (q0) add_pair(*q0, *q1, *q2, false);
+#endif
+  t.small[3] += triangles;
   t.area = area;
   t.volume = volume;
-  t.loops = loops;
+  t.loops = loops + 3 * triangles;
+  t.faces = faces;
   return t;
 }
 
@@ -650,126 +774,177 @@ void finish_summary(const Manifold& m, MeshSummary& s, std::size_t used, std::si
 }
 
 // The serial fused summary; false (s partly filled) where the mesh is not
-// valid. Pass order: halfedges, vertices, faces. valid() runs the three
-// checks as halfedges, faces, vertices; the vertex and face checks each rely
-// only on the halfedge checks having passed (next a permutation of the live
-// halfedges with prev its inverse), so the verdict is the same.
+// valid, or where this pass does not apply (then the separate measures run;
+// they give the same answers). Two walks: the vertex fans, then the face
+// loops.
 //
-// The checks of each pass are or-ed into one flag rather than each being an
-// early return (a valid mesh, the common case, fails none of them), and the
-// vertex fans find a repeated neighbour through a per-vertex mark instead of
-// comparing each neighbour with the earlier ones: about 2x faster on a 3.5 k
-// vertex mesh than the checks one by one.
+// The fan walk checks valid()'s per-halfedge conditions on each halfedge it
+// visits, stated through prev instead of next: for h leaving v, p = prev(h)
+// live with next(p) == h, p ending at v (the source of h), face(p) ==
+// face(h), the target of h not v, and where h has no face, its opposite one.
+// If every live halfedge passes them, prev is a permutation of the live
+// halfedges (next(prev(h)) == h makes prev injective) with next its inverse,
+// which is valid()'s halfedge pass in other words. Every live halfedge is
+// visited: each walk keeps to halfedges leaving its vertex (each step's p
+// ends at v, so p's opposite leaves v), walks are therefore disjoint, and
+// their lengths must add up to the number of live halfedges. A walk ends even
+// on a corrupt mesh: next(prev(h)) == h at every step means a walk cannot
+// enter a cycle that misses its start, so it comes back to out(v) within
+// no_allocated_halfedges() steps or fails a check. The fan conditions are
+// valid()'s: no neighbour twice (a per-vertex mark), out(v) on the boundary
+// where the fan has one.
+//
+// Dead elements are not visited, and dead faces are caught by the counts: a
+// live halfedge on a dead face is on no live face's loop (faces agree along
+// next), so the face loops would add up to fewer halfedges than have a face.
+// Likewise each neighbour is a live vertex, as it is the source of a live
+// halfedge, whose fan was walked.
+//
+// The checks are or-ed into one flag rather than each being an early return
+// (a valid mesh, the common case, fails none of them), except those that
+// guard loads or the end of a walk.
 bool fused_summary(const Manifold& m, MeshSummary& s) {
   const std::size_t nh = m.no_allocated_halfedges(), nv = m.no_allocated_vertices(),
                     nf = m.no_allocated_faces();
   if (nh > kNone || nv > kNone || nf > kNone) return false;  // ids would not fit: the general path
   const Arrays a(m);
-  const std::uint32_t *next = a.next, *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
-  const Vec3* pos = a.pos;
+  if (!a.consistent()) return false;
+  const std::uint32_t *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
   const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
-  auto h_live = [&](std::uint32_t h) { return m.halfedge_in_use(HalfEdgeID{h}); };  // h < nh
-  auto v_live = [&](std::uint32_t v) { return m.vertex_in_use(VertexID{v}); };
-  auto f_live = [&](std::uint32_t f) { return m.face_in_use(FaceID{f}); };
 
   // Small meshes reuse this thread's buffers; large ones (one thread) do not
   // leave theirs behind.
   const bool small = nh < kSerialBelow && nv < kSerialBelow && nf < kSerialBelow;
   SummaryScratch own;
   SummaryScratch& scratch = small ? summary_scratch() : own;
-  scratch.parent.resize(nf);
-  std::uint32_t* parent = scratch.parent.data();
-  for (std::uint32_t i = 0; i < nf32; ++i) parent[i] = i;
-
-  // Halfedges: valid()'s per-halfedge checks; faces joined across each edge.
-  // The range checks stay branches (they guard the loads after them).
-  std::size_t with_face = 0, boundary = 0;
-  bool bad = false;
-  for (std::uint32_t h = 0; h < nh32; ++h) {
-    if (!h_live(h)) continue;
-    const std::uint32_t n = next[h], v = vert[h], f = face[h];
-    if (n >= nh32 || v >= nv32 || (f != kNone && f >= nf32)) return false;
-    bad |= !h_live(n) | (prev[n] != h) | !v_live(v) | (v == vert[h ^ 1u]) | (vert[n ^ 1u] != v) |
-           (face[n] != f);
-    if (f != kNone) {
-      bad |= !f_live(f);
-      ++with_face;
-      // The pair's other half (h - 1) was checked in the previous turn.
-      if ((h & 1u) && face[h - 1] != kNone) {
-        const std::uint32_t x = uf_find(parent, f), y = uf_find(parent, face[h - 1]);
-        if (x != y) parent[std::max(x, y)] = std::min(x, y);
-      }
-    } else {
-      bad |= face[h ^ 1u] == kNone;  // an edge with no face on either side
-      ++boundary;
-    }
-  }
-  if (bad) return false;
-  // From here on next and prev are inverse permutations of the live
-  // halfedges, and every live halfedge's vertex and face are in range.
-
-  // Vertices: valid()'s fan checks, the used count and the box (in bbox()'s
-  // tree: the same min/max in the same order). A neighbour w repeats around
-  // v exactly when mark[w] already says v.
-  const std::size_t live_h = m.no_halfedges();
   scratch.mark.assign(nv, kNone);
   std::uint32_t* mark = scratch.mark.data();
-  std::size_t cycles = 0, used = 0;
-  auto vertex_leaf = [&](std::size_t b, std::size_t e) {
-    // Locals, not the captured totals, in the loop (they stay in registers).
+
+  // Dead halfedges keep their old links, so on most meshes every prev, vert
+  // and face entry is in range; one test over the whole arrays (a few
+  // instructions per entry) lets the walk skip its range tests (kRanged).
+  // The same loop copies the edges' alive flags, which the walks read per
+  // step (the vertex and face flags, read once per element, come from m).
+  scratch.edge_live.resize(nh / 2);
+  std::uint8_t* const edge_live = scratch.edge_live.data();
+  std::uint32_t out_of_range = 0;
+  for (std::uint32_t e = 0; e < nh32 / 2; ++e) {
+    const std::uint32_t h = 2 * e, g = h + 1;
+    edge_live[e] = m.edge_in_use(EdgeID{e});
+    out_of_range |= static_cast<std::uint32_t>(prev[h] >= nh32) | static_cast<std::uint32_t>(vert[h] >= nv32) |
+                    static_cast<std::uint32_t>(face[h] + 1u > nf32) |  // kNone wraps to 0
+                    static_cast<std::uint32_t>(prev[g] >= nh32) | static_cast<std::uint32_t>(vert[g] >= nv32) |
+                    static_cast<std::uint32_t>(face[g] + 1u > nf32);
+  }
+  const WalkFlags flags{m, edge_live};
+
+  // Vertices: the fans, the used count and the box (in bbox()'s tree: the
+  // same min/max in the same order).
+  std::size_t cycles = 0, used = 0, boundary = 0;
+  // Every value that must equal another xor-ed with it, or-ed together: zero
+  // for a valid mesh; and every liveness a link needs and-ed.
+  std::uint32_t diff = 0;
+  std::uint8_t alive = 1;
+  bool failed = false;
+  auto vertex_leaf = [&]<bool kRanged>(std::size_t b, std::size_t e) {
+    // The arrays and totals in locals: through the captures, the compiler
+    // would reload them after each store to mark.
+    const std::uint32_t *next = a.next, *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
+    const Vec3* pos = a.pos;
+    std::uint32_t* const mk = mark;
+    const WalkFlags live = flags;
+    const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
     Box box;
-    bool leaf_bad = false;
     std::size_t leaf_cycles = 0, leaf_used = 0;
+    std::uint32_t d = 0;
+    std::uint8_t al = 1;
+    bool leaf_failed = false;
     for (auto v = static_cast<std::uint32_t>(b); v != e; ++v) {
-      if (!v_live(v)) continue;
+      if (!live.vertex(v)) continue;
       box.add(pos[v]);
       const std::uint32_t h0 = out[v];
       if (h0 == kNone) continue;  // isolated
       ++leaf_used;
-      if (h0 >= nh32 || !h_live(h0) || vert[h0 ^ 1u] != v) {
-        leaf_bad = true;
+      if (h0 >= nh32 || !live.edge(h0 >> 1) || vert[h0 ^ 1u] != v) {
+        leaf_failed = true;
         break;
       }
-      std::size_t k = 0;
-      bool on_boundary = false;
+      // v marked as its own neighbour: an edge from v to v is a repeat.
+      mk[v] = v;
       std::uint32_t h = h0;
       do {
-        const std::uint32_t w = vert[h];
-        leaf_bad |= (vert[h ^ 1u] != v) | (mark[w] == v);
-        mark[w] = v;
-        on_boundary |= face[h] == kNone;
-        h = prev[h] ^ 1u;
-        ++k;
-      } while (h != h0 && k <= live_h);
-      leaf_bad |= (h != h0) | (on_boundary && face[h0] != kNone);
-      if (leaf_bad) break;
-      leaf_cycles += k;
+        const std::uint32_t w = vert[h], f = face[h], p = prev[h];
+        if ((!kRanged && (w >= nv32 || p >= nh32 || f + 1u > nf32)) || next[p] != h) {
+          leaf_failed = true;
+          break;
+        }
+        al &= live.e[p >> 1];
+        d |= (vert[p] ^ v) | (face[p] ^ f) | static_cast<std::uint32_t>(mk[w] == v);
+        mk[w] = v;
+        h = p ^ 1u;
+        ++leaf_cycles;
+      } while (h != h0);
+      if (leaf_failed) break;
     }
-    bad |= leaf_bad;
     cycles += leaf_cycles;
     used += leaf_used;
+    diff |= d;
+    alive &= al;
+    failed |= leaf_failed;
     return box;
   };
-  Box box = nv <= kBoxGrain ? vertex_leaf(0, nv) : det_tree<Box>(0, nv, kBoxGrain, vertex_leaf, Box::joined);
-  if (bad || cycles != live_h) return false;
+  auto vertices = [&]<bool kRanged>() {
+    auto leaf = [&](std::size_t b, std::size_t e) { return vertex_leaf.template operator()<kRanged>(b, e); };
+    return nv <= kBoxGrain ? leaf(0, nv) : det_tree<Box>(0, nv, kBoxGrain, leaf, Box::joined);
+  };
+  Box box = out_of_range == 0 ? vertices.template operator()<true>() : vertices.template operator()<false>();
+  if (failed || diff != 0 || alive == 0 || cycles != m.no_halfedges()) return false;
   if (m.no_vertices() == 0) box = Box::zero();
   const Vec3 lo = box.lo, hi = box.hi;
+
+  // Edges: the boundary halfedges and their checks (an edge has a face on
+  // one side at least; the source of a boundary halfedge has its out() on a
+  // boundary halfedge, which for a vertex with one fan is valid()'s "out() on
+  // the boundary where the fan has one"; that out() is a live halfedge, as
+  // the fan walks passed), and the components: the faces joined across each
+  // edge with faces on both sides, the live faces less the joins that merged
+  // two sets (the face pass below shows every such face live).
+  scratch.parent.resize(nf);
+  std::uint32_t* parent = scratch.parent.data();
+  for (std::uint32_t i = 0; i < nf32; ++i) parent[i] = i;
+  std::size_t merges = 0;
+  for (std::uint32_t e = 0; e < nh32 / 2; ++e) {
+    if (!flags.edge(e)) continue;
+    const std::uint32_t f = face[2 * e], g = face[2 * e + 1];
+    if (f == kNone || g == kNone) {
+      if (f == g) return false;  // no face on either side
+      const std::uint32_t src = vert[f == kNone ? 2 * e + 1 : 2 * e];  // the boundary half's source
+      diff |= static_cast<std::uint32_t>(face[out[src]] != kNone);
+      ++boundary;
+      continue;
+    }
+    if (parent[f] == parent[g]) continue;  // one set already
+    const std::uint32_t x = uf_find(parent, f), y = uf_find(parent, g);
+    if (x != y) {
+      parent[std::max(x, y)] = std::min(x, y);
+      ++merges;
+    }
+  }
+  if (diff != 0) return false;
+  const std::size_t with_face = m.no_halfedges() - boundary;
 
   // Faces: the loop checks, degrees, area and volume, in det_sum_of's tree.
   const Vec3 c = 0.5 * (lo + hi);
   const FaceTotals ft =
       nf == 0 ? FaceTotals{}
               : det_tree<FaceTotals>(
-                    0, nf, kGrain, [&](std::size_t b, std::size_t e) { return face_leaf(a, c, b, e); },
+                    0, nf, kGrain, [&](std::size_t b, std::size_t e) { return face_leaf(a, flags, c, b, e); },
                     [](FaceTotals l, const FaceTotals& r) {
                       l.join(r);
                       return l;
                     });
   if (ft.bad || ft.loops != with_face) return false;
-
-  std::size_t components = 0;
-  for (std::uint32_t f = 0; f < nf32; ++f) components += f_live(f) && parent[f] == f;
-  finish_summary(m, s, used, components, boundary, lo, hi, ft);
+  finish_summary(m, s, used, ft.faces - merges, boundary, lo, hi, ft);
   return true;
 }
 
@@ -786,6 +961,7 @@ bool fused_summary_parallel(const Manifold& m, MeshSummary& s) {
       m.no_allocated_faces() > kNone)
     return false;
   const Arrays a(m);
+  if (!a.consistent()) return false;
 
   // Halfedges: the checks of the serial pass; counts of halfedges with a
   // face and without.
@@ -881,7 +1057,7 @@ bool fused_summary_parallel(const Manifold& m, MeshSummary& s) {
         if (a.nf > 0)
           ft = tbb::parallel_deterministic_reduce(
               Range(0, a.nf, kGrain), FaceTotals{},
-              [&](const Range& r, const FaceTotals&) { return face_leaf(a, c, r.begin(), r.end()); },
+              [&](const Range& r, const FaceTotals&) { return face_leaf(a, MeshFlags{m}, c, r.begin(), r.end()); },
               [](FaceTotals l, const FaceTotals& r) {
                 l.join(r);
                 return l;
