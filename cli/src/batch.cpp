@@ -194,12 +194,6 @@ void test_sleep(const std::string& input) {
   if (secs > 0) std::this_thread::sleep_for(std::chrono::duration<double>(secs));
 }
 
-// Up to this size (about 24 MB of mesh) a worker with two or more oneTBB
-// threads summarizes the input beside the operations, on a copy (run_item).
-// Larger meshes run one after the other: their summary is parallel itself, and
-// a copy would double the item's peak memory.
-constexpr std::size_t kOverlapHalfedges = std::size_t{1} << 20;
-
 Json run_item(const Item& it, const OperationRegistry& registry) {
   Json r = base_record(it);
   Json seconds = Json::object();
@@ -238,37 +232,13 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
         op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(ts)}});
       }
     };
-    if (!steps.empty() && num_threads() >= 2 && m.no_allocated_halfedges() <= kOverlapHalfedges) {
-      // The summary of the input reads the loaded mesh while the operations
-      // change a copy of it, side by side (the copy costs a fraction of the
-      // summary on a small mesh). The same values as one after the other.
-      Manifold work;
-      Json before;
-      std::exception_ptr before_error, ops_error;
-      tbb::parallel_invoke(
-          [&] {
-            try {
-              before = info_json(it.input, m, report, load_s);
-            } catch (...) {
-              before_error = std::current_exception();
-            }
-          },
-          [&] {
-            try {
-              work = m;
-              run_ops(work);
-            } catch (...) {
-              ops_error = std::current_exception();
-            }
-          });
-      if (before_error) std::rethrow_exception(before_error);
-      r["info_before"] = std::move(before);
-      if (ops_error) std::rethrow_exception(ops_error);
-      m = std::move(work);
-    } else {
-      r["info_before"] = info_json(it.input, m, report, load_s);
-      run_ops(m);
-    }
+    // The input's summary, then the operations. (Until 15 December the
+    // summary ran beside the operations on a copy of the mesh where the worker
+    // had two threads; that showed no wall-time gain at --jobs 1 in any
+    // measurement, as the operations it could hide are about 0.1 ms on a small
+    // mesh and the copy costs about as much. See the README.)
+    r["info_before"] = info_json(it.input, m, report, load_s);
+    run_ops(m);
     const std::string after_name = it.output.empty() ? it.input : it.output;
     if (it.output.empty()) {
       r["info_after"] = info_json(after_name, m, report, load_s);
