@@ -20,7 +20,8 @@ namespace hmesh {
 bool valid(const Manifold& m);
 /// True if no live halfedge lacks a face.
 bool closed(const Manifold& m);
-/// Sum of the face areas (Newell's vector area per face, as GEL).
+/// Sum of the face areas: the length of each face's vector area (a triangle's
+/// from its edge vectors, any other face's by Newell's sum, as GEL).
 double area(const Manifold& m);
 /// Enclosed volume by the divergence theorem over a fan triangulation of each
 /// face; meaningful for closed meshes only (for open meshes the value depends
@@ -65,15 +66,16 @@ struct MeshSummary {
 
 /// All the measures above in one go, bit for bit what valid(), connected_components(),
 /// count_boundary_curves(), closed(), area(), volume() / area_and_volume() and
-/// bbox() return, for any thread count. It makes three fused passes (halfedges:
-/// the validity checks and a union-find of the faces; vertices: the fan checks
-/// and the box; faces: the loop checks, degrees, area and volume) instead of
-/// the dozen of the separate calls: serially on a small mesh (fewer than 32768
-/// allocated halfedges, or one thread), else as parallel reductions with the
-/// union-find beside them. A mesh that turns out invalid gets the separate
-/// functions. Never throws except std::bad_alloc. O(halfedges); extra memory
-/// one index per face and one per vertex (on small meshes kept per calling
-/// thread between calls, so repeated calls, as in hmesh batch, do not allocate).
+/// bbox() return, for any thread count, instead of the dozen walks of the
+/// separate calls. Serially on a small mesh (fewer than 32768 allocated
+/// halfedges, or one thread): a walk of the vertex fans that checks every
+/// halfedge's links, a pass over the edges (boundary, union-find of the faces)
+/// and a walk of the face loops (degrees, area, volume). Else three parallel
+/// reductions (halfedges, vertices, faces) with the union-find beside them.
+/// A mesh that turns out invalid gets the separate functions. Never throws
+/// except std::bad_alloc. O(halfedges); extra memory one index per face and
+/// per vertex and one byte per edge (on small meshes kept per calling thread
+/// between calls, so repeated calls, as in hmesh batch, do not allocate).
 MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
