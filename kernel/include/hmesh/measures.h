@@ -20,8 +20,7 @@ namespace hmesh {
 bool valid(const Manifold& m);
 /// True if no live halfedge lacks a face.
 bool closed(const Manifold& m);
-/// Sum of the face areas: the length of each face's vector area (a triangle's
-/// from its edge vectors, any other face's by Newell's sum, as GEL).
+/// Sum of the face areas (vector areas: a triangle's by edge vectors, else Newell's).
 double area(const Manifold& m);
 /// Enclosed volume by the divergence theorem over a fan triangulation of each
 /// face; meaningful for closed meshes only (for open meshes the value depends
@@ -66,16 +65,15 @@ struct MeshSummary {
 
 /// All the measures above in one go, bit for bit what valid(), connected_components(),
 /// count_boundary_curves(), closed(), area(), volume() / area_and_volume() and
-/// bbox() return, for any thread count, instead of the dozen walks of the
-/// separate calls. Serially on a small mesh (fewer than 32768 allocated
-/// halfedges, or one thread): a walk of the vertex fans that checks every
-/// halfedge's links, a pass over the edges (boundary, union-find of the faces)
-/// and a walk of the face loops (degrees, area, volume). Else three parallel
-/// reductions (halfedges, vertices, faces) with the union-find beside them.
-/// A mesh that turns out invalid gets the separate functions. Never throws
-/// except std::bad_alloc. O(halfedges); extra memory one index per face and
-/// per vertex and one byte per edge (on small meshes kept per calling thread
-/// between calls, so repeated calls, as in hmesh batch, do not allocate).
+/// bbox() return, for any thread count, instead of the dozen separate walks.
+/// Serially on a small mesh (fewer than 32768 allocated halfedges, or one
+/// thread): a walk of the vertex fans checking every halfedge's links, a pass
+/// over the edges (boundary, union-find of the faces), a walk of the face
+/// loops (degrees, area, volume); else three parallel reductions (halfedges,
+/// vertices, faces) with the union-find beside them. A mesh that turns out
+/// invalid gets the separate functions. Never throws except std::bad_alloc.
+/// O(halfedges); extra memory an index per face and per vertex, a byte per edge
+/// (small meshes: kept per calling thread, so repeated calls do not allocate).
 MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
