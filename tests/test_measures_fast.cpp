@@ -148,12 +148,25 @@ void expect_summary_matches(const Manifold& m, const std::string& name) {
       EXPECT_EQ(s.edges, m.no_edges()) << where;
       EXPECT_EQ(s.halfedges, m.no_halfedges()) << where;
       EXPECT_EQ(s.valid, valid(m)) << where;
-      EXPECT_EQ(s.components, connected_components(m)) << where;
-      EXPECT_EQ(s.boundary_loops, count_boundary_curves(m)) << where;
-      EXPECT_EQ(s.closed, closed(m)) << where;
       std::size_t used = 0;
       for (VertexID v : m.vertices()) used += m.out(v).valid();
       EXPECT_EQ(s.used_vertices, used) << where;
+      const auto [lo, hi] = bbox(m);
+      EXPECT_EQ(s.bbox_min, lo) << where;
+      EXPECT_EQ(s.bbox_max, hi) << where;
+      if (!s.valid) {
+        // A broken structure: the walked fields are left at their defaults.
+        EXPECT_EQ(s.components, 0u) << where;
+        EXPECT_EQ(s.boundary_loops, 0u) << where;
+        EXPECT_FALSE(s.closed) << where;
+        EXPECT_EQ(s.area, 0.0) << where;
+        EXPECT_FALSE(s.volume.has_value()) << where;
+        EXPECT_TRUE(s.face_degrees.empty()) << where;
+        return;
+      }
+      EXPECT_EQ(s.components, connected_components(m)) << where;
+      EXPECT_EQ(s.boundary_loops, count_boundary_curves(m)) << where;
+      EXPECT_EQ(s.closed, closed(m)) << where;
       EXPECT_TRUE(same_bits(s.area, area(m))) << where << ": " << s.area << " vs " << area(m);
       if (closed(m) && m.no_faces() > 0) {
         ASSERT_TRUE(s.volume.has_value()) << where;
@@ -161,9 +174,6 @@ void expect_summary_matches(const Manifold& m, const std::string& name) {
       } else {
         EXPECT_FALSE(s.volume.has_value()) << where;
       }
-      const auto [lo, hi] = bbox(m);
-      EXPECT_EQ(s.bbox_min, lo) << where;
-      EXPECT_EQ(s.bbox_max, hi) << where;
       std::vector<std::size_t> degrees;
       for (FaceID f : m.faces()) {
         std::size_t n = 0;
@@ -222,8 +232,8 @@ TEST(Summarize, ComponentsAndBoundaryCounts) {
 }
 
 TEST(Summarize, InvalidMeshesFallBackToTheSeparateMeasures) {
-  // Each corruption must make valid() false and summarize() agree with the
-  // separate functions (the fused pass bails out and calls them).
+  // Each corruption must make valid() false, and summarize() report it with
+  // the counts and the box (expect_summary_matches checks the rest stays 0).
   for (int k : {0, 2}) {
     const Manifold good = shapes::icosphere(k);
     {
@@ -261,16 +271,44 @@ TEST(Summarize, InvalidMeshesFallBackToTheSeparateMeasures) {
   expect_summary_matches(m, "interior out() on the boundary");
 }
 
+// Corruptions on which the walking measures (area(), connected_components(),
+// count_boundary_curves(), a face's halfedge loop) never end or read out of
+// range: summarize() is what `hmesh info` reports a broken mesh with, so it
+// must return, say invalid and fill only what needs no walk. Small and large
+// meshes (serial and parallel passes), 1-3 threads.
+TEST(Summarize, BrokenLoopsAndIdsReturnInvalid) {
+  for (const Manifold& good : {shapes::icosphere(2), shapes::icosphere(5)}) {
+    const std::string size = std::to_string(good.no_vertices()) + " vertices";
+    {
+      Manifold m = good;  // a face loop runs into another face and never comes back
+      const HalfEdgeID h = m.last(FaceID{0});
+      m.link(h, m.last(FaceID{7}));
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "next() into another face's loop, " + size);
+    }
+    {
+      Manifold m = good;  // a halfedge's target far out of range
+      m.set_vert(m.last(FaceID{3}), VertexID{0x7ffffff0u});
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "vertex id out of range, " + size);
+    }
+    {
+      Manifold m = good;  // a face's last() out of range
+      m.set_last(FaceID{4}, HalfEdgeID{0x7ffffff0u});
+      ASSERT_FALSE(valid(m));
+      expect_summary_matches(m, "last() out of range, " + size);
+    }
+  }
+}
+
 // The serial pass's fan walk checks every link of a halfedge through prev,
 // takes a walk without range tests where every prev/vert/face entry is in
 // range, and counts boundary halfedges and components in an edge loop. Each
 // corruption below breaks one of those conditions; the mesh must come out
 // invalid with every other field the separate measures' (a wrong "valid"
-// would show up as a mismatch with valid()). Only corruptions that keep the
-// face loops closed and the ids in range go through summarize(): on an
-// invalid mesh it returns the separate measures, and those (area(),
-// connected_components(), ...) walk face loops without bounds. The others
-// are checked through valid() alone.
+// would show up as a mismatch with valid()). The second list breaks the
+// face loops or puts ids out of range, on which the walking measures would
+// not end: summarize() must still return, with only the unwalked fields.
 TEST(Summarize, SerialPassSeesEachCorruption) {
   struct Case {
     std::string name;
@@ -312,8 +350,10 @@ TEST(Summarize, SerialPassSeesEachCorruption) {
     ASSERT_FALSE(valid(c.mesh)) << c.name;
     expect_summary_matches(c.mesh, c.name);
   }
-  for (const Case& c : valid_only)
+  for (const Case& c : valid_only) {
     for (int t : {1, 2}) with_threads(t, [&] { EXPECT_FALSE(valid(c.mesh)) << c.name << ", " << t << " threads"; });
+    expect_summary_matches(c.mesh, c.name);
+  }
 }
 
 // Valid meshes off the common path: dead halfedges whose stale entries are out

@@ -1080,18 +1080,27 @@ MeshSummary summarize(const Manifold& m) {
                            serial(m.no_allocated_faces());
   if (serial_pass ? fused_summary(m, s) : fused_summary_parallel(m, s)) return s;
 
-  // Invalid (or ids beyond 32 bits): the separate functions.
+  // Invalid (or ids beyond 32 bits): valid() decides. On a broken structure
+  // only what needs no walk: connected_components(), count_boundary_curves(),
+  // area() and the face degrees follow next() and could loop forever or read
+  // out of range. A valid mesh past 32-bit ids gets the separate functions.
   s = MeshSummary{};
   s.vertices = m.no_vertices();
   s.faces = m.no_faces();
   s.edges = m.no_edges();
   s.halfedges = m.no_halfedges();
   s.valid = valid(m);
+  s.used_vertices = 0;
+  for (VertexID v : m.vertices()) s.used_vertices += m.out(v).valid();
+  {
+    const auto [lo, hi] = bbox(m);
+    s.bbox_min = lo;
+    s.bbox_max = hi;
+  }
+  if (!s.valid) return s;
   s.components = connected_components(m);
   s.boundary_loops = count_boundary_curves(m);
   s.closed = s.boundary_loops == 0;
-  s.used_vertices = 0;
-  for (VertexID v : m.vertices()) s.used_vertices += m.out(v).valid();
   if (s.closed && s.faces > 0) {
     const auto [a, vol] = area_and_volume(m);
     s.area = a;
@@ -1100,9 +1109,6 @@ MeshSummary summarize(const Manifold& m) {
     s.area = area(m);
     s.volume.reset();
   }
-  const auto [lo, hi] = bbox(m);
-  s.bbox_min = lo;
-  s.bbox_max = hi;
   s.face_degrees.clear();
   for (FaceID f : m.faces()) {
     std::size_t n = 0;

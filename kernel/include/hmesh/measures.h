@@ -49,7 +49,7 @@ std::size_t connected_components(const Manifold& m,
 std::size_t count_boundary_curves(const Manifold& m);
 
 /// Everything `hmesh info` reports about a mesh's topology and geometry (see
-/// summarize()). Each field equals what the single-purpose function gives.
+/// summarize()). On a valid mesh each field is what its own function gives.
 struct MeshSummary {
   std::size_t vertices = 0, faces = 0, edges = 0, halfedges = 0;  // no_vertices() ...
   std::size_t used_vertices = 0;   ///< live vertices with an outgoing halfedge (not isolated)
@@ -68,12 +68,12 @@ struct MeshSummary {
 /// bbox() return, for any thread count, instead of the dozen separate walks.
 /// Serially on a small mesh (fewer than 32768 allocated halfedges, or one
 /// thread): a walk of the vertex fans checking every halfedge's links, a pass
-/// over the edges (boundary, union-find of the faces), a walk of the face
-/// loops (degrees, area, volume); else three parallel reductions (halfedges,
-/// vertices, faces) with the union-find beside them. A mesh that turns out
-/// invalid gets the separate functions. Never throws except std::bad_alloc.
-/// O(halfedges); extra memory an index per face and per vertex, a byte per edge
-/// (small meshes: kept per calling thread, so repeated calls do not allocate).
+/// over the edges (union-find of the faces), a walk of the face loops; else three
+/// parallel reductions. A mesh that is not valid() gets only the counts,
+/// used_vertices, valid (false) and the box; the walked fields stay 0 / false /
+/// empty, since a broken loop could make a walk endless. Never throws except
+/// std::bad_alloc. O(halfedges); extra memory an index per face and per vertex,
+/// a byte per edge (small meshes: kept per calling thread between calls).
 MeshSummary summarize(const Manifold& m);
 
 }  // namespace hmesh
