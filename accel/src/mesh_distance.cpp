@@ -40,6 +40,7 @@
 #include <vector>
 
 #include <embree3/rtcore.h>
+#include <immintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -484,35 +485,58 @@ __attribute__((target("avx2,fma"))) void block_dist2_fma(const float (&f)[kLanes
                                                           float pz, float* out) {
   block_dist2_body(f, px, py, pz, out);
 }
-__attribute__((target("avx2,fma"))) void group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px, float py,
-                                                        float pz, float* out) {
-  group_lb2_body(f, px, py, pz, out);
+// The lanes of out[0..n) at or below thr (one threshold, or one per lane)
+// as a bit mask: vector compares instead of a branch or shift per lane.
+__attribute__((target("avx2,fma"))) inline std::uint32_t le_mask8_avx2(const float* out, __m256 thr) {
+  return static_cast<std::uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(out), thr, _CMP_LE_OQ)));
 }
-__attribute__((target("avx2,fma"))) void bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
-                                                         const float* pz, float* out) {
+inline std::uint32_t le_mask4_sse(const float* out, __m128 thr) {
+  return static_cast<std::uint32_t>(_mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(out), thr)));
+}
+__attribute__((target("avx2,fma"))) std::uint32_t group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px,
+                                                                 float py, float pz, float thr, float* out) {
+  group_lb2_body(f, px, py, pz, out);
+  static_assert(kGroupSize == 16);
+  const __m256 t = _mm256_set1_ps(thr);
+  return le_mask8_avx2(out, t) | le_mask8_avx2(out + 8, t) << 8;
+}
+__attribute__((target("avx2,fma"))) std::uint32_t bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
+                                                                  const float* pz, const float* thr, float* out) {
   bundle_lb2_body(g, px, py, pz, out);
+  static_assert(kBundle == 16);
+  return le_mask8_avx2(out, _mm256_loadu_ps(thr)) | le_mask8_avx2(out + 8, _mm256_loadu_ps(thr + 8)) << 8;
 }
 #pragma GCC pop_options
 void block_dist2_base(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   block_dist2_body(f, px, py, pz, out);
 }
-void group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+std::uint32_t group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float thr,
+                             float* out) {
   group_lb2_body(f, px, py, pz, out);
+  const __m128 t = _mm_set1_ps(thr);
+  std::uint32_t mask = 0;
+  for (std::uint32_t i = 0; i < kGroupSize; i += 4) mask |= le_mask4_sse(out + i, t) << i;
+  return mask;
 }
-void bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+std::uint32_t bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, const float* thr,
+                              float* out) {
   bundle_lb2_body(g, px, py, pz, out);
+  std::uint32_t mask = 0;
+  for (std::uint32_t i = 0; i < kBundle; i += 4) mask |= le_mask4_sse(out + i, _mm_loadu_ps(thr + i)) << i;
+  return mask;
 }
 inline void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   if (kAvx2Fma) block_dist2_fma(f, px, py, pz, out);
   else block_dist2_base(f, px, py, pz, out);
 }
-inline void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
-  if (kAvx2Fma) group_lb2_fma(f, px, py, pz, out);
-  else group_lb2_base(f, px, py, pz, out);
+// The squared bounds in out and the mask of the lanes at or below thr.
+inline std::uint32_t group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float thr,
+                                     float* out) {
+  return kAvx2Fma ? group_lb2_fma(f, px, py, pz, thr, out) : group_lb2_base(f, px, py, pz, thr, out);
 }
-inline void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
-  if (kAvx2Fma) bundle_lb2_fma(g, px, py, pz, out);
-  else bundle_lb2_base(g, px, py, pz, out);
+inline std::uint32_t bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz,
+                                      const float* thr, float* out) {
+  return kAvx2Fma ? bundle_lb2_fma(g, px, py, pz, thr, out) : bundle_lb2_base(g, px, py, pz, thr, out);
 }
 
 // Embree callback of a bundle's query: collect every group whose box
@@ -796,7 +820,6 @@ struct MeshDistance::Impl {
     const Vec3 pl = q.p - g.org;
     const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
     alignas(64) float lbf[kGroupSize];
-    group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], lbf);
     // The float passes of the group's clusters and the bounds above work on
     // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
     // clusters' boxes have centres within g.rad and half extents below
@@ -809,9 +832,7 @@ struct MeshDistance::Impl {
     // |p - g.org| without a square root).
     const double margin =
         (std::fabs(pl.x()) + std::fabs(pl.y()) + std::fabs(pl.z()) + 2 * g.rad) * 0x1p-16;
-    const float thr = q.thr;
-    std::uint32_t mask = 0;
-    for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
+    std::uint32_t mask = group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], q.thr, lbf);
     mask &= (std::uint32_t{1} << (g.end - g.begin)) - 1;  // real clusters only
     for (; mask != 0; mask &= mask - 1) {
       const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
@@ -987,11 +1008,9 @@ struct MeshDistance::Impl {
       b.list[j].clear();
     }
     static_assert(kBundle <= 32);
-    const std::uint64_t live = (std::uint64_t{1} << m) - 1;
+    const auto live = static_cast<std::uint32_t>((std::uint64_t{1} << m) - 1);
     for (const std::uint32_t gi : b.groups) {
-      bundle_lb2_lanes(gobb_[gi], px, py, pz, lbf);
-      std::uint64_t mask = 0;
-      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint64_t>(lbf[j] <= thr[j]) << j;
+      std::uint32_t mask = bundle_lb2_lanes(gobb_[gi], px, py, pz, thr, lbf);
       for (mask &= live; mask != 0; mask &= mask - 1) {
         const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
         b.list[j].push_back({lbf[j], gi});
