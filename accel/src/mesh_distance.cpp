@@ -39,6 +39,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <embree3/rtcore.h>
 #include <immintrin.h>
 #include <tbb/blocked_range.h>
@@ -1432,6 +1433,38 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
     const double nl = n.norm();
     B.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+    {
+      // The mean normal makes a thick box where the patch folds or is in
+      // pieces (a Morton run can jump): the direction of least spread of the
+      // vertices (the covariance's smallest eigenvector) is then thinner.
+      // Whichever of the two gives the thinner extent is the box's normal.
+      const double cnt = static_cast<double>(3 * (t1 - t0));
+      Vec3 mean = Vec3::Zero();
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) mean += I.pos_[I.tri_[j]];
+      mean /= cnt;
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+        const Vec3 d = I.pos_[I.tri_[j]] - mean;
+        cov += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov);  // closed form: any fair direction will do
+      const Vec3 least = es.eigenvectors().col(0);  // eigenvalues ascending
+      auto extent = [&](const Vec3& ax) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+          const double x = ax.dot(I.pos_[I.tri_[j]]);
+          lo = std::min(lo, x);
+          hi = std::max(hi, x);
+        }
+        return hi - lo;
+      };
+      const double ll = least.norm();
+      if (es.info() == Eigen::Success && ll > 0.5 && std::isfinite(ll)) {
+        const Vec3 u = least / ll;
+        if (extent(u) < extent(B.ax[2])) B.ax[2] = u;
+      }
+    }
     B.ax[0] = (std::fabs(B.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(B.ax[2]).normalized();
     B.ax[1] = B.ax[2].cross(B.ax[0]);
     {
