@@ -22,7 +22,8 @@
 // batches exploit this by seeding each search with the distance to the
 // previous point's triangle along a Morton curve, which cuts the traversal
 // to a few nodes, and by sharing one traversal among 16 consecutive points
-// of that curve (Impl::search_bundle).
+// of that curve (Impl::search_bundle, down its own tree of float boxes over
+// the groups, Impl::tree_, rather than Embree's).
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
@@ -76,11 +77,12 @@ constexpr std::uint32_t kGroupSize = 16;
 constexpr std::uint32_t kTreeArity = 4;
 constexpr std::uint32_t kMaxTreeLevels = 17;
 // Points per bundle of the batch signed distance: consecutive points of the
-// Morton order share one Embree query (see Impl::search_bundle).
+// Morton order share one traversal of the groups' tree (see
+// Impl::search_bundle).
 constexpr std::uint32_t kBundle = 16;
 // A bundle whose points lie farther than this many times the smallest
-// initial bound from their centre is searched point by point: its enclosing
-// sphere would reach far more groups than the points need.
+// initial bound from their centre is searched point by point: the shared
+// seed bounds such points poorly.
 constexpr double kMaxSpread = 1.0;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
@@ -375,14 +377,23 @@ void group_bounds(const RTCBoundsFunctionArguments* a) {
 void no_intersect(const RTCIntersectFunctionNArguments*) {}
 void no_occluded(const RTCOccludedFunctionNArguments*) {}
 
-// Fields of a cluster's float block (see MeshDistance::Impl::Block).
-enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kInvNN, kIl0, kIl1, kIl2, kLanes };
+// Fields of a cluster's float block (see MeshDistance::Impl::Block): per
+// triangle the corner a, the edges e0 = b - a and e1 = c - a, the vectors
+// m1 = (e1 x n) / |n|^2 and m0 = (n x e0) / |n|^2 (n = e0 x e1) whose dot
+// products with p - a are the barycentrics of p's projection, the unit
+// normal, "one" (1, or -1 where the triangle has no usable interior, so
+// the projection never counts as inside) and the inverse squared lengths
+// of the three edges.
+enum Lane {
+  kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kM0x, kM0y, kM0z, kM1x, kM1y, kM1z,
+  kNx, kNy, kNz, kOne, kIl0, kIl1, kIl2, kLanes
+};
 
 // Squared distances from p' (relative to the cluster origin) to the
 // cluster's triangles, in float, branch-free so that it vectorises (this
 // file is compiled with -fno-trapping-math, which lets GCC turn the
-// comparisons into masks): barycentrics of the projection on the plane if
-// it falls inside, else the nearest edge. Compiled twice (see the
+// comparisons into masks): the plane distance if the projection on the
+// plane falls inside, else the nearest edge. Compiled twice (see the
 // wrappers below): for AVX2 with FMA (8 lanes at a time) and for any x86-64.
 [[gnu::always_inline]] inline void block_dist2_body(const float (&f)[kLanes][kClusterSize], float px, float py,
                                                     float pz, float* out) {
@@ -391,16 +402,10 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
     const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
     const float e0x = f[kE0x][i], e0y = f[kE0y][i], e0z = f[kE0z][i];
     const float e1x = f[kE1x][i], e1y = f[kE1y][i], e1z = f[kE1z][i];
-    const float nx = f[kNx][i], ny = f[kNy][i], nz = f[kNz][i];
-    // beta = ((w x e1) . n) / |n|^2, gamma = ((e0 x w) . n) / |n|^2
-    const float c1x = wy * e1z - wz * e1y, c1y = wz * e1x - wx * e1z, c1z = wx * e1y - wy * e1x;
-    const float c0x = e0y * wz - e0z * wy, c0y = e0z * wx - e0x * wz, c0z = e0x * wy - e0y * wx;
-    const float inn = f[kInvNN][i];
-    const float beta = (c1x * nx + c1y * ny + c1z * nz) * inn;
-    const float gamma = (c0x * nx + c0y * ny + c0z * nz) * inn;
-    const float h = wx * nx + wy * ny + wz * nz;
-    const float plane = h * h * inn;
-    const float mi = std::min(std::min(inn, beta), std::min(gamma, 1.0f - beta - gamma));
+    const float beta = wx * f[kM1x][i] + wy * f[kM1y][i] + wz * f[kM1z][i];
+    const float gamma = wx * f[kM0x][i] + wy * f[kM0y][i] + wz * f[kM0z][i];
+    const float h = wx * f[kNx][i] + wy * f[kNy][i] + wz * f[kNz][i];
+    const float mi = std::min(std::min(beta, gamma), f[kOne][i] - beta - gamma);
     // edges a-b, a-c, b-c
     float t0 = (wx * e0x + wy * e0y + wz * e0z) * f[kIl0][i];
     t0 = std::min(std::max(t0, 0.0f), 1.0f);
@@ -417,7 +422,7 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
     const float s1 = d1x * d1x + d1y * d1y + d1z * d1z;
     const float s2 = d2x * d2x + d2y * d2y + d2z * d2z;
     const float se = std::min(std::min(s0, s1), s2);
-    out[i] = (mi >= 0.0f && inn > 0.0f) ? plane : se;
+    out[i] = mi >= 0.0f ? h * h : se;
   }
 }
 
@@ -507,9 +512,39 @@ const bool kAvx2Fma = [] {
 
 #pragma GCC push_options
 #pragma GCC optimize("fp-contract=fast")
+// block_dist2_body written out in AVX2 (8 lanes = one register): GCC turns
+// the body's std::min/max into compares and blends, not vminps/vmaxps.
+// The same formulas; min/max and the blend differ from the body only on
+// NaN, which no finite input of the callers produces.
 __attribute__((target("avx2,fma"))) void block_dist2_fma(const float (&f)[kLanes][kClusterSize], float px, float py,
                                                           float pz, float* out) {
-  block_dist2_body(f, px, py, pz, out);
+  static_assert(kClusterSize == 8);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 wx = _mm256_set1_ps(px) - _mm256_loadu_ps(f[kAx]);
+  const __m256 wy = _mm256_set1_ps(py) - _mm256_loadu_ps(f[kAy]);
+  const __m256 wz = _mm256_set1_ps(pz) - _mm256_loadu_ps(f[kAz]);
+  const __m256 e0x = _mm256_loadu_ps(f[kE0x]), e0y = _mm256_loadu_ps(f[kE0y]), e0z = _mm256_loadu_ps(f[kE0z]);
+  const __m256 e1x = _mm256_loadu_ps(f[kE1x]), e1y = _mm256_loadu_ps(f[kE1y]), e1z = _mm256_loadu_ps(f[kE1z]);
+  const __m256 beta = wx * _mm256_loadu_ps(f[kM1x]) + wy * _mm256_loadu_ps(f[kM1y]) + wz * _mm256_loadu_ps(f[kM1z]);
+  const __m256 gamma = wx * _mm256_loadu_ps(f[kM0x]) + wy * _mm256_loadu_ps(f[kM0y]) + wz * _mm256_loadu_ps(f[kM0z]);
+  const __m256 h = wx * _mm256_loadu_ps(f[kNx]) + wy * _mm256_loadu_ps(f[kNy]) + wz * _mm256_loadu_ps(f[kNz]);
+  const __m256 mi = _mm256_min_ps(_mm256_min_ps(beta, gamma), _mm256_loadu_ps(f[kOne]) - beta - gamma);
+  __m256 t0 = (wx * e0x + wy * e0y + wz * e0z) * _mm256_loadu_ps(f[kIl0]);
+  t0 = _mm256_min_ps(_mm256_max_ps(t0, zero), one);
+  const __m256 d0x = wx - t0 * e0x, d0y = wy - t0 * e0y, d0z = wz - t0 * e0z;
+  __m256 t1 = (wx * e1x + wy * e1y + wz * e1z) * _mm256_loadu_ps(f[kIl1]);
+  t1 = _mm256_min_ps(_mm256_max_ps(t1, zero), one);
+  const __m256 d1x = wx - t1 * e1x, d1y = wy - t1 * e1y, d1z = wz - t1 * e1z;
+  const __m256 bx = wx - e0x, by = wy - e0y, bz = wz - e0z;
+  const __m256 e2x = e1x - e0x, e2y = e1y - e0y, e2z = e1z - e0z;
+  __m256 t2 = (bx * e2x + by * e2y + bz * e2z) * _mm256_loadu_ps(f[kIl2]);
+  t2 = _mm256_min_ps(_mm256_max_ps(t2, zero), one);
+  const __m256 d2x = bx - t2 * e2x, d2y = by - t2 * e2y, d2z = bz - t2 * e2z;
+  const __m256 s0 = d0x * d0x + d0y * d0y + d0z * d0z;
+  const __m256 s1 = d1x * d1x + d1y * d1y + d1z * d1z;
+  const __m256 s2 = d2x * d2x + d2y * d2y + d2z * d2z;
+  const __m256 se = _mm256_min_ps(_mm256_min_ps(s0, s1), s2);
+  _mm256_storeu_ps(out, _mm256_blendv_ps(se, h * h, _mm256_cmp_ps(mi, zero, _CMP_GE_OQ)));
 }
 // The lanes of out[0..n) at or below thr (one threshold, or one per lane)
 // as a bit mask: vector compares instead of a branch or shift per lane.
@@ -734,6 +769,7 @@ struct MeshDistance::Impl {
   struct Candidate {
     double lb2;  // squared lower bound from the oriented box
     std::uint32_t cluster;
+    std::uint32_t slot;  // its float pass: Query::cand_d2f[slot]
   };
   struct Query {
     const Impl* impl;
@@ -752,6 +788,7 @@ struct MeshDistance::Impl {
     float thr;
     int n_cand;
     Candidate cand[kMaxCandidates];
+    float cand_d2f[kMaxCandidates][kClusterSize];
   };
 
   // Keep triangle t (c: its closest point to q.p) if it is nearer than q's
@@ -780,11 +817,18 @@ struct MeshDistance::Impl {
   // double test on those within the best distance plus the float pass's
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
-    const Cluster& cl = cl_[ci];
     const Group& g = grp_[ci / kGroupSize];
     const Vec3 pl = q.p - g.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
+    test_cluster(q, ci, d2f);
+  }
+  // The same with the float pass already done (d2f: its squared distances,
+  // from p - the group's origin rounded to float, as above).
+  void test_cluster(Query& q, std::uint32_t ci, const float* d2f) const {
+    const Cluster& cl = cl_[ci];
+    const Group& g = grp_[ci / kGroupSize];
+    const Vec3 pl = q.p - g.org;
     const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
     double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
     for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
@@ -831,7 +875,9 @@ struct MeshDistance::Impl {
     const double lb = std::sqrt(static_cast<double>(lbf)) - margin;
     const double lo = std::max(lb, df - margin), lo2 = lo > 0 ? lo * lo : 0.0;
     if (lo2 > q.ub2) return false;
-    q.cand[q.n_cand++] = {lo2, ci};
+    std::memcpy(q.cand_d2f[q.n_cand], d2f, sizeof d2f);
+    q.cand[q.n_cand] = {lo2, ci, static_cast<std::uint32_t>(q.n_cand)};
+    ++q.n_cand;
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
     set_ub2(q, hi * hi);
@@ -971,7 +1017,8 @@ struct MeshDistance::Impl {
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
     });
-    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
+    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i)
+      test_cluster(q, q.cand[i].cluster, q.cand_d2f[q.cand[i].slot]);
     return q.best;
   }
 
@@ -986,12 +1033,12 @@ struct MeshDistance::Impl {
   };
 
   // Closest triangles of the m <= kBundle points b.q[j].p, all searches
-  // begun with the same seed. One Embree query with the sphere enclosing
-  // every point's sphere (centre c, radius max |p_j - c| + r_j, r_j the
-  // point's initial bound) collects the groups that any point may need;
-  // each point then bounds those groups with their oriented boxes (in float,
-  // all points at once) and visits the ones within its own bound, nearest
-  // first, with the same cluster and exact triangle tests as search(). The
+  // begun with the same seed. One walk down the tree of node boxes over the
+  // groups (tree_), testing each box against all the points at once in
+  // float and carrying the mask of the points within their own initial
+  // bounds, collects per point the groups whose oriented boxes are within
+  // its bound; each point then visits those, nearest first, with the same
+  // cluster and exact triangle tests as search(). The
   // answers are those of search(): the minimum of (distance, triangle) over
   // all triangles within the initial bound, however they are reached.
   // Bundles spread widely compared with their radii, and far points, are
@@ -1521,6 +1568,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       if (t >= C.end) {  // padding lane: far away, never inside
         for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
         Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+        Bk.f[kOne][i] = -1.0f;
         continue;
       }
       const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
@@ -1529,16 +1577,22 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       const Vec3 nn = e0.cross(e1);
       const double n2 = nn.squaredNorm();
       const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+      // a triangle whose normal is too small for float gets no interior
+      // (the edges still bound it): the exact test decides anyway
+      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+      const bool interior = inn > 0 && std::isfinite(static_cast<float>(inn));
+      const Vec3 m1 = interior ? Vec3(e1.cross(nn) * inn) : Vec3::Zero();
+      const Vec3 m0 = interior ? Vec3(nn.cross(e0) * inn) : Vec3::Zero();
+      const Vec3 un = interior ? Vec3(nn / std::sqrt(n2)) : Vec3::Zero();
       for (int k = 0; k < 3; ++k) {
         Bk.f[kAx + k][i] = static_cast<float>(a[k]);
         Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
         Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
-        Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+        Bk.f[kM0x + k][i] = static_cast<float>(m0[k]);
+        Bk.f[kM1x + k][i] = static_cast<float>(m1[k]);
+        Bk.f[kNx + k][i] = static_cast<float>(un[k]);
       }
-      // a triangle whose normal is too small for float gets no interior
-      // (the edges still bound it): the exact test decides anyway
-      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
-      Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+      Bk.f[kOne][i] = interior ? 1.0f : -1.0f;
       Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
       Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
       Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
