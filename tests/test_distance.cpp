@@ -2,12 +2,14 @@
 // references: closest distance over every triangle, the generalized winding
 // number for inside/outside, and ray casting against every triangle.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <numbers>
 #include <ostream>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -650,6 +652,62 @@ TEST(Bundles, DenseCloudsMatchBruteForceAndSinglePointCalls) {
     }
   }
   EXPECT_GT(on_surface, 10);
+}
+
+// The bundles walk a tree of boxes over the groups (4 per node): one node
+// over one group (a tetrahedron), four levels (a torus of 113 groups),
+// and a mesh with a zero-area triangle (the float pass gives it no
+// interior). Batches must equal the single-point calls, the brute force
+// and themselves at 1 and 2 threads.
+void expect_batch_exact(const Manifold& m, const std::vector<Vec3>& pts) {
+  const auto ts = triangles(m);
+  const double diag = bbox(ts).diag();
+  std::vector<double> d1, d2;
+  hmesh::with_threads(1, [&] { d1 = MeshDistance(m).signed_distance(pts); });
+  hmesh::with_threads(2, [&] { d2 = MeshDistance(m).signed_distance(pts); });
+  EXPECT_TRUE(hmesh::test::same_bytes(d1, d2));
+  const MeshDistance md(m);
+  ASSERT_EQ(d1.size(), pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double ref = brute_distance(ts, pts[i]);
+    EXPECT_LE(std::fabs(std::fabs(d1[i]) - ref), 1e-7 * diag + 1e-13 * ref) << "point " << i;
+    EXPECT_EQ(md.signed_distance(pts[i]), d1[i]) << "point " << i;
+  }
+}
+
+TEST(Bundles, TreesOfOneAndFourLevelsAndAZeroAreaTriangle) {
+  {
+    const Manifold m = hmesh::shapes::tetrahedron();
+    std::vector<Vec3> pts = cloud(Vec3::Zero(), 3.0, 700, 41);
+    const std::vector<Vec3> near = cloud(Vec3(0.3, 0.2, 0.1), 0.05, 300, 42);
+    pts.insert(pts.end(), near.begin(), near.end());
+    expect_batch_exact(m, pts);
+  }
+  {
+    const Manifold m = hmesh::shapes::torus(120, 60, 1.0, 0.3);  // 14.4 k triangles, 113 groups
+    std::vector<Vec3> pts;
+    for (int c = 0; c < 6; ++c) {  // dense clouds around the tube and one wide scatter
+      const double a = 1.1 * c;
+      const std::vector<Vec3> k = cloud(Vec3(std::cos(a), std::sin(a), 0.25 * (c % 3 - 1)), 0.4, 80, 50 + c);
+      pts.insert(pts.end(), k.begin(), k.end());
+    }
+    const std::vector<Vec3> w = cloud(Vec3::Zero(), 3.5, 200, 60);
+    pts.insert(pts.end(), w.begin(), w.end());
+    expect_batch_exact(m, pts);
+  }
+  {
+    // A tetrahedron with edge a-b split at its midpoint m by a zero-area
+    // triangle (a, b, m): closed and manifold, one face degenerate.
+    const std::vector<Vec3> v = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(0.5, 0, 0)};
+    const std::vector<std::array<int, 3>> f = {{0, 4, 2}, {4, 1, 2}, {0, 1, 4}, {0, 3, 1}, {0, 2, 3}, {1, 3, 2}};
+    const Manifold m = Manifold::from_triangles(std::span<const Vec3>(v), std::span<const std::array<int, 3>>(f));
+    ASSERT_EQ(m.no_faces(), 6u);
+    std::vector<Vec3> pts = cloud(Vec3(0.3, 0.3, 0.3), 2.0, 600, 43);
+    const std::vector<Vec3> near = cloud(Vec3(0.5, 0, 0), 0.1, 600, 44);  // around the sliver
+    pts.insert(pts.end(), near.begin(), near.end());
+    for (int i = 0; i <= 10; ++i) pts.push_back(Vec3(0.1 * i, 0, 0));  // on the split edge
+    expect_batch_exact(m, pts);
+  }
 }
 
 // ------------------------------------------------------------ lazy ray scene
