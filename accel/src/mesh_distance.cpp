@@ -72,10 +72,6 @@ constexpr std::uint32_t kClusterSize = 8;
 // Clusters per group, the primitives of Embree's closest-point scene (see
 // Impl::Group).
 constexpr std::uint32_t kGroupSize = 16;
-// Children per node of the bundles' tree over the groups (Impl::tree_), and
-// its largest depth (kTreeArity^kMaxTreeLevels is beyond any group count).
-constexpr std::uint32_t kTreeArity = 4;
-constexpr std::uint32_t kMaxTreeLevels = 17;
 // Points per bundle of the batch signed distance: consecutive points of the
 // Morton order share one traversal of the groups' tree (see
 // Impl::search_bundle).
@@ -479,27 +475,6 @@ struct alignas(64) GroupObb {
   }
 }
 
-// An axis-aligned box in float relative to the centre of the mesh's
-// bounding box, rounded outwards: a node of the bundles' tree over the
-// groups (see MeshDistance::Impl::tree_).
-struct NodeBox {
-  float lo[3], hi[3];
-};
-
-// Squared distances from kBundle points (as bundle_lb2_body) to one
-// axis-aligned box, in float and branch-free. The caller allows for the
-// rounding.
-[[gnu::always_inline]] inline void node_lb2_body(const NodeBox& b, const float* px, const float* py,
-                                                 const float* pz, float* out) {
-#pragma GCC ivdep
-  for (std::uint32_t i = 0; i < kBundle; ++i) {
-    const float ex = std::max(std::max(b.lo[0] - px[i], px[i] - b.hi[0]), 0.0f);
-    const float ey = std::max(std::max(b.lo[1] - py[i], py[i] - b.hi[1]), 0.0f);
-    const float ez = std::max(std::max(b.lo[2] - pz[i], pz[i] - b.hi[2]), 0.0f);
-    out[i] = ex * ex + ey * ey + ez * ez;
-  }
-}
-
 // The float passes above, compiled for AVX2 with FMA (contracted: their
 // rounding stays far inside the margins the callers allow) and for any
 // x86-64, chosen by one predictable branch on what the processor supports.
@@ -567,12 +542,6 @@ __attribute__((target("avx2,fma"))) std::uint32_t bundle_lb2_fma(const GroupObb&
   static_assert(kBundle == 16);
   return le_mask8_avx2(out, _mm256_loadu_ps(thr)) | le_mask8_avx2(out + 8, _mm256_loadu_ps(thr + 8)) << 8;
 }
-__attribute__((target("avx2,fma"))) std::uint32_t node_lb2_fma(const NodeBox& b, const float* px, const float* py,
-                                                                const float* pz, const float* thr) {
-  alignas(32) float out[kBundle];
-  node_lb2_body(b, px, py, pz, out);
-  return le_mask8_avx2(out, _mm256_loadu_ps(thr)) | le_mask8_avx2(out + 8, _mm256_loadu_ps(thr + 8)) << 8;
-}
 #pragma GCC pop_options
 void block_dist2_base(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   block_dist2_body(f, px, py, pz, out);
@@ -592,13 +561,6 @@ std::uint32_t bundle_lb2_base(const GroupObb& g, const float* px, const float* p
   for (std::uint32_t i = 0; i < kBundle; i += 4) mask |= le_mask4_sse(out + i, _mm_loadu_ps(thr + i)) << i;
   return mask;
 }
-std::uint32_t node_lb2_base(const NodeBox& b, const float* px, const float* py, const float* pz, const float* thr) {
-  alignas(16) float out[kBundle];
-  node_lb2_body(b, px, py, pz, out);
-  std::uint32_t mask = 0;
-  for (std::uint32_t i = 0; i < kBundle; i += 4) mask |= le_mask4_sse(out + i, _mm_loadu_ps(thr + i)) << i;
-  return mask;
-}
 inline void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   if (kAvx2Fma) block_dist2_fma(f, px, py, pz, out);
   else block_dist2_base(f, px, py, pz, out);
@@ -612,13 +574,13 @@ inline std::uint32_t bundle_lb2_lanes(const GroupObb& g, const float* px, const 
                                       const float* thr, float* out) {
   return kAvx2Fma ? bundle_lb2_fma(g, px, py, pz, thr, out) : bundle_lb2_base(g, px, py, pz, thr, out);
 }
-// The mask of the kBundle points whose squared distance to box b is at or
-// below their thr.
-inline std::uint32_t node_lb2_lanes(const NodeBox& b, const float* px, const float* py, const float* pz,
-                                    const float* thr) {
-  return kAvx2Fma ? node_lb2_fma(b, px, py, pz, thr) : node_lb2_base(b, px, py, pz, thr);
-}
 
+// Embree callback of a bundle's query: collect every group whose box
+// reaches the sphere; the radius stays.
+bool collect_cb(RTCPointQueryFunctionArguments* args) {
+  static_cast<std::vector<std::uint32_t>*>(args->userPtr)->push_back(args->primID);
+  return false;
+}
 
 }  // namespace
 
@@ -734,12 +696,6 @@ struct MeshDistance::Impl {
   // The groups' oriented boxes in float about ctr_, for bundles.
   Vec3 ctr_;
   std::vector<GroupObb> gobb_;
-  // The bundles' tree over the groups: tree_[0][i] is the axis-aligned box
-  // (float, about ctr_, rounded outwards) of groups [kTreeArity i,
-  // kTreeArity (i + 1)), tree_[k][i] that of the nodes of tree_[k - 1] in
-  // the same range; the last level has one node. The groups are laid out
-  // along a Morton curve, so runs of them are compact.
-  std::vector<std::vector<NodeBox>> tree_;
 
   ~Impl() {
     if (scene_) rtcReleaseScene(scene_);
@@ -1029,6 +985,7 @@ struct MeshDistance::Impl {
   };
   struct Bundle {
     Query q[kBundle];
+    std::vector<std::uint32_t> groups;  // what Embree found
     std::vector<GroupRef> list[kBundle];  // per point: the groups to visit
   };
 
@@ -1074,11 +1031,20 @@ struct MeshDistance::Impl {
       }
       return t;
     }
+    alignas(16) RTCPointQuery pq;
+    pq.x = static_cast<float>(c.x());
+    pq.y = static_cast<float>(c.y());
+    pq.z = static_cast<float>(c.z());
+    pq.time = 0.0f;
+    pq.radius = pad(R, static_cast<float>((max_abs_ + c.cwiseAbs().maxCoeff()) * 0x1p-20));
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    b.groups.clear();
+    rtcPointQuery(cscene_, &pq, &ctx, collect_cb, &b.groups);
+
     // Every group's box against every point, in float relative to ctr_
-    // (coordinates up to |p - ctr_| + 1.5 diag_: q.margin bounds the
-    // rounding), down the tree of node boxes (tree_) with the mask of the
-    // points each node may still serve; a group or node is skipped for a
-    // point when its float bound is beyond the point's q.thr.
+    // (coordinates up to |p - ctr_| + diag_: q.margin bounds the rounding);
+    // a group is skipped for a point when its float bound is beyond q.thr.
     alignas(64) float px[kBundle], py[kBundle], pz[kBundle], thr[kBundle], lbf[kBundle];
     for (std::uint32_t j = 0; j < kBundle; ++j) {
       const Query& q = b.q[j < m ? j : 0];
@@ -1091,34 +1057,11 @@ struct MeshDistance::Impl {
     }
     static_assert(kBundle <= 32);
     const auto live = static_cast<std::uint32_t>((std::uint64_t{1} << m) - 1);
-    struct Item {
-      std::uint32_t level, node, mask;
-    };
-    // Depth first: at most kTreeArity - 1 siblings wait per level.
-    Item stack[kTreeArity * kMaxTreeLevels];
-    int sp = 0;
-    const auto top = static_cast<std::uint32_t>(tree_.size());  // tree_[top - 1] is the root level
-    if (const std::uint32_t mk = node_lb2_lanes(tree_[top - 1][0], px, py, pz, thr) & live; mk != 0)
-      stack[sp++] = {top, 0, mk};
-    while (sp > 0) {
-      const Item it = stack[--sp];
-      // the children: items of level it.level - 1 (level 0: the groups)
-      const std::size_t n_below = it.level == 1 ? gobb_.size() : tree_[it.level - 2].size();
-      const std::size_t c0 = std::size_t{it.node} * kTreeArity, c1 = std::min(n_below, c0 + kTreeArity);
-      if (it.level == 1) {
-        for (std::size_t gi = c0; gi < c1; ++gi) {
-          std::uint32_t mask = bundle_lb2_lanes(gobb_[gi], px, py, pz, thr, lbf) & it.mask;
-          for (; mask != 0; mask &= mask - 1) {
-            const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
-            b.list[j].push_back({lbf[j], static_cast<std::uint32_t>(gi)});
-          }
-        }
-        continue;
-      }
-      const std::vector<NodeBox>& below = tree_[it.level - 2];
-      for (std::size_t ci = c1; ci-- > c0;) {  // pushed last to first: popped in order
-        const std::uint32_t mk = node_lb2_lanes(below[ci], px, py, pz, thr) & it.mask;
-        if (mk != 0) stack[sp++] = {it.level - 1, static_cast<std::uint32_t>(ci), mk};
+    for (const std::uint32_t gi : b.groups) {
+      std::uint32_t mask = bundle_lb2_lanes(gobb_[gi], px, py, pz, thr, lbf);
+      for (mask &= live; mask != 0; mask &= mask - 1) {
+        const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
+        b.list[j].push_back({lbf[j], gi});
       }
     }
     std::uint32_t t = kNone;
@@ -1681,35 +1624,6 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       }
     }
   });
-
-  // The bundles' tree: boxes of kTreeArity consecutive groups, then of
-  // kTreeArity consecutive nodes, up to one root.
-  {
-    const float inf = std::numeric_limits<float>::infinity();
-    std::vector<NodeBox> level(ng);
-    for (std::size_t gi = 0; gi < ng; ++gi) {
-      const RTCBounds& B = gbox[gi];
-      const double blo[3] = {B.lower_x, B.lower_y, B.lower_z}, bhi[3] = {B.upper_x, B.upper_y, B.upper_z};
-      for (int k = 0; k < 3; ++k) {
-        level[gi].lo[k] = std::nextafter(static_cast<float>(blo[k] - I.ctr_[k]), -inf);
-        level[gi].hi[k] = std::nextafter(static_cast<float>(bhi[k] - I.ctr_[k]), inf);
-      }
-    }
-    do {
-      std::vector<NodeBox> up((level.size() + kTreeArity - 1) / kTreeArity);
-      for (std::size_t i = 0; i < up.size(); ++i) {
-        NodeBox& U = up[i];
-        U = level[kTreeArity * i];
-        for (std::size_t c = kTreeArity * i + 1; c < std::min(level.size(), kTreeArity * (i + 1)); ++c)
-          for (int k = 0; k < 3; ++k) {
-            U.lo[k] = std::min(U.lo[k], level[c].lo[k]);
-            U.hi[k] = std::max(U.hi[k], level[c].hi[k]);
-          }
-      }
-      I.tree_.push_back(up);
-      level.swap(up);
-    } while (level.size() > 1);
-  }
 
   // The ray scene is built on first use (Impl::rays).
   RTCDevice dev = device();
