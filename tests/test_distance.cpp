@@ -654,11 +654,10 @@ TEST(Bundles, DenseCloudsMatchBruteForceAndSinglePointCalls) {
   EXPECT_GT(on_surface, 10);
 }
 
-// The bundles walk a tree of boxes over the groups (4 per node): one node
-// over one group (a tetrahedron), four levels (a torus of 113 groups),
-// and a mesh with a zero-area triangle (the float pass gives it no
-// interior). Batches must equal the single-point calls, the brute force
-// and themselves at 1 and 2 threads.
+// Bundles on a mesh of one group (a tetrahedron), of 113 groups (a torus)
+// and with a zero-area triangle (the float pass gives it no interior).
+// Batches must equal the single-point calls, the brute force and
+// themselves at 1 and 2 threads.
 void expect_batch_exact(const Manifold& m, const std::vector<Vec3>& pts) {
   const auto ts = triangles(m);
   const double diag = bbox(ts).diag();
@@ -675,7 +674,7 @@ void expect_batch_exact(const Manifold& m, const std::vector<Vec3>& pts) {
   }
 }
 
-TEST(Bundles, TreesOfOneAndFourLevelsAndAZeroAreaTriangle) {
+TEST(Bundles, OneGroupManyGroupsAndAZeroAreaTriangle) {
   {
     const Manifold m = hmesh::shapes::tetrahedron();
     std::vector<Vec3> pts = cloud(Vec3::Zero(), 3.0, 700, 41);

@@ -22,8 +22,7 @@
 // batches exploit this by seeding each search with the distance to the
 // previous point's triangle along a Morton curve, which cuts the traversal
 // to a few nodes, and by sharing one traversal among 16 consecutive points
-// of that curve (Impl::search_bundle, down its own tree of float boxes over
-// the groups, Impl::tree_, rather than Embree's).
+// of that curve (Impl::search_bundle).
 #include "hmesh/mesh_distance.h"
 
 #include <algorithm>
@@ -73,12 +72,11 @@ constexpr std::uint32_t kClusterSize = 8;
 // Impl::Group).
 constexpr std::uint32_t kGroupSize = 16;
 // Points per bundle of the batch signed distance: consecutive points of the
-// Morton order share one traversal of the groups' tree (see
-// Impl::search_bundle).
+// Morton order share one Embree query (see Impl::search_bundle).
 constexpr std::uint32_t kBundle = 16;
 // A bundle whose points lie farther than this many times the smallest
-// initial bound from their centre is searched point by point: the shared
-// seed bounds such points poorly.
+// initial bound from their centre is searched point by point: its enclosing
+// sphere would reach far more groups than the points need.
 constexpr double kMaxSpread = 1.0;
 // Mesh coordinates and ray origins must stay well inside Embree's float
 // range (it asserts |x| < 1.8e18).
@@ -990,12 +988,12 @@ struct MeshDistance::Impl {
   };
 
   // Closest triangles of the m <= kBundle points b.q[j].p, all searches
-  // begun with the same seed. One walk down the tree of node boxes over the
-  // groups (tree_), testing each box against all the points at once in
-  // float and carrying the mask of the points within their own initial
-  // bounds, collects per point the groups whose oriented boxes are within
-  // its bound; each point then visits those, nearest first, with the same
-  // cluster and exact triangle tests as search(). The
+  // begun with the same seed. One Embree query with the sphere enclosing
+  // every point's sphere (centre c, radius max |p_j - c| + r_j, r_j the
+  // point's initial bound) collects the groups that any point may need;
+  // each point then bounds those groups with their oriented boxes (in float,
+  // all points at once) and visits the ones within its own bound, nearest
+  // first, with the same cluster and exact triangle tests as search(). The
   // answers are those of search(): the minimum of (distance, triangle) over
   // all triangles within the initial bound, however they are reached.
   // Bundles spread widely compared with their radii, and far points, are
