@@ -65,8 +65,8 @@ class MeshDistance {
   /// single-point version on each. The points are visited along a Morton curve
   /// and each search starts with a tight radius from its predecessor's answer;
   /// runs of 16 consecutive points that lie close together compared with
-  /// their distances share one walk down a tree of boxes over the mesh (the
-  /// bundles depend on the points' order only, never on the thread count).
+  /// their distances share one Embree query (the bundles depend on the
+  /// points' order only, never on the thread count).
   /// @throws hmesh::InvalidArgument naming the first point with a non-finite
   ///         coordinate (nothing is computed then), or on a bad upper.
   std::vector<double> signed_distance(std::span<const Vec3> pts, double upper = 1e30) const;
