@@ -39,7 +39,9 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <embree3/rtcore.h>
+#include <immintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -369,14 +371,23 @@ void group_bounds(const RTCBoundsFunctionArguments* a) {
 void no_intersect(const RTCIntersectFunctionNArguments*) {}
 void no_occluded(const RTCOccludedFunctionNArguments*) {}
 
-// Fields of a cluster's float block (see MeshDistance::Impl::Block).
-enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kInvNN, kIl0, kIl1, kIl2, kLanes };
+// Fields of a cluster's float block (see MeshDistance::Impl::Block): per
+// triangle the corner a, the edges e0 = b - a and e1 = c - a, the vectors
+// m1 = (e1 x n) / |n|^2 and m0 = (n x e0) / |n|^2 (n = e0 x e1) whose dot
+// products with p - a are the barycentrics of p's projection, the unit
+// normal, "one" (1, or -1 where the triangle has no usable interior, so
+// the projection never counts as inside) and the inverse squared lengths
+// of the three edges.
+enum Lane {
+  kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kM0x, kM0y, kM0z, kM1x, kM1y, kM1z,
+  kNx, kNy, kNz, kOne, kIl0, kIl1, kIl2, kLanes
+};
 
 // Squared distances from p' (relative to the cluster origin) to the
 // cluster's triangles, in float, branch-free so that it vectorises (this
 // file is compiled with -fno-trapping-math, which lets GCC turn the
-// comparisons into masks): barycentrics of the projection on the plane if
-// it falls inside, else the nearest edge. Compiled twice (see the
+// comparisons into masks): the plane distance if the projection on the
+// plane falls inside, else the nearest edge. Compiled twice (see the
 // wrappers below): for AVX2 with FMA (8 lanes at a time) and for any x86-64.
 [[gnu::always_inline]] inline void block_dist2_body(const float (&f)[kLanes][kClusterSize], float px, float py,
                                                     float pz, float* out) {
@@ -385,16 +396,10 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
     const float wx = px - f[kAx][i], wy = py - f[kAy][i], wz = pz - f[kAz][i];
     const float e0x = f[kE0x][i], e0y = f[kE0y][i], e0z = f[kE0z][i];
     const float e1x = f[kE1x][i], e1y = f[kE1y][i], e1z = f[kE1z][i];
-    const float nx = f[kNx][i], ny = f[kNy][i], nz = f[kNz][i];
-    // beta = ((w x e1) . n) / |n|^2, gamma = ((e0 x w) . n) / |n|^2
-    const float c1x = wy * e1z - wz * e1y, c1y = wz * e1x - wx * e1z, c1z = wx * e1y - wy * e1x;
-    const float c0x = e0y * wz - e0z * wy, c0y = e0z * wx - e0x * wz, c0z = e0x * wy - e0y * wx;
-    const float inn = f[kInvNN][i];
-    const float beta = (c1x * nx + c1y * ny + c1z * nz) * inn;
-    const float gamma = (c0x * nx + c0y * ny + c0z * nz) * inn;
-    const float h = wx * nx + wy * ny + wz * nz;
-    const float plane = h * h * inn;
-    const float mi = std::min(std::min(inn, beta), std::min(gamma, 1.0f - beta - gamma));
+    const float beta = wx * f[kM1x][i] + wy * f[kM1y][i] + wz * f[kM1z][i];
+    const float gamma = wx * f[kM0x][i] + wy * f[kM0y][i] + wz * f[kM0z][i];
+    const float h = wx * f[kNx][i] + wy * f[kNy][i] + wz * f[kNz][i];
+    const float mi = std::min(std::min(beta, gamma), f[kOne][i] - beta - gamma);
     // edges a-b, a-c, b-c
     float t0 = (wx * e0x + wy * e0y + wz * e0z) * f[kIl0][i];
     t0 = std::min(std::max(t0, 0.0f), 1.0f);
@@ -411,7 +416,7 @@ enum Lane { kAx, kAy, kAz, kE0x, kE0y, kE0z, kE1x, kE1y, kE1z, kNx, kNy, kNz, kI
     const float s1 = d1x * d1x + d1y * d1y + d1z * d1z;
     const float s2 = d2x * d2x + d2y * d2y + d2z * d2z;
     const float se = std::min(std::min(s0, s1), s2);
-    out[i] = (mi >= 0.0f && inn > 0.0f) ? plane : se;
+    out[i] = mi >= 0.0f ? h * h : se;
   }
 }
 
@@ -480,39 +485,92 @@ const bool kAvx2Fma = [] {
 
 #pragma GCC push_options
 #pragma GCC optimize("fp-contract=fast")
+// block_dist2_body written out in AVX2 (8 lanes = one register): GCC turns
+// the body's std::min/max into compares and blends, not vminps/vmaxps.
+// The same formulas; min/max and the blend differ from the body only on
+// NaN, which no finite input of the callers produces.
 __attribute__((target("avx2,fma"))) void block_dist2_fma(const float (&f)[kLanes][kClusterSize], float px, float py,
                                                           float pz, float* out) {
-  block_dist2_body(f, px, py, pz, out);
+  static_assert(kClusterSize == 8);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 wx = _mm256_set1_ps(px) - _mm256_loadu_ps(f[kAx]);
+  const __m256 wy = _mm256_set1_ps(py) - _mm256_loadu_ps(f[kAy]);
+  const __m256 wz = _mm256_set1_ps(pz) - _mm256_loadu_ps(f[kAz]);
+  const __m256 e0x = _mm256_loadu_ps(f[kE0x]), e0y = _mm256_loadu_ps(f[kE0y]), e0z = _mm256_loadu_ps(f[kE0z]);
+  const __m256 e1x = _mm256_loadu_ps(f[kE1x]), e1y = _mm256_loadu_ps(f[kE1y]), e1z = _mm256_loadu_ps(f[kE1z]);
+  const __m256 beta = wx * _mm256_loadu_ps(f[kM1x]) + wy * _mm256_loadu_ps(f[kM1y]) + wz * _mm256_loadu_ps(f[kM1z]);
+  const __m256 gamma = wx * _mm256_loadu_ps(f[kM0x]) + wy * _mm256_loadu_ps(f[kM0y]) + wz * _mm256_loadu_ps(f[kM0z]);
+  const __m256 h = wx * _mm256_loadu_ps(f[kNx]) + wy * _mm256_loadu_ps(f[kNy]) + wz * _mm256_loadu_ps(f[kNz]);
+  const __m256 mi = _mm256_min_ps(_mm256_min_ps(beta, gamma), _mm256_loadu_ps(f[kOne]) - beta - gamma);
+  __m256 t0 = (wx * e0x + wy * e0y + wz * e0z) * _mm256_loadu_ps(f[kIl0]);
+  t0 = _mm256_min_ps(_mm256_max_ps(t0, zero), one);
+  const __m256 d0x = wx - t0 * e0x, d0y = wy - t0 * e0y, d0z = wz - t0 * e0z;
+  __m256 t1 = (wx * e1x + wy * e1y + wz * e1z) * _mm256_loadu_ps(f[kIl1]);
+  t1 = _mm256_min_ps(_mm256_max_ps(t1, zero), one);
+  const __m256 d1x = wx - t1 * e1x, d1y = wy - t1 * e1y, d1z = wz - t1 * e1z;
+  const __m256 bx = wx - e0x, by = wy - e0y, bz = wz - e0z;
+  const __m256 e2x = e1x - e0x, e2y = e1y - e0y, e2z = e1z - e0z;
+  __m256 t2 = (bx * e2x + by * e2y + bz * e2z) * _mm256_loadu_ps(f[kIl2]);
+  t2 = _mm256_min_ps(_mm256_max_ps(t2, zero), one);
+  const __m256 d2x = bx - t2 * e2x, d2y = by - t2 * e2y, d2z = bz - t2 * e2z;
+  const __m256 s0 = d0x * d0x + d0y * d0y + d0z * d0z;
+  const __m256 s1 = d1x * d1x + d1y * d1y + d1z * d1z;
+  const __m256 s2 = d2x * d2x + d2y * d2y + d2z * d2z;
+  const __m256 se = _mm256_min_ps(_mm256_min_ps(s0, s1), s2);
+  _mm256_storeu_ps(out, _mm256_blendv_ps(se, h * h, _mm256_cmp_ps(mi, zero, _CMP_GE_OQ)));
 }
-__attribute__((target("avx2,fma"))) void group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px, float py,
-                                                        float pz, float* out) {
+// The lanes of out[0..n) at or below thr (one threshold, or one per lane)
+// as a bit mask: vector compares instead of a branch or shift per lane.
+__attribute__((target("avx2,fma"))) inline std::uint32_t le_mask8_avx2(const float* out, __m256 thr) {
+  return static_cast<std::uint32_t>(_mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(out), thr, _CMP_LE_OQ)));
+}
+inline std::uint32_t le_mask4_sse(const float* out, __m128 thr) {
+  return static_cast<std::uint32_t>(_mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(out), thr)));
+}
+__attribute__((target("avx2,fma"))) std::uint32_t group_lb2_fma(const float (&f)[kObbLanes][kGroupSize], float px,
+                                                                 float py, float pz, float thr, float* out) {
   group_lb2_body(f, px, py, pz, out);
+  static_assert(kGroupSize == 16);
+  const __m256 t = _mm256_set1_ps(thr);
+  return le_mask8_avx2(out, t) | le_mask8_avx2(out + 8, t) << 8;
 }
-__attribute__((target("avx2,fma"))) void bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
-                                                         const float* pz, float* out) {
+__attribute__((target("avx2,fma"))) std::uint32_t bundle_lb2_fma(const GroupObb& g, const float* px, const float* py,
+                                                                  const float* pz, const float* thr, float* out) {
   bundle_lb2_body(g, px, py, pz, out);
+  static_assert(kBundle == 16);
+  return le_mask8_avx2(out, _mm256_loadu_ps(thr)) | le_mask8_avx2(out + 8, _mm256_loadu_ps(thr + 8)) << 8;
 }
 #pragma GCC pop_options
 void block_dist2_base(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   block_dist2_body(f, px, py, pz, out);
 }
-void group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
+std::uint32_t group_lb2_base(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float thr,
+                             float* out) {
   group_lb2_body(f, px, py, pz, out);
+  const __m128 t = _mm_set1_ps(thr);
+  std::uint32_t mask = 0;
+  for (std::uint32_t i = 0; i < kGroupSize; i += 4) mask |= le_mask4_sse(out + i, t) << i;
+  return mask;
 }
-void bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
+std::uint32_t bundle_lb2_base(const GroupObb& g, const float* px, const float* py, const float* pz, const float* thr,
+                              float* out) {
   bundle_lb2_body(g, px, py, pz, out);
+  std::uint32_t mask = 0;
+  for (std::uint32_t i = 0; i < kBundle; i += 4) mask |= le_mask4_sse(out + i, _mm_loadu_ps(thr + i)) << i;
+  return mask;
 }
 inline void block_dist2_lanes(const float (&f)[kLanes][kClusterSize], float px, float py, float pz, float* out) {
   if (kAvx2Fma) block_dist2_fma(f, px, py, pz, out);
   else block_dist2_base(f, px, py, pz, out);
 }
-inline void group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float* out) {
-  if (kAvx2Fma) group_lb2_fma(f, px, py, pz, out);
-  else group_lb2_base(f, px, py, pz, out);
+// The squared bounds in out and the mask of the lanes at or below thr.
+inline std::uint32_t group_lb2_lanes(const float (&f)[kObbLanes][kGroupSize], float px, float py, float pz, float thr,
+                                     float* out) {
+  return kAvx2Fma ? group_lb2_fma(f, px, py, pz, thr, out) : group_lb2_base(f, px, py, pz, thr, out);
 }
-inline void bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz, float* out) {
-  if (kAvx2Fma) bundle_lb2_fma(g, px, py, pz, out);
-  else bundle_lb2_base(g, px, py, pz, out);
+inline std::uint32_t bundle_lb2_lanes(const GroupObb& g, const float* px, const float* py, const float* pz,
+                                      const float* thr, float* out) {
+  return kAvx2Fma ? bundle_lb2_fma(g, px, py, pz, thr, out) : bundle_lb2_base(g, px, py, pz, thr, out);
 }
 
 // Embree callback of a bundle's query: collect every group whose box
@@ -665,6 +723,7 @@ struct MeshDistance::Impl {
   struct Candidate {
     double lb2;  // squared lower bound from the oriented box
     std::uint32_t cluster;
+    std::uint32_t slot;  // its float pass: Query::cand_d2f[slot]
   };
   struct Query {
     const Impl* impl;
@@ -683,6 +742,7 @@ struct MeshDistance::Impl {
     float thr;
     int n_cand;
     Candidate cand[kMaxCandidates];
+    float cand_d2f[kMaxCandidates][kClusterSize];
   };
 
   // Keep triangle t (c: its closest point to q.p) if it is nearer than q's
@@ -711,11 +771,18 @@ struct MeshDistance::Impl {
   // double test on those within the best distance plus the float pass's
   // error bound (a generous 2^-16 of the local coordinates' magnitude).
   void test_cluster(Query& q, std::uint32_t ci) const {
-    const Cluster& cl = cl_[ci];
     const Group& g = grp_[ci / kGroupSize];
     const Vec3 pl = q.p - g.org;
     alignas(64) float d2f[kClusterSize];
     block_dist2(blk_[ci], static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z()), d2f);
+    test_cluster(q, ci, d2f);
+  }
+  // The same with the float pass already done (d2f: its squared distances,
+  // from p - the group's origin rounded to float, as above).
+  void test_cluster(Query& q, std::uint32_t ci, const float* d2f) const {
+    const Cluster& cl = cl_[ci];
+    const Group& g = grp_[ci / kGroupSize];
+    const Vec3 pl = q.p - g.org;
     const double margin = (pl.norm() + 2 * g.rad) * 0x1p-16;
     double lim = std::sqrt(q.best_d2) + margin, lim2 = lim * lim;
     for (std::uint32_t i = 0; i < cl.end - cl.begin; ++i) {
@@ -762,7 +829,9 @@ struct MeshDistance::Impl {
     const double lb = std::sqrt(static_cast<double>(lbf)) - margin;
     const double lo = std::max(lb, df - margin), lo2 = lo > 0 ? lo * lo : 0.0;
     if (lo2 > q.ub2) return false;
-    q.cand[q.n_cand++] = {lo2, ci};
+    std::memcpy(q.cand_d2f[q.n_cand], d2f, sizeof d2f);
+    q.cand[q.n_cand] = {lo2, ci, static_cast<std::uint32_t>(q.n_cand)};
+    ++q.n_cand;
     const double hi = df + margin;
     if (!(hi * hi < q.ub2)) return false;
     set_ub2(q, hi * hi);
@@ -796,7 +865,6 @@ struct MeshDistance::Impl {
     const Vec3 pl = q.p - g.org;
     const float plf[3] = {static_cast<float>(pl.x()), static_cast<float>(pl.y()), static_cast<float>(pl.z())};
     alignas(64) float lbf[kGroupSize];
-    group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], lbf);
     // The float passes of the group's clusters and the bounds above work on
     // coordinates relative to g.org of size up to |p - g.org| + g.rad (the
     // clusters' boxes have centres within g.rad and half extents below
@@ -809,9 +877,7 @@ struct MeshDistance::Impl {
     // |p - g.org| without a square root).
     const double margin =
         (std::fabs(pl.x()) + std::fabs(pl.y()) + std::fabs(pl.z()) + 2 * g.rad) * 0x1p-16;
-    const float thr = q.thr;
-    std::uint32_t mask = 0;
-    for (std::uint32_t i = 0; i < kGroupSize; ++i) mask |= static_cast<std::uint32_t>(lbf[i] <= thr) << i;
+    std::uint32_t mask = group_lb2_lanes(m.gblk_[gi].f, plf[0], plf[1], plf[2], q.thr, lbf);
     mask &= (std::uint32_t{1} << (g.end - g.begin)) - 1;  // real clusters only
     for (; mask != 0; mask &= mask - 1) {
       const auto i = static_cast<std::uint32_t>(std::countr_zero(mask));
@@ -905,7 +971,8 @@ struct MeshDistance::Impl {
     std::sort(q.cand, q.cand + q.n_cand, [](const Candidate& x, const Candidate& y) {
       return x.lb2 < y.lb2 || (x.lb2 == y.lb2 && x.cluster < y.cluster);
     });
-    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i) test_cluster(q, q.cand[i].cluster);
+    for (int i = 0; i < q.n_cand && !(q.cand[i].lb2 > q.best_d2); ++i)
+      test_cluster(q, q.cand[i].cluster, q.cand_d2f[q.cand[i].slot]);
     return q.best;
   }
 
@@ -987,11 +1054,9 @@ struct MeshDistance::Impl {
       b.list[j].clear();
     }
     static_assert(kBundle <= 32);
-    const std::uint64_t live = (std::uint64_t{1} << m) - 1;
+    const auto live = static_cast<std::uint32_t>((std::uint64_t{1} << m) - 1);
     for (const std::uint32_t gi : b.groups) {
-      bundle_lb2_lanes(gobb_[gi], px, py, pz, lbf);
-      std::uint64_t mask = 0;
-      for (std::uint32_t j = 0; j < kBundle; ++j) mask |= static_cast<std::uint64_t>(lbf[j] <= thr[j]) << j;
+      std::uint32_t mask = bundle_lb2_lanes(gobb_[gi], px, py, pz, thr, lbf);
       for (mask &= live; mask != 0; mask &= mask - 1) {
         const auto j = static_cast<std::uint32_t>(std::countr_zero(mask));
         b.list[j].push_back({lbf[j], gi});
@@ -1356,6 +1421,38 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
     }
     const double nl = n.norm();
     B.ax[2] = nl > 0 && std::isfinite(nl) ? Vec3(n / nl) : Vec3::UnitZ();
+    {
+      // The mean normal makes a thick box where the patch folds or is in
+      // pieces (a Morton run can jump): the direction of least spread of the
+      // vertices (the covariance's smallest eigenvector) is then thinner.
+      // Whichever of the two gives the thinner extent is the box's normal.
+      const double cnt = static_cast<double>(3 * (t1 - t0));
+      Vec3 mean = Vec3::Zero();
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) mean += I.pos_[I.tri_[j]];
+      mean /= cnt;
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+        const Vec3 d = I.pos_[I.tri_[j]] - mean;
+        cov += d * d.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      es.computeDirect(cov);  // closed form: any fair direction will do
+      const Vec3 least = es.eigenvectors().col(0);  // eigenvalues ascending
+      auto extent = [&](const Vec3& ax) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (std::size_t j = 3 * t0; j < 3 * t1; ++j) {
+          const double x = ax.dot(I.pos_[I.tri_[j]]);
+          lo = std::min(lo, x);
+          hi = std::max(hi, x);
+        }
+        return hi - lo;
+      };
+      const double ll = least.norm();
+      if (es.info() == Eigen::Success && ll > 0.5 && std::isfinite(ll)) {
+        const Vec3 u = least / ll;
+        if (extent(u) < extent(B.ax[2])) B.ax[2] = u;
+      }
+    }
     B.ax[0] = (std::fabs(B.ax[2].x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(B.ax[2]).normalized();
     B.ax[1] = B.ax[2].cross(B.ax[0]);
     {
@@ -1412,6 +1509,7 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       if (t >= C.end) {  // padding lane: far away, never inside
         for (int l = 0; l < kLanes; ++l) Bk.f[l][i] = 0.0f;
         Bk.f[kAx][i] = Bk.f[kAy][i] = Bk.f[kAz][i] = 1e18f;
+        Bk.f[kOne][i] = -1.0f;
         continue;
       }
       const Vec3 a = I.pos_[I.tri_[3 * std::size_t{t}]] - o;
@@ -1420,16 +1518,22 @@ MeshDistance::MeshDistance(const Manifold& m) : impl_(std::make_unique<Impl>()) 
       const Vec3 nn = e0.cross(e1);
       const double n2 = nn.squaredNorm();
       const double l0 = e0.squaredNorm(), l1 = e1.squaredNorm(), l2 = (e1 - e0).squaredNorm();
+      // a triangle whose normal is too small for float gets no interior
+      // (the edges still bound it): the exact test decides anyway
+      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
+      const bool interior = inn > 0 && std::isfinite(static_cast<float>(inn));
+      const Vec3 m1 = interior ? Vec3(e1.cross(nn) * inn) : Vec3::Zero();
+      const Vec3 m0 = interior ? Vec3(nn.cross(e0) * inn) : Vec3::Zero();
+      const Vec3 un = interior ? Vec3(nn / std::sqrt(n2)) : Vec3::Zero();
       for (int k = 0; k < 3; ++k) {
         Bk.f[kAx + k][i] = static_cast<float>(a[k]);
         Bk.f[kE0x + k][i] = static_cast<float>(e0[k]);
         Bk.f[kE1x + k][i] = static_cast<float>(e1[k]);
-        Bk.f[kNx + k][i] = static_cast<float>(nn[k]);
+        Bk.f[kM0x + k][i] = static_cast<float>(m0[k]);
+        Bk.f[kM1x + k][i] = static_cast<float>(m1[k]);
+        Bk.f[kNx + k][i] = static_cast<float>(un[k]);
       }
-      // a triangle whose normal is too small for float gets no interior
-      // (the edges still bound it): the exact test decides anyway
-      const double inn = n2 > 1e-30 * l0 * l1 && n2 > 0 ? 1.0 / n2 : 0.0;
-      Bk.f[kInvNN][i] = std::isfinite(static_cast<float>(inn)) ? static_cast<float>(inn) : 0.0f;
+      Bk.f[kOne][i] = interior ? 1.0f : -1.0f;
       Bk.f[kIl0][i] = l0 > 0 ? static_cast<float>(1.0 / l0) : 0.0f;
       Bk.f[kIl1][i] = l1 > 0 ? static_cast<float>(1.0 / l1) : 0.0f;
       Bk.f[kIl2][i] = l2 > 0 ? static_cast<float>(1.0 / l2) : 0.0f;
