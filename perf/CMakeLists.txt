@@ -47,3 +47,8 @@ target_sources(hmesh_bench PRIVATE bench_batch.cpp)
 target_sources(hmesh_bench PRIVATE bench_machine.cpp)
 # The fresh-memory floor under triangulate's growth (issue 4; not in the smoke set).
 target_sources(hmesh_bench PRIVATE bench_first_touch.cpp)
+# quadric_simplify's phases, counts, output hash and Hausdorff distance on the
+# armadillo's Loop subdivisions (issue 4; a measuring tool, not a benchmark).
+add_executable(hmesh_simplify_probe simplify_probe.cpp)
+target_link_libraries(hmesh_simplify_probe PRIVATE hmesh::kernel hmesh::parallel $<BUILD_INTERFACE:hmesh_warnings>)
+target_compile_definitions(hmesh_simplify_probe PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")

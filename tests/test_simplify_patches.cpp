@@ -51,6 +51,7 @@ detail::SimplifyOptions patch_only(std::uint32_t shift) {
   detail::SimplifyOptions o;
   o.patch_shift = shift;
   o.pass_shares = {0.9};
+  o.level_shares = {};
   o.final_sequential = false;
   o.rounds = false;
   return o;
@@ -79,13 +80,20 @@ bool adjacent(const Manifold& m, std::uint32_t a, std::uint32_t b) {
   return found;
 }
 
-/// Run the patch phase alone and check that every edge across a patch border
-/// is still there, with both ends alive and unmoved.
-void expect_borders_untouched(const Manifold& base, std::uint32_t shift) {
+/// Run the patch phase alone (with `levels` merge levels to the ceiling) and
+/// check that every edge across a border of the top level's patches is still
+/// there, with both ends alive and unmoved.
+void expect_borders_untouched(const Manifold& base, std::uint32_t shift, std::uint32_t levels = 0) {
   Manifold m = base;
   detail::SimplifyStats st;
   st.want_patch_of = true;
-  detail::quadric_simplify_with(m, 0.1, 1e-4, 1, patch_only(shift), &st);
+  detail::SimplifyOptions o = patch_only(shift);
+  o.level_shares.assign(levels, 1.0);
+  detail::quadric_simplify_with(m, 0.1, 1e-4, 1, o, &st);
+  ASSERT_EQ(st.level_collapses.size(), levels);
+  for (std::size_t l : st.level_collapses) EXPECT_GT(l, 0u);
+  for (std::uint32_t& p : st.patch_of)
+    if (p != Manifold::kNone) p >>= levels;
   ASSERT_TRUE(valid(m));
   ASSERT_EQ(st.patch_of.size(), base.no_allocated_vertices());
   EXPECT_GT(st.patches, 4u);
@@ -117,10 +125,49 @@ TEST(SimplifyPatches, BorderEdgesAreNeverCollapsedInThePatchPhaseOpen) {
   expect_borders_untouched(g, 11);
 }
 
+TEST(SimplifyPatches, MergeLevelsNeverCollapseAcrossTheirOwnBorders) {
+  // Patches of 512 ids (80 of them), merged twice: the borders of the
+  // 2048-id patches stay, the ones inside them are worked.
+  expect_borders_untouched(bumpy_sphere(6), 9, 2);
+  Manifold g = bumpy_sheet(160, 120);
+  expect_borders_untouched(g, 11, 1);
+}
+
+TEST(SimplifyPatches, MergeLevelsWorkTheBordersBelowTheCeiling) {
+  // The levels take collapses the patches had to leave (their borders); with
+  // the ceiling they take fewer than without it, which lets them go on to
+  // (nearly: the top level's borders stay) their share.
+  const Manifold base = bumpy_sphere(6);
+  std::size_t with_ceiling = 0, without = 0;
+  for (const bool ceiling : {true, false}) {
+    Manifold m = base;
+    detail::SimplifyOptions o = patch_only(9);
+    o.level_shares = {0.95, 0.95, 0.95};
+    o.level_ceiling = ceiling;
+    detail::SimplifyStats st;
+    detail::quadric_simplify_with(m, 0.1, 1e-4, 1, o, &st);
+    ASSERT_TRUE(valid(m));
+    EXPECT_TRUE(closed(m));
+    ASSERT_EQ(st.level_collapses.size(), 3u);
+    std::size_t levels = 0;
+    for (std::size_t l : st.level_collapses) levels += l;
+    EXPECT_GT(levels, 0u);
+    (ceiling ? with_ceiling : without) = st.patch_collapses;
+  }
+  const std::size_t work = base.no_vertices() - expected_vertices(base.no_vertices(), 0.1);
+  EXPECT_LE(without, static_cast<std::size_t>(0.95 * static_cast<double>(work)));
+  EXPECT_GT(without, static_cast<std::size_t>(0.94 * static_cast<double>(work)));
+  EXPECT_LT(with_ceiling, without);
+}
+
 TEST(SimplifyPatches, PatchPhaseIsIdenticalForOneTwoAndThreeThreads) {
   for (const bool open : {false, true}) {
     const Manifold base = open ? bumpy_sheet(120, 90) : bumpy_sphere(6);
-    for (const detail::SimplifyOptions& o : {patch_only(10), detail::SimplifyOptions{}}) {
+    detail::SimplifyOptions no_levels, levels_to_the_end;
+    no_levels.level_shares = {};
+    levels_to_the_end.level_shares = {1, 1, 1};
+    for (const detail::SimplifyOptions& o :
+         {patch_only(10), detail::SimplifyOptions{}, no_levels, levels_to_the_end}) {
       detail::SimplifyOptions opt = o;
       opt.patch_shift = open ? 9 : 10;
       Manifold a = base, b = base, c = base;
@@ -236,6 +283,9 @@ TEST(SimplifyPatches, RejectsBadInternalOptions) {
   EXPECT_THROW(detail::quadric_simplify_with(m, 0.5, 1e-4, 1, o, nullptr), InvalidArgument);
   o = {};
   o.pass_shares = {0.5, 1.5};
+  EXPECT_THROW(detail::quadric_simplify_with(m, 0.5, 1e-4, 1, o, nullptr), InvalidArgument);
+  o = {};
+  o.level_shares = {0.5, -0.1};
   EXPECT_THROW(detail::quadric_simplify_with(m, 0.5, 1e-4, 1, o, nullptr), InvalidArgument);
   EXPECT_TRUE(valid(m));
   EXPECT_EQ(m.no_vertices(), shapes::icosphere(2).no_vertices());

@@ -387,7 +387,9 @@ struct Simplifier {
   std::vector<std::uint64_t> ekey, best, m1, vmin;
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
+  std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
   bool all_tri = true, closed = false;  // set by prepare()
+  std::array<std::size_t, 4> counts{};   // patch phase: pops, stale, outside, failed
   std::size_t rounds = 0;               // rounds run() ran
 
   std::uint64_t edge_key(std::uint32_t e) const {
@@ -483,6 +485,7 @@ struct Simplifier {
     detail::assign_huge(blocked, ne, std::uint8_t{0});
     detail::assign_huge(hasblk, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
     detail::assign_huge(known, ne, std::uint8_t{0});
+    detail::assign_huge(frozen, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
   }
 
   std::size_t run(std::size_t work) {
@@ -810,8 +813,12 @@ struct Simplifier {
   /// nothing, or after kMaxStages. The kills are recorded per patch and
   /// applied at the end in patch order (the live counters are plain
   /// integers). Returns the number of collapses; per_patch[p] gets patch p's.
+  ///
+  /// No stage limit is above `ceiling`; *last_limit (if given) gets the
+  /// largest limit a stage used.
   std::size_t patch_phase(std::uint32_t shift, std::uint32_t offset, std::size_t want,
-                          std::vector<std::size_t>& per_patch) {
+                          std::vector<std::size_t>& per_patch, std::uint64_t ceiling = kNoKey,
+                          std::uint64_t* last_limit = nullptr) {
     constexpr int kMaxStages = 8;
     constexpr double kKappa = 2.0;
     const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
@@ -821,9 +828,15 @@ struct Simplifier {
     std::fill(hasblk.begin(), hasblk.end(), std::uint8_t{0});
     struct Patch {
       std::vector<std::uint32_t> edges;  // both ends inside, alive at the start
+      // Both ends inside, one frozen: never taken here, but their keys count
+      // for the stage limits (collapses a mesh-wide order would also make
+      // at that cost).
+      std::vector<std::uint32_t> border;
       std::vector<Kills> kills;
       std::vector<std::uint64_t> sample;  // every kSample-th usable key
       std::size_t live = 0, done = 0, cap = 0, usable = 0;
+      // Heap entries popped; of them stale, reaching out of the patch, failing a check.
+      std::size_t pops = 0, stale = 0, outside = 0, failed = 0;
     };
     constexpr std::size_t kSample = 8;
     std::vector<Patch> patches(np);
@@ -850,6 +863,16 @@ struct Simplifier {
       const auto hi = static_cast<std::uint32_t>(
           std::min<std::int64_t>(nv, ((std::int64_t{p} + 1) << shift) - offset));
       const auto inside = inside_of(p);
+      // A vertex with a neighbour outside keeps one while it lives (the
+      // neighbour never collapses here, and their edge only goes with one of
+      // them), so no collapse at it ever has its region inside: its edges
+      // stay out of the lists and the heaps.
+      for (std::uint32_t v = lo; v < hi; ++v) {
+        if (!m.vertex_in_use(VertexID{v})) continue;
+        bool out = false;
+        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
+        frozen[v] = out;
+      }
       for (std::uint32_t v = lo; v < hi; ++v) {
         if (!m.vertex_in_use(VertexID{v})) continue;
         ++pt.live;
@@ -861,7 +884,14 @@ struct Simplifier {
             ekey[e] = edge_key(e);
             known[e] = 1;
           }
-          pt.edges.push_back(e);
+          // Under a ceiling there is one stage, to the ceiling: the edges
+          // above it would only be skipped (and the stage limits are not
+          // sampled, so frozen edges are not listed at all).
+          if (ceiling != kNoKey) {
+            if (ekey[e] <= ceiling && !frozen[v] && !frozen[w]) pt.edges.push_back(e);
+          } else {
+            (frozen[v] || frozen[w] ? pt.border : pt.edges).push_back(e);
+          }
         });
       }
     });
@@ -887,17 +917,24 @@ struct Simplifier {
         const std::uint64_t k = heap.back();
         heap.pop_back();
         const auto e = static_cast<std::uint32_t>(k);
+        ++pt.pops;
         // Stale entries: the edge died, got a new cost, or is blocked.
-        if (ekey[e] != k || blocked[e]) continue;
+        if (ekey[e] != k || blocked[e]) {
+          ++pt.stale;
+          continue;
+        }
         const HalfEdgeID h{2 * e};
         const VertexID v0 = m.source(h), v1 = m.vert(h);
+        // Triangles: the region is the two end points' rings, inside as
+        // neither end point is frozen. Other faces add their corners.
         bool in = true;
-        for_region(m, v0, v1, all_tri, [&](std::uint32_t u) { in = in && inside(u); });
+        if (!all_tri) for_region(m, v0, v1, all_tri, [&](std::uint32_t u) { in = in && inside(u); });
         if (!in) {
           // Left to the later passes: a region that reaches out of the patch
           // keeps doing so while both end points live (the vertices outside
           // never collapse here).
           blocked[e] = 2;
+          ++pt.outside;
           continue;
         }
         bool ok = can_simplify(m, h);
@@ -911,6 +948,7 @@ struct Simplifier {
         if (!ok) {
           blocked[e] = 1;
           hasblk[v0.index()] = hasblk[v1.index()] = 1;
+          ++pt.failed;
           continue;
         }
         Kills& kk = pt.kills.emplace_back();
@@ -921,13 +959,14 @@ struct Simplifier {
           blocked[kk.e[i]] = 3;
         }
         ++done;
-        // New costs on the edges at v1 (all inside: they were in the region).
+        // New costs on the edges at v1 (all inside: they were in the region);
+        // those to a frozen vertex are never taken here.
         hasblk[v1.index()] = 0;
         m.for_each_outgoing(v1, [&](HalfEdgeID y) {
           const std::uint32_t ey = y.index() >> 1;
           blocked[ey] = 0;
           ekey[ey] = edge_key(ey);
-          if (ekey[ey] != kNoKey) push(ekey[ey]);
+          if (ekey[ey] != kNoKey && !frozen[m.vert(y).index()]) push(ekey[ey]);
         });
         // The neighbourhood of v1's neighbours changed: their blocked edges
         // get another chance (as in the rounds).
@@ -939,7 +978,7 @@ struct Simplifier {
             const std::uint32_t ez = z.index() >> 1;
             if (blocked[ez] != 1) return;
             blocked[ez] = 0;
-            if (ekey[ez] != kNoKey) push(ekey[ez]);
+            if (ekey[ez] != kNoKey && !frozen[m.vert(z).index()]) push(ekey[ez]);
           });
         });
       }
@@ -948,6 +987,7 @@ struct Simplifier {
     };
     std::size_t total = 0;
     std::vector<std::uint64_t> keys;
+    std::uint64_t prev_limit = 0;  // the stage limit before (none: 0)
     for (int stage = 0; stage < kMaxStages && total < want; ++stage) {
       const std::size_t need = want - total;
       std::size_t live = 0;
@@ -956,8 +996,21 @@ struct Simplifier {
       if (np == 1) {
         // One patch: the plain greedy order to the end.
         patches[0].cap = need;
-        advance(0, patches[0], kNoKey);
+        advance(0, patches[0], ceiling);
+        if (last_limit) *last_limit = ceiling;
         total = patches[0].done;
+        break;
+      }
+      if (ceiling != kNoKey) {
+        // A merge level: one stage to the ceiling, the caps sharing out what
+        // is still wanted.
+        for (Patch& pt : patches)
+          pt.cap = static_cast<std::size_t>(static_cast<double>(need) * static_cast<double>(pt.live) /
+                                            static_cast<double>(live));
+        for_patches([&](std::uint32_t p, Patch& pt) { advance(p, pt, ceiling); });
+        if (last_limit) *last_limit = std::max(*last_limit, ceiling);
+        total = 0;
+        for (const Patch& pt : patches) total += pt.done;
         break;
       }
       // The stage's limit: about the key of rank kappa x need among the
@@ -967,13 +1020,19 @@ struct Simplifier {
       for_patches([&](std::uint32_t, Patch& pt) {
         pt.sample.clear();
         pt.usable = 0;
-        std::size_t kept = 0;
-        for (std::uint32_t e : pt.edges) {
-          if (blocked[e] == 3) continue;
-          pt.edges[kept++] = e;
-          if (usable(e) && pt.usable++ % kSample == 0) pt.sample.push_back(ekey[e]);
+        for (auto* list : {&pt.edges, &pt.border}) {
+          const bool border = list == &pt.border;
+          std::size_t kept = 0;
+          for (std::uint32_t e : *list) {
+            if (blocked[e] == 3) continue;
+            (*list)[kept++] = e;
+            // A border edge a stage before could have taken but did not
+            // stops counting: it waits for the levels.
+            if (border && usable(e) && ekey[e] <= prev_limit) blocked[e] = 2;
+            if (usable(e) && pt.usable++ % kSample == 0) pt.sample.push_back(ekey[e]);
+          }
+          list->resize(kept);
         }
-        pt.edges.resize(kept);
       });
       keys.clear();
       std::size_t nk = 0;
@@ -987,7 +1046,9 @@ struct Simplifier {
       const std::size_t rank = std::min(nk / 4, static_cast<std::size_t>(kKappa * static_cast<double>(need)));
       const std::size_t srank = std::min(keys.size() - 1, rank / kSample);
       std::nth_element(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(srank), keys.end());
-      const std::uint64_t limit = keys[srank];
+      const std::uint64_t limit = std::min(keys[srank], ceiling);
+      if (last_limit) *last_limit = std::max(*last_limit, limit);
+      prev_limit = limit;
       for (Patch& pt : patches)
         pt.cap = static_cast<std::size_t>(static_cast<double>(need) * static_cast<double>(pt.live) /
                                           static_cast<double>(live));
@@ -998,10 +1059,15 @@ struct Simplifier {
       for (const Patch& pt : patches) after += pt.done;
       total = after;
       if (after - before < need / 64) break;  // too little left to gain here
+      if (limit == ceiling && after - before < need / 8) break;  // the ceiling's rest is capped
     }
     std::size_t done = 0;
     for (std::uint32_t p = 0; p < np; ++p) {
       per_patch[p] = patches[p].done;
+      counts[0] += patches[p].pops;
+      counts[1] += patches[p].stale;
+      counts[2] += patches[p].outside;
+      counts[3] += patches[p].failed;
       for (const Kills& k : patches[p].kills) {
         ++done;
         m.kill_vertex(VertexID{k.v});
@@ -1283,7 +1349,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   const double radius = 0.5 * (box.second - box.first).norm();
   const double limit2 = error_thresh * radius * error_thresh * radius;
   if (!(opt.patch_shift >= 1 && opt.patch_shift <= 31) ||
-      !std::all_of(opt.pass_shares.begin(), opt.pass_shares.end(), [](double f) { return f >= 0 && f <= 1; }))
+      !std::all_of(opt.pass_shares.begin(), opt.pass_shares.end(), [](double f) { return f >= 0 && f <= 1; }) ||
+      !std::all_of(opt.level_shares.begin(), opt.level_shares.end(), [](double f) { return f >= 0 && f <= 1; }))
     throw InvalidArgument("quadric_simplify: internal patch options out of range");
   // Both phases touch every neighbourhood several times and are bound by
   // memory latency, so they run on a copy whose elements are ordered along a
@@ -1307,7 +1374,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       stats->*slot += std::chrono::duration<double>(now - t).count();
       const double cn = cpu_now();
       (stats->*(&SimplifyStats::cpu_total)) += cn - c;
-      stats->cpu_of[slot == &SimplifyStats::t_copy ? 0 : slot == &SimplifyStats::t_prepare ? 1 : slot == &SimplifyStats::t_patches ? 2 : slot == &SimplifyStats::t_final ? 3 : slot == &SimplifyStats::t_rounds ? 4 : 5] += cn - c;
+      stats->cpu_of[slot == &SimplifyStats::t_copy ? 0 : slot == &SimplifyStats::t_prepare ? 1 : slot == &SimplifyStats::t_patches ? 2 : slot == &SimplifyStats::t_final ? 3 : slot == &SimplifyStats::t_rounds ? 4 : slot == &SimplifyStats::t_write_back ? 5 : 6] += cn - c;
       c = cn;
     }
     t = now;
@@ -1322,13 +1389,14 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
     std::size_t done = 0;
     if (opt.patch_phase) {
       std::vector<std::size_t> per_patch;
+      std::uint64_t pass_limit = 0;  // the largest stage limit of the passes
       // The patches do a share of the collapses; a second pass on patches
       // shifted by half a patch takes the first pass's borders; the rounds
       // are left the second pass's borders and the mesh-wide choice of the
@@ -1337,9 +1405,25 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
         const auto want = static_cast<std::size_t>(opt.pass_shares[pass] * static_cast<double>(work));
         if (want <= done) continue;
         const std::uint32_t offset = pass % 2 ? std::uint32_t{1} << (opt.patch_shift - 1) : 0;
-        done += s.patch_phase(opt.patch_shift, offset, want - done, per_patch);
+        done += s.patch_phase(opt.patch_shift, offset, want - done, per_patch, kNoKey, &pass_limit);
       }
       lap(&SimplifyStats::t_patches);
+      // The merge levels: pairs of patches, then fours, ..., each to its
+      // share, so the borders of the levels below are worked in parallel.
+      for (std::size_t lv = 0; lv < opt.level_shares.size(); ++lv) {
+        const std::uint32_t shift = opt.patch_shift + 1 + static_cast<std::uint32_t>(lv);
+        if (shift >= 31 || (std::uint64_t{mw.no_allocated_vertices()} >> shift) == 0) break;
+        const auto want = static_cast<std::size_t>(opt.level_shares[lv] * static_cast<double>(work));
+        std::size_t more = 0;
+        if (want > done) {
+          std::vector<std::size_t> level_per_patch;
+          more = s.patch_phase(shift, 0, want - done, level_per_patch,
+                               opt.level_ceiling ? pass_limit : kNoKey);
+        }
+        done += more;
+        if (stats) stats->level_collapses.push_back(more);
+      }
+      lap(&SimplifyStats::t_levels);
       if (opt.final_sequential && done < work) {
         std::vector<std::size_t> one;
         const std::size_t more = s.patch_phase(31, 0, work - done, one);
@@ -1364,6 +1448,12 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
         stats->rounds = s.rounds;
       }
       lap(&SimplifyStats::t_rounds);
+    }
+    if (stats) {
+      stats->heap_pops = s.counts[0];
+      stats->stale_pops = s.counts[1];
+      stats->outside_pops = s.counts[2];
+      stats->failed_checks = s.counts[3];
     }
   }
   if (renumbered_ok) write_back(m, w, r);

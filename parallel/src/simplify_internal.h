@@ -27,6 +27,16 @@ struct SimplifyOptions {
   /// can); the odd passes cut the patches half a patch further on, so a
   /// pass works across the borders the pass before it had to leave.
   std::vector<double> pass_shares{0.9};
+  /// The merge levels after the passes: level i cuts the ids into patches of
+  /// 2^(patch_shift + 1 + i) (patches 2k and 2k+1 of the level below become
+  /// one, so the border between them is inside) and runs the same staged
+  /// greedy loop until level_shares[i] x the collapses asked for are done.
+  /// A level that would be a single patch is left to the final pass.
+  std::vector<double> level_shares{0.97, 0.97, 0.97, 0.97, 0.97, 0.97, 0.97};
+  /// The levels take no collapse above the largest stage limit of the
+  /// passes: they only bring the borders to the cost the patches' insides
+  /// reached, and the final pass makes the mesh-wide choice beyond it.
+  bool level_ceiling = true;
   /// After the passes, one sequential greedy pass over the whole mesh as one
   /// patch does the rest (the rounds then only run if it runs out of
   /// collapses).
@@ -37,13 +47,18 @@ struct SimplifyStats {
   std::size_t patches = 0;            // patches with live vertices
   std::size_t patch_collapses = 0;    // collapses done in the patch phase (final pass included)
   std::size_t final_collapses = 0;    // of these, by the final sequential pass
+  std::vector<std::size_t> level_collapses;  // of these, by each merge level run
   std::size_t round_collapses = 0;    // collapses done by the rounds
   std::size_t rounds = 0;             // rounds run
+  /// Patch phase (final pass included): heap entries popped, of them stale,
+  /// with a region reaching out of the patch, and failing the link or
+  /// face-turning check.
+  std::size_t heap_pops = 0, stale_pops = 0, outside_pops = 0, failed_checks = 0;
   /// Wall seconds of the steps: renumbered copy, quadrics and flags, patch
-  /// passes, final sequential pass, rounds, write-back.
-  double t_copy = 0, t_prepare = 0, t_patches = 0, t_final = 0, t_rounds = 0, t_write_back = 0;
-  /// Process CPU seconds of the same six steps, and their sum.
-  double cpu_of[6] = {0, 0, 0, 0, 0, 0};
+  /// passes, final sequential pass, rounds, write-back, merge levels.
+  double t_copy = 0, t_prepare = 0, t_patches = 0, t_final = 0, t_rounds = 0, t_write_back = 0, t_levels = 0;
+  /// Process CPU seconds of the same seven steps, and their sum.
+  double cpu_of[7] = {0, 0, 0, 0, 0, 0, 0};
   double cpu_total = 0;
   /// Per vertex id of the input mesh: its patch (kNone for dead vertices);
   /// filled only when `want_patch_of` was set.
