@@ -1099,26 +1099,53 @@ struct Renumbering {
 };
 
 /// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
-/// id (a counting sort: bucket() in parallel, two sequential passes), written
-/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
+/// id, written to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb
+/// or more. A counting sort that runs in parallel: the buckets and their
+/// counts (atomic), a prefix sum, a scatter (atomic cursors, so the order
+/// inside a bucket depends on the schedule) and then each bucket's few ids
+/// sorted, which makes the result the same for any schedule.
 template <class Bucket>
 std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
                               std::vector<std::uint32_t>& out) {
   std::vector<std::uint32_t> b;
   detail::resize_huge(b, n);
+  std::vector<std::uint32_t> off;
+  detail::assign_huge(off, std::size_t(nb) + 1, std::uint32_t{0});
+  const bool bad = tbb::parallel_reduce(
+      tbb::blocked_range<std::uint32_t>(0, n, 8192), false,
+      [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
+        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+          const std::uint32_t x = bucket(i);
+          b[i] = x;
+          if (x == kNone) continue;
+          if (x >= nb) {
+            acc = true;
+            continue;
+          }
+          std::atomic_ref<std::uint32_t>(off[x + 1]).fetch_add(1, std::memory_order_relaxed);
+        }
+        return acc;
+      },
+      [](bool x, bool y) { return x || y; });
+  if (bad) return std::numeric_limits<std::size_t>::max();
+  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
+  // off[u]: the start of bucket u; the scatter moves it to the bucket's end.
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i)
+                        if (b[i] != kNone)
+                          out[std::atomic_ref<std::uint32_t>(off[b[i]]).fetch_add(1, std::memory_order_relaxed)] = i;
                     });
-  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) {
-      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
-      ++off[b[i] + 1];
-    }
-  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) out[off[b[i]]++] = i;
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nb, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& r) {
+                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) {
+                        // Insertion sort: a bucket holds a handful of ids.
+                        std::uint32_t* lo = out.data() + (u ? off[u - 1] : 0);
+                        std::uint32_t* hi = out.data() + off[u];
+                        for (std::uint32_t* x = lo + 1; x < hi; ++x)
+                          for (std::uint32_t* y = x; y > lo && y[-1] > y[0]; --y) std::swap(y[-1], y[0]);
+                      }
+                    });
   return off[nb];
 }
 
@@ -1130,16 +1157,21 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
   // Vertices: live ones by Morton key, then the dead ones in id order.
+  // A dead vertex's key is above every Morton key (63 bits), so the sort
+  // puts the dead ones last, in id order.
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
-  keys.reserve(m.no_vertices());
+  detail::resize_huge(keys, nv);
   const Vec3 ext = hi - lo;
   Vec3 scale;
   for (int i = 0; i < 3; ++i) scale[i] = ext[i] > 0 ? 2097151.0 / ext[i] : 0.0;
-  for (std::uint32_t v = 0; v < nv; ++v)
-    if (m.vertex_in_use(VertexID{v})) keys.emplace_back(0, v);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, keys.size(), 8192),
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 8192),
                     [&](const tbb::blocked_range<std::size_t>& br) {
                       for (std::size_t i = br.begin(); i != br.end(); ++i) {
+                        keys[i].second = static_cast<std::uint32_t>(i);
+                        if (!m.vertex_in_use(VertexID{keys[i].second})) {
+                          keys[i].first = std::numeric_limits<std::uint64_t>::max();
+                          continue;
+                        }
                         const Vec3 t = (m.pos(VertexID{keys[i].second}) - lo).cwiseProduct(scale);
                         std::uint64_t k = 0;
                         for (int c = 0; c < 3; ++c) {
@@ -1150,15 +1182,21 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
                       }
                     });
   tbb::parallel_sort(keys.begin(), keys.end());
-  const auto nlive = static_cast<std::uint32_t>(keys.size());
-  r.vold.resize(nv);
-  r.vnew.resize(nv);
-  for (std::uint32_t u = 0; u < nlive; ++u) r.vold[u] = keys[u].second;
+  const auto nlive = static_cast<std::uint32_t>(m.no_vertices());
+  if (nlive > nv || (nlive < nv && keys[nlive].first != std::numeric_limits<std::uint64_t>::max()) ||
+      (nlive > 0 && keys[nlive - 1].first == std::numeric_limits<std::uint64_t>::max()))
+    return false;  // the live count does not match the flags
+  detail::resize_huge(r.vold, nv);
+  detail::resize_huge(r.vnew, nv);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t u = br.begin(); u != br.end(); ++u) r.vold[u] = keys[u].second;
+                    });
   keys = {};
-  std::uint32_t u = nlive;
-  for (std::uint32_t v = 0; v < nv; ++v)
-    if (!m.vertex_in_use(VertexID{v})) r.vold[u++] = v;
-  for (std::uint32_t i = 0; i < nv; ++i) r.vnew[r.vold[i]] = i;
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) r.vnew[r.vold[i]] = i;
+                    });
   // Edges by their end with the smaller new id, faces by their corner with
   // the smallest new id (ties by old id). A halfedge pointing at a dead or
   // out-of-range vertex, or a face loop longer than all halfedges, makes the
@@ -1201,18 +1239,24 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   k = static_cast<std::uint32_t>(nlf);
   for (std::uint32_t f = 0; f < nf; ++f)
     if (!m.face_in_use(FaceID{f})) r.fold[k++] = f;
-  // Every edge and face exactly once: the inverse maps, checked.
-  std::fill(r.enew.begin(), r.enew.end(), kNone);
-  std::fill(r.fnew.begin(), r.fnew.end(), kNone);
-  for (std::uint32_t i = 0; i < ne; ++i) {
-    if (r.enew[r.eold[i]] != kNone) return false;
-    r.enew[r.eold[i]] = i;
-  }
-  for (std::uint32_t i = 0; i < nf; ++i) {
-    if (r.fnew[r.fold[i]] != kNone) return false;
-    r.fnew[r.fold[i]] = i;
-  }
-  return true;
+  // The inverse maps. Each live id is listed once by the sort and each dead
+  // one once after it, so the lists are permutations; checked all the same
+  // (a repeated id would leave a slot that does not map back).
+  auto invert = [](const std::vector<std::uint32_t>& old_of, std::vector<std::uint32_t>& new_of) {
+    const auto n = static_cast<std::uint32_t>(old_of.size());
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) new_of[old_of[i]] = i;
+                      });
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::uint32_t>(0, n, 8192), true,
+        [&](const tbb::blocked_range<std::uint32_t>& br, bool acc) {
+          for (std::uint32_t i = br.begin(); acc && i != br.end(); ++i) acc = new_of[old_of[i]] == i;
+          return acc;
+        },
+        [](bool x, bool y) { return x && y; });
+  };
+  return invert(r.eold, r.enew) && invert(r.fold, r.fnew);
 }
 
 /// Map an id through `map` (halfedges: through the edge map, keeping the
