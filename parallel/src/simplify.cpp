@@ -826,6 +826,7 @@ struct Simplifier {
         static_cast<std::uint32_t>((std::uint64_t{nv} + offset + (std::uint64_t{1} << shift) - 1) >> shift);
     std::fill(blocked.begin(), blocked.end(), std::uint8_t{0});
     std::fill(hasblk.begin(), hasblk.end(), std::uint8_t{0});
+    if (np == 1) std::fill(frozen.begin(), frozen.end(), std::uint8_t{0});
     struct Patch {
       std::vector<std::uint32_t> edges;  // both ends inside, alive at the start
       // Both ends inside, one frozen: never taken here, but their keys count
@@ -867,7 +868,7 @@ struct Simplifier {
       // neighbour never collapses here, and their edge only goes with one of
       // them), so no collapse at it ever has its region inside: its edges
       // stay out of the lists and the heaps.
-      for (std::uint32_t v = lo; v < hi; ++v) {
+      for (std::uint32_t v = lo; np > 1 && v < hi; ++v) {  // one patch: nothing is outside
         if (!m.vertex_in_use(VertexID{v})) continue;
         bool out = false;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
@@ -961,17 +962,16 @@ struct Simplifier {
         ++done;
         // New costs on the edges at v1 (all inside: they were in the region);
         // those to a frozen vertex are never taken here.
+        // The neighbourhood of v1's neighbours changed too: their blocked
+        // edges get another chance (as in the rounds). One walk does both:
+        // a neighbour's walk never meets another neighbour's edge to v1.
         hasblk[v1.index()] = 0;
         m.for_each_outgoing(v1, [&](HalfEdgeID y) {
           const std::uint32_t ey = y.index() >> 1;
+          const VertexID w = m.vert(y);
           blocked[ey] = 0;
           ekey[ey] = edge_key(ey);
-          if (ekey[ey] != kNoKey && !frozen[m.vert(y).index()]) push(ekey[ey]);
-        });
-        // The neighbourhood of v1's neighbours changed: their blocked edges
-        // get another chance (as in the rounds).
-        m.for_each_outgoing(v1, [&](HalfEdgeID y) {
-          const VertexID w = m.vert(y);
+          if (ekey[ey] != kNoKey && !frozen[w.index()]) push(ekey[ey]);
           if (!hasblk[w.index()]) return;
           hasblk[w.index()] = 0;
           m.for_each_outgoing(w, [&](HalfEdgeID z) {
