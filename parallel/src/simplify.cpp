@@ -1,13 +1,22 @@
 // Quadric simplification, and refine_edges.
 //
 // quadric_simplify runs on a Morton-renumbered copy of the mesh (see the end
-// of this comment) in two phases (Simplifier::patch_phase):
+// of this comment) in three phases (Simplifier::patch_phase):
 //  a. patches of 2^14 consecutive vertex ids, in parallel, each with its own
 //     binary heap and the classic greedy loop, taking only collapses whose
 //     whole region lies in the patch, in stages up to a common cost limit,
-//     to 90% of the collapses asked for;
-//  b. the whole mesh as a single patch, sequentially, for the rest (mostly
-//     the patch borders, left dense by phase a).
+//     to 93% of the collapses asked for;
+//  b. merge levels: patches of 2^15, 2^16, ... ids (two of the level below
+//     each, so the border between them is now inside), again in parallel,
+//     with one stage whose limit is the largest of phase a (the ceiling):
+//     they bring the borders to the cost the insides reached, up to 97% of
+//     the collapses; a level that would be one patch is left out;
+//  c. the whole mesh as a single patch, sequentially, for the rest: the
+//     mesh-wide choice of the last, most expensive collapses (done in
+//     patches, it gave clearly larger Hausdorff distances).
+// Without the ceiling a level (like a second pass on shifted patches) makes
+// part of that last choice inside its patches, under per-patch caps, and the
+// Hausdorff distance grows (0.264 -> 0.325 on the armadillo Loop1).
 // Phase b replaced the rounds below as the finish: starting from the dense
 // borders, the rounds' approximation of the greedy order left a noticeably
 // larger Hausdorff distance than the exact greedy order does. The rounds

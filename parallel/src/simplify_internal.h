@@ -26,7 +26,7 @@ struct SimplifyOptions {
   /// pass_shares[i] x the collapses asked for (each pass at most what it
   /// can); the odd passes cut the patches half a patch further on, so a
   /// pass works across the borders the pass before it had to leave.
-  std::vector<double> pass_shares{0.9};
+  std::vector<double> pass_shares{0.93};
   /// The merge levels after the passes: level i cuts the ids into patches of
   /// 2^(patch_shift + 1 + i) (patches 2k and 2k+1 of the level below become
   /// one, so the border between them is inside) and runs the same staged
