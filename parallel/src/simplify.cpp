@@ -1108,53 +1108,26 @@ struct Renumbering {
 };
 
 /// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
-/// id, written to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb
-/// or more. A counting sort that runs in parallel: the buckets and their
-/// counts (atomic), a prefix sum, a scatter (atomic cursors, so the order
-/// inside a bucket depends on the schedule) and then each bucket's few ids
-/// sorted, which makes the result the same for any schedule.
+/// id (a counting sort: bucket() in parallel, two sequential passes), written
+/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
 template <class Bucket>
 std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
                               std::vector<std::uint32_t>& out) {
   std::vector<std::uint32_t> b;
   detail::resize_huge(b, n);
-  std::vector<std::uint32_t> off;
-  detail::assign_huge(off, std::size_t(nb) + 1, std::uint32_t{0});
-  const bool bad = tbb::parallel_reduce(
-      tbb::blocked_range<std::uint32_t>(0, n, 8192), false,
-      [&](const tbb::blocked_range<std::uint32_t>& r, bool acc) {
-        for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-          const std::uint32_t x = bucket(i);
-          b[i] = x;
-          if (x == kNone) continue;
-          if (x >= nb) {
-            acc = true;
-            continue;
-          }
-          std::atomic_ref<std::uint32_t>(off[x + 1]).fetch_add(1, std::memory_order_relaxed);
-        }
-        return acc;
-      },
-      [](bool x, bool y) { return x || y; });
-  if (bad) return std::numeric_limits<std::size_t>::max();
-  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
-  // off[u]: the start of bucket u; the scatter moves it to the bucket's end.
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i)
-                        if (b[i] != kNone)
-                          out[std::atomic_ref<std::uint32_t>(off[b[i]]).fetch_add(1, std::memory_order_relaxed)] = i;
+                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
                     });
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nb, 8192),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t u = r.begin(); u != r.end(); ++u) {
-                        // Insertion sort: a bucket holds a handful of ids.
-                        std::uint32_t* lo = out.data() + (u ? off[u - 1] : 0);
-                        std::uint32_t* hi = out.data() + off[u];
-                        for (std::uint32_t* x = lo + 1; x < hi; ++x)
-                          for (std::uint32_t* y = x; y > lo && y[-1] > y[0]; --y) std::swap(y[-1], y[0]);
-                      }
-                    });
+  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) {
+      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
+      ++off[b[i] + 1];
+    }
+  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (b[i] != kNone) out[off[b[i]]++] = i;
   return off[nb];
 }
 
@@ -1248,24 +1221,19 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   k = static_cast<std::uint32_t>(nlf);
   for (std::uint32_t f = 0; f < nf; ++f)
     if (!m.face_in_use(FaceID{f})) r.fold[k++] = f;
-  // The inverse maps. Each live id is listed once by the sort and each dead
-  // one once after it, so the lists are permutations; checked all the same
-  // (a repeated id would leave a slot that does not map back).
+  // The inverse maps. The lists are permutations: the sort lists each id
+  // whose element is in use once (and exactly no_edges() / no_faces() of
+  // them, checked above), and the loops after it each remaining id once.
   auto invert = [](const std::vector<std::uint32_t>& old_of, std::vector<std::uint32_t>& new_of) {
     const auto n = static_cast<std::uint32_t>(old_of.size());
     tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
                       [&](const tbb::blocked_range<std::uint32_t>& br) {
                         for (std::uint32_t i = br.begin(); i != br.end(); ++i) new_of[old_of[i]] = i;
                       });
-    return tbb::parallel_reduce(
-        tbb::blocked_range<std::uint32_t>(0, n, 8192), true,
-        [&](const tbb::blocked_range<std::uint32_t>& br, bool acc) {
-          for (std::uint32_t i = br.begin(); acc && i != br.end(); ++i) acc = new_of[old_of[i]] == i;
-          return acc;
-        },
-        [](bool x, bool y) { return x && y; });
   };
-  return invert(r.eold, r.enew) && invert(r.fold, r.fnew);
+  invert(r.eold, r.enew);
+  invert(r.fold, r.fnew);
+  return true;
 }
 
 /// Map an id through `map` (halfedges: through the edge map, keeping the
