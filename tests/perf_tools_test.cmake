@@ -156,6 +156,14 @@ elseif(CASE STREQUAL "check_decision")
   # Below the busy limit (25%) nothing is divided out.
   run(1 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 2 --others-share 0.1)
   expect_contains("${out}" "4 regressions" "light load")
+  # A short benchmark (baseline under 5 ms) fails only above 1.5x the
+  # threshold: BM_b (100 us) at 10x fails at threshold 6 (9x), passes at 7
+  # (10.5x), while the 10 ms BM_a at 2.5x still fails at 2.
+  run(1 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 6)
+  expect_contains("${out}" "1 regressions (> 6x)" "short benchmark over 9x")
+  run(0 check --baseline "${F}/base.json" --results "${F}/busy.json" --threshold 7)
+  expect_match("${out}" "BM_b/threads:1/mesh:0/manual_time +100 us +1.00 ms +10.00 +slower, short benchmark" "short row")
+  expect_contains("${out}" "1 slower below the floor" "short benchmark within 10.5x")
   # At 3x: a benchmark missing from the baseline is listed, not failed.
   run(0 check --baseline "${F}/base.json" --results "${F}/slower.json")
   expect_contains("${out}" "1 benchmark(s) not in the baseline (not checked)" "new benchmark")
