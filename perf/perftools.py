@@ -251,10 +251,12 @@ class Row:
         self.status, self.note = status, note
 
 
-def compare(old, new, threshold, min_ms=0.0, keep=None):
+def compare(old, new, threshold, min_ms=0.0, keep=None, short_ms=0.0, short_widen=1.0):
     """Per benchmark (new's order, then those only in old) a Row with status
     one of: regression, slower-floor, faster, same, only-new, only-old, skipped.
-    ratio = new / old. Only 'regression' should fail a check."""
+    ratio = new / old. Only 'regression' should fail a check. Below the floor
+    (old and new both under min_ms), and for a short benchmark (old under
+    short_ms) up to threshold * short_widen, a slower one is 'slower-floor'."""
     names = [n for n in new.entries if keep is None or keep(n)]
     names += [n for n in old.entries if n not in new.entries and (keep is None or keep(n))]
     rows = []
@@ -275,6 +277,9 @@ def compare(old, new, threshold, min_ms=0.0, keep=None):
             if r > threshold:
                 if ot < min_ms and nt < min_ms:
                     rows.append(Row(n, ot, nt, r, "slower-floor", f"slower, below the {min_ms:g} ms floor"))
+                elif ot < short_ms and r <= threshold * short_widen:
+                    rows.append(Row(n, ot, nt, r, "slower-floor", f"slower, short benchmark "
+                                    f"(< {short_ms:g} ms): within {threshold * short_widen:g}x"))
                 else:
                     rows.append(Row(n, ot, nt, r, "regression", f"REGRESSION (> {threshold:g}x)"))
             elif r < 1.0 / threshold:
