@@ -11,6 +11,15 @@
 
 namespace hmesh {
 
+// Preconditions. valid() and summarize() accept any mesh, however its links
+// were set. The other measures here walk face loops, vertex fans or edges
+// and assume a consistent mesh: every mesh the loaders and the operations
+// return is one, but a mesh edited through Manifold's low-level construction
+// calls (link, set_vert, kill_face, ...) may not be. On a mesh that is not
+// valid() their result is unspecified: a walk may not end, or may follow an
+// id out of range. Check valid(m) (or summarize(m).valid) first after
+// low-level edits.
+
 /// Check every invariant of the halfedge structure: pairing, next/prev
 /// inverse, face loops, vertex fans, out() pointing at a boundary halfedge
 /// where there is one, no two edges between the same vertices. A vertex may
