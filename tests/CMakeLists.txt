@@ -75,3 +75,7 @@ hmesh_test(test_measures_fast)
 
 # issue 4 (quadric_simplify speed): the patch phase
 hmesh_test(test_simplify_patches hmesh::parallel)
+
+# issue 7 (batch speed): loads, batch operations and saves give the same bits
+# for any thread count on both sides of the kernel's serial threshold
+hmesh_test(test_io_threads)

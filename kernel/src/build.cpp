@@ -34,6 +34,7 @@
 
 #include "build_internal.h"
 #include "io/io_util.h"
+#include "loops.h"
 
 namespace hmesh::detail {
 
@@ -65,7 +66,7 @@ class Scratch {
   explicit Scratch(std::size_t n) : p_(new T[n]), n_(n) { io::hint_huge_pages(p_.get(), n * sizeof(T)); }
   /// Allocate n elements set to x, filled in parallel.
   Scratch(std::size_t n, T x) : Scratch(n) {
-    tbb::parallel_for(Range(0, n, 1 << 16), [&](const Range& r) { std::fill(p_.get() + r.begin(), p_.get() + r.end(), x); });
+    detail::for_range(std::size_t{n}, 1 << 16, [&](const Range& r) { std::fill(p_.get() + r.begin(), p_.get() + r.end(), x); });
   }
   T& operator[](std::size_t i) { return p_[i]; }
   const T& operator[](std::size_t i) const { return p_[i]; }
@@ -115,7 +116,7 @@ Faces clean_faces(PolygonSoup& soup, BuildReport& report) {
   // polygon without repeated corners. Then the soup is used as it is.
   {
     std::atomic<bool> dirty{false};
-    tbb::parallel_for(Range(0, nf, 8192), [&](const Range& r) {
+    detail::for_range(std::size_t{nf}, 8192, [&](const Range& r) {
       for (std::size_t f = r.begin(); f != r.end(); ++f) {
         const std::uint32_t b = soup.offsets[f], k = soup.offsets[f + 1] - b;
         const std::uint32_t* idx = soup.indices.data() + b;
@@ -146,7 +147,7 @@ Faces clean_faces(PolygonSoup& soup, BuildReport& report) {
   std::vector<std::uint32_t> new_size(nf, 0);
   std::vector<std::uint32_t> merged(nf, 0);
 
-  tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nf}, 4096, [&](const Range& r) {
     std::vector<std::uint32_t> tmp;
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
       const std::uint32_t b = soup.offsets[f], e = soup.offsets[f + 1];
@@ -212,7 +213,7 @@ Faces clean_faces(PolygonSoup& soup, BuildReport& report) {
   for (std::size_t i = 0; i < kept.size(); ++i) res.offsets[i] = start[kept[i]];
   res.offsets[kept.size()] = total;
   res.indices.resize(total);
-  tbb::parallel_for(Range(0, kept.size(), 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{kept.size()}, 4096, [&](const Range& r) {
     std::vector<std::uint32_t> tmp;
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
       const std::size_t f = kept[i];
@@ -244,7 +245,7 @@ struct Pairing {
 std::vector<std::uint32_t> corner_faces(const Faces& fc) {
   std::vector<std::uint32_t> cf;
   resize_huge(cf, fc.indices.size());
-  tbb::parallel_for(Range(0, fc.size(), 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{fc.size()}, 4096, [&](const Range& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f)
       for (std::uint32_t c = fc.offsets[f]; c < fc.offsets[f + 1]; ++c)
         cf[c] = static_cast<std::uint32_t>(f);
@@ -266,7 +267,7 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
   assign_huge(b.start, nv + 1, 0u);
   // Visit every corner edge (c -> next corner of its face), face by face.
   auto for_corner_edges = [&](auto&& visit) {
-    tbb::parallel_for(Range(0, nf, 2048), [&](const Range& r) {
+    detail::for_range(std::size_t{nf}, 2048, [&](const Range& r) {
       for (std::size_t f = r.begin(); f != r.end(); ++f) {
         const std::uint32_t lo = fc.offsets[f], hi = fc.offsets[f + 1];
         for (std::uint32_t c = lo; c < hi; ++c) visit(c, fc.indices[c], fc.indices[c + 1 < hi ? c + 1 : lo]);
@@ -288,7 +289,7 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
   std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
   b.start[0] = 0;
   // Sort each bucket: makes the order independent of the fill order above.
-  tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       std::uint64_t* p = b.keys.data() + b.start[v];
       const std::size_t n = b.start[v + 1] - b.start[v];
@@ -332,7 +333,7 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
     return fc.indices[static_cast<std::uint32_t>(key)] == v;
   };
   // Pass A: count edges per bucket.
-  tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       std::uint32_t ne = 0, bad = 0;
       for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) {
@@ -350,7 +351,7 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
   p.n_edges = exclusive_scan_inplace(edges_in);
   p.bad_groups = bad_total.load();
   // Pass B: assign halfedges to corners.
-  tbb::parallel_for(Range(0, nv, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
     std::vector<std::uint32_t> fw, bw;
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       std::uint32_t e = edges_in[v];
@@ -385,7 +386,7 @@ void drop_duplicate_faces(Faces& fc, BuildReport& report) {
   const std::size_t nf = fc.size();
   std::vector<std::uint64_t> hash(nf);
   std::vector<std::uint32_t> sorted(fc.indices.size());
-  tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nf}, 4096, [&](const Range& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
       auto* s = sorted.data() + fc.offsets[f];
       const std::size_t k = fc.offsets[f + 1] - fc.offsets[f];
@@ -401,7 +402,11 @@ void drop_duplicate_faces(Faces& fc, BuildReport& report) {
   });
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order(nf);
   for (std::size_t f = 0; f < nf; ++f) order[f] = {hash[f], static_cast<std::uint32_t>(f)};
-  tbb::parallel_sort(order.begin(), order.end());
+  // (hash, face) pairs are distinct, so any sort gives the same order.
+  if (run_serially(nf))
+    std::sort(order.begin(), order.end());
+  else
+    tbb::parallel_sort(order.begin(), order.end());
   std::vector<std::uint8_t> drop(nf, 0);
   auto same = [&](std::uint32_t a, std::uint32_t b) {
     const std::size_t ka = fc.offsets[a + 1] - fc.offsets[a], kb = fc.offsets[b + 1] - fc.offsets[b];
@@ -534,7 +539,7 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   resize_huge(a.f_last, nf);
 
   // Face loops.
-  tbb::parallel_for(Range(0, nf, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nf}, 4096, [&](const Range& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) {
       const std::uint32_t b = fc.offsets[f], e = fc.offsets[f + 1];
       for (std::uint32_t c = b; c < e; ++c) {
@@ -550,14 +555,14 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   });
   // Boundary halfedges point back to the source of their partner.
   // (he_vert of a boundary halfedge = source of its opposite = vert(prev(opp)).)
-  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{nh}, 8192, [&](const Range& r) {
     for (std::size_t h = r.begin(); h != r.end(); ++h)
       if (a.he_face[h] == kNone) a.he_vert[h] = a.he_vert[a.he_prev[h ^ 1]];
   });
 
   // Vertex fans: degree (outgoing interior halfedges) and the smallest of them.
   Scratch<std::uint32_t> deg(nv0, 0u), first(nv0, kNone);
-  tbb::parallel_for(Range(0, nc, 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{nc}, 8192, [&](const Range& r) {
     for (std::size_t c = r.begin(); c != r.end(); ++c) {
       const std::uint32_t v = fc.indices[c], h = pr.corner_he[c];
       std::atomic_ref<std::uint32_t>(deg[v]).fetch_add(1, std::memory_order_relaxed);
@@ -599,7 +604,7 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   assign_huge(a.v_out, nv0, kNone);
   std::vector<std::uint8_t> multi_fan;
   assign_huge(multi_fan, nv0, std::uint8_t{0});
-  tbb::parallel_for(Range(0, nv0, 4096), [&](const Range& r) {
+  detail::for_range(std::size_t{nv0}, 4096, [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       if (!deg[v]) continue;
       auto [count, bout] = walk_fan(first[v], [](std::uint32_t) {});
@@ -655,7 +660,7 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
 
   // Link boundary loops: next of a boundary halfedge is the boundary halfedge
   // leaving its target, which is unique per vertex now that fans are split.
-  tbb::parallel_for(Range(0, nh, 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{nh}, 8192, [&](const Range& r) {
     for (std::size_t h = r.begin(); h != r.end(); ++h) {
       if (a.he_face[h] != kNone) continue;
       const std::uint32_t n = a.v_out[a.he_vert[h]];

@@ -15,6 +15,7 @@
 
 #include "build_internal.h"
 #include "io/io_util.h"
+#include "loops.h"
 
 namespace hmesh {
 
@@ -27,8 +28,8 @@ std::string id_str(std::uint32_t i) { return i == kNone ? std::string("invalid")
 /// Position of the first element for which bad(i) holds, or n (parallel).
 template <class F>
 std::size_t first_bad(std::size_t n, F&& bad) {
-  return tbb::parallel_reduce(
-      Range(0, n, 1 << 14), n,
+  return detail::reduce_range(
+      n, 1 << 14, n,
       [&](const Range& r, std::size_t best) {
         if (r.begin() >= best) return best;
         for (std::size_t i = r.begin(); i != r.end(); ++i)
@@ -61,11 +62,11 @@ Manifold build_checked(std::span<const double> vertices, std::vector<std::uint32
   detail::PolygonSoup soup;
   detail::io::resize_huge(soup.positions, nv);
   detail::io::resize_huge(soup.indices, indices.size());
-  tbb::parallel_for(Range(0, nv, 1 << 14), [&](const Range& r) {
+  detail::for_range(std::size_t{nv}, 1 << 14, [&](const Range& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i)
       soup.positions[i] = Vec3(vertices[3 * i], vertices[3 * i + 1], vertices[3 * i + 2]);
   });
-  tbb::parallel_for(Range(0, indices.size(), 1 << 15), [&](const Range& r) {
+  detail::for_range(std::size_t{indices.size()}, 1 << 15, [&](const Range& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) soup.indices[i] = static_cast<std::uint32_t>(indices[i]);
   });
   soup.offsets = std::move(offsets);
@@ -83,7 +84,7 @@ Manifold Manifold::from_triangles(std::span<const double> vertices, std::span<co
                           " is not a multiple of 3");
   std::vector<std::uint32_t> offsets;
   detail::io::resize_huge(offsets, faces.size() / 3 + 1);
-  tbb::parallel_for(Range(0, offsets.size(), 1 << 15), [&](const Range& r) {
+  detail::for_range(std::size_t{offsets.size()}, 1 << 15, [&](const Range& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) offsets[f] = static_cast<std::uint32_t>(3 * f);
   });
   return build_checked(vertices, std::move(offsets), faces, report, "from_triangles");
@@ -285,7 +286,7 @@ void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
   constexpr std::size_t kBlock = 16384;
   const std::size_t nb = (n + kBlock - 1) / kBlock;
   std::vector<std::uint32_t> count(nb + 1, 0);
-  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+  detail::for_each_piece(nb, n, [&](std::size_t b) {
     std::uint32_t c = 0;
     for (std::size_t i = b * kBlock, e = std::min(n, i + kBlock); i < e; ++i) c += alive[i];
     count[b] = c;
@@ -299,7 +300,7 @@ void make_maps(const std::vector<std::uint8_t>& alive, std::uint32_t stride,
   detail::io::resize_huge(old_to_new, n * stride);
   const bool inverse = want_inverse;
   if (inverse) detail::io::resize_huge(new_to_old, std::size_t{total} * stride);
-  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+  detail::for_each_piece(nb, n * stride, [&](std::size_t b) {
     std::uint32_t k = count[b];
     for (std::size_t i = b * kBlock, e = std::min(n, i + kBlock); i < e; ++i)
       for (std::uint32_t s = 0; s < stride; ++s) {
@@ -345,7 +346,7 @@ CleanupMaps Manifold::cleanup() {
   // Renumber references in place (parallel: each slot is its own), then
   // compact every array in place (one task per array).
   const std::size_t nh_old = he_next_.size();
-  tbb::parallel_for(Range(0, nh_old, 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{nh_old}, 8192, [&](const Range& r) {
     for (std::size_t o = r.begin(); o != r.end(); ++o) {
       if (!e_alive_[o >> 1]) continue;
       he_next_[o] = remap(maps.halfedge, he_next_[o]);
@@ -354,15 +355,15 @@ CleanupMaps Manifold::cleanup() {
       he_face_[o] = remap(maps.face, he_face_[o]);
     }
   });
-  tbb::parallel_for(Range(0, v_out_.size(), 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{v_out_.size()}, 8192, [&](const Range& r) {
     for (std::size_t o = r.begin(); o != r.end(); ++o)
       if (v_alive_[o]) v_out_[o] = remap(maps.halfedge, v_out_[o]);
   });
-  tbb::parallel_for(Range(0, f_last_.size(), 8192), [&](const Range& r) {
+  detail::for_range(std::size_t{f_last_.size()}, 8192, [&](const Range& r) {
     for (std::size_t o = r.begin(); o != r.end(); ++o)
       if (f_alive_[o]) f_last_[o] = remap(maps.halfedge, f_last_[o]);
   });
-  tbb::parallel_invoke([&] { compact_in_place(he_next_, e_alive_, 2); },
+  detail::invoke(nh_old, [&] { compact_in_place(he_next_, e_alive_, 2); },
                        [&] { compact_in_place(he_prev_, e_alive_, 2); },
                        [&] { compact_in_place(he_vert_, e_alive_, 2); },
                        [&] { compact_in_place(he_face_, e_alive_, 2); },

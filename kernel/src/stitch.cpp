@@ -11,6 +11,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "loops.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -241,24 +243,22 @@ void flip_orientation(Manifold& m) {
   const std::vector<std::uint32_t> old_prev = m.prev_array();
   const std::vector<std::uint32_t> old_vert = m.vert_array();
   const auto nh = static_cast<std::uint32_t>(m.no_allocated_halfedges());
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nh, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-                        const HalfEdgeID h{i};
-                        if (!m.halfedge_in_use(h)) continue;
-                        m.link(h, HalfEdgeID{old_prev[i]});
-                        m.set_vert(h, VertexID{old_vert[i ^ 1u]});
-                      }
-                    });
+  detail::for_range(nh, 4096, [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+      const HalfEdgeID h{i};
+      if (!m.halfedge_in_use(h)) continue;
+      m.link(h, HalfEdgeID{old_prev[i]});
+      m.set_vert(h, VertexID{old_vert[i ^ 1u]});
+    }
+  });
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
-                        const VertexID v{i};
-                        if (!m.vertex_in_use(v) || !m.out(v).valid()) continue;
-                        m.set_out(v, HalfEdgeID{old_prev[m.out(v).index()]});
-                      }
-                    });
+  detail::for_range(nv, 4096, [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t i = r.begin(); i != r.end(); ++i) {
+      const VertexID v{i};
+      if (!m.vertex_in_use(v) || !m.out(v).valid()) continue;
+      m.set_out(v, HalfEdgeID{old_prev[m.out(v).index()]});
+    }
+  });
 }
 
 }  // namespace hmesh

@@ -136,8 +136,7 @@ PolygonSoup compact_soup(const Manifold& m) {
   for (std::size_t i = 0; i < nva; ++i)
     vmap[i] = m.vertex_in_use(VertexID{static_cast<std::uint32_t>(i)}) ? k++ : PolygonSoup::kBadIndex;
   io::resize_huge(s.positions, k);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nva, 16384),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::for_range(nva, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
                       for (std::size_t i = r.begin(); i != r.end(); ++i)
                         if (vmap[i] != PolygonSoup::kBadIndex)
                           s.positions[vmap[i]] = m.pos(VertexID{static_cast<std::uint32_t>(i)});
@@ -147,7 +146,7 @@ PolygonSoup compact_soup(const Manifold& m) {
   constexpr std::size_t kBlock = 16384;
   const std::size_t nb = (nfa + kBlock - 1) / kBlock;
   std::vector<std::uint64_t> bf(nb + 1, 0), bc(nb + 1, 0);
-  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+  detail::for_each_piece(nb, nfa, [&](std::size_t b) {
     std::uint64_t faces = 0, corners = 0;
     for (std::size_t i = b * kBlock, e = std::min(nfa, i + kBlock); i < e; ++i) {
       const FaceID f{static_cast<std::uint32_t>(i)};
@@ -166,7 +165,7 @@ PolygonSoup compact_soup(const Manifold& m) {
   io::resize_huge(s.indices, bc[nb]);
   io::resize_huge(s.offsets, bf[nb] + 1);
   s.offsets[0] = 0;
-  tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+  detail::for_each_piece(nb, nfa, [&](std::size_t b) {
     std::uint32_t* out = s.indices.data() + bc[b];
     std::uint32_t* ofs = s.offsets.data() + bf[b] + 1;
     auto c = static_cast<std::uint32_t>(bc[b]);

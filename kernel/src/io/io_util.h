@@ -219,8 +219,7 @@ inline void append_uint(std::string& out, std::uint64_t v) {
 // ------------------------------------------------------- parallel formatting
 #include <vector>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
+#include "../loops.h"
 
 namespace hmesh::detail::io {
 
@@ -234,7 +233,7 @@ void write_formatted(FileSink& sink, std::size_t n, Fmt&& fmt) {
   std::vector<std::string> blocks(kGroup);
   for (std::size_t base = 0; base < n; base += kBlock * kGroup) {
     const std::size_t nb = std::min(kGroup, (n - base + kBlock - 1) / kBlock);
-    tbb::parallel_for(std::size_t{0}, nb, [&](std::size_t b) {
+    for_each_piece(nb, std::min(n - base, kBlock * kGroup), [&](std::size_t b) {
       std::string& out = blocks[b];
       out.clear();
       const std::size_t lo = base + b * kBlock, hi = std::min(n, lo + kBlock);

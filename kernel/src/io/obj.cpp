@@ -122,7 +122,7 @@ PolygonSoup parse_obj(std::string_view data, const std::string& name) {
     chunks.push_back(std::move(c));
     p = q;
   }
-  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t i) { parse_chunk(chunks[i]); });
+  detail::for_each_piece(chunks.size(), static_cast<std::size_t>(e - b), [&](std::size_t i) { parse_chunk(chunks[i]); });
   for (const ObjChunk& c : chunks)
     if (c.err) io::fail_line(name, file_begin, c.err_pos, c.err);
 
@@ -143,7 +143,7 @@ PolygonSoup parse_obj(std::string_view data, const std::string& name) {
   io::resize_huge(s.offsets, fbase[n] + 1);
   io::resize_huge(s.indices, ibase[n]);
   s.offsets[0] = 0;
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+  detail::for_each_piece(n, static_cast<std::size_t>(e - b), [&](std::size_t i) {
     ObjChunk& c = chunks[i];
     std::copy(c.pos.begin(), c.pos.end(), s.positions.begin() + static_cast<std::ptrdiff_t>(vbase[i]));
     std::copy(c.idx.begin(), c.idx.end(), s.indices.begin() + static_cast<std::ptrdiff_t>(ibase[i]));

@@ -179,7 +179,7 @@ bool parse_off_lines_parallel(const char* p, const char* e, std::uint64_t nv, st
     q = r;
   }
   if (chunks.size() < 2) return false;
-  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t i) {
+  detail::for_each_piece(chunks.size(), static_cast<std::size_t>(e - p), [&](std::size_t i) {
     Chunk& c = chunks[i];
     c.lines = static_cast<std::uint64_t>(std::count(c.b, c.e, '\n')) + (c.e[-1] != '\n' ? 1 : 0);
   });
@@ -190,7 +190,7 @@ bool parse_off_lines_parallel(const char* p, const char* e, std::uint64_t nv, st
   }
   if (line < nv + nf) return false;
   io::resize_huge(s.positions, nv);
-  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t ci) {
+  detail::for_each_piece(chunks.size(), static_cast<std::size_t>(e - p), [&](std::size_t ci) {
     Chunk& c = chunks[ci];
     if (c.first_line >= nv + nf) return;
     const char* q = c.b;
@@ -241,7 +241,7 @@ bool parse_off_lines_parallel(const char* p, const char* e, std::uint64_t nv, st
     fbase[i + 1] = fbase[i] + chunks[i].face_end.size();
     ibase[i + 1] = ibase[i] + chunks[i].idx.size();
   }
-  tbb::parallel_for(std::size_t{0}, chunks.size(), [&](std::size_t i) {
+  detail::for_each_piece(chunks.size(), static_cast<std::size_t>(e - p), [&](std::size_t i) {
     const Chunk& c = chunks[i];
     std::copy(c.idx.begin(), c.idx.end(), s.indices.begin() + static_cast<std::ptrdiff_t>(ibase[i]));
     const auto ib = static_cast<std::uint32_t>(ibase[i]);

@@ -477,7 +477,7 @@ class PlyReader {
     std::atomic<std::uint64_t> first_bad{~std::uint64_t{0}};
     const bool swap = swap_;
     Vec3* out = soup_.positions.data();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    detail::for_range(std::size_t{n}, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
       std::uint64_t bad = ~std::uint64_t{0};
       for (std::size_t i = r.begin(); i != r.end(); ++i) {
         const char* q = p + i * rec;
@@ -511,8 +511,8 @@ class PlyReader {
     if (3 * n >= PolygonSoup::kBadIndex) return nullptr;
     const bool swap = swap_;
     const PType ct = L.count_type, it = L.type;
-    const bool all3 = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, n, 65536), true,
+    const bool all3 = detail::reduce_range(
+        n, 65536, true,
         [&](const tbb::blocked_range<std::size_t>& r, bool ok) {
           for (std::size_t i = r.begin(); ok && i != r.end(); ++i) ok = get_int(p + i * rec + pre, ct, swap) == 3;
           return ok;
@@ -523,7 +523,7 @@ class PlyReader {
     io::resize_huge(soup_.indices, 3 * n);
     std::uint32_t* idx = soup_.indices.data();
     std::uint32_t* ofs = soup_.offsets.data();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+    detail::for_range(std::size_t{n}, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) {
         const char* q = p + i * rec + pre + csz;
         if (it == PType::kI32 || it == PType::kU32) {
@@ -619,7 +619,7 @@ void ply_save(const std::string& path, const Manifold& m, bool binary) {
     } else {
       std::unique_ptr<char[]> buf(new char[nv * 24 + 1]);
       char* b = buf.get();
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+      detail::for_range(std::size_t{nv}, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i)
           for (int k = 0; k < 3; ++k) put64(b + 24 * i + 8 * k, s.positions[i][k]);
       });
@@ -632,7 +632,7 @@ void ply_save(const std::string& path, const Manifold& m, bool binary) {
       std::unique_ptr<char[]> buf(new char[bytes + 1]);
       char* b = buf.get();
       detail::io::hint_huge_pages(b, bytes + 1);
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+      detail::for_range(std::size_t{nf}, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t f = r.begin(); f != r.end(); ++f) {
           char* q = b + f * cs + 4 * std::size_t{s.offsets[f]};
           const std::uint32_t d = s.offsets[f + 1] - s.offsets[f];

@@ -39,7 +39,7 @@ PolygonSoup parse_stl_binary(const char* fb, const char* e, const std::string& n
   PolygonSoup s;
   io::resize_huge(s.positions, 3 * n);
   std::atomic<std::uint64_t> first_bad{~std::uint64_t{0}};
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
+  detail::for_range(std::size_t{n}, 16384, [&](const tbb::blocked_range<std::size_t>& r) {
     std::uint64_t bad = ~std::uint64_t{0};
     for (std::size_t t = r.begin(); t != r.end(); ++t) {
       const char* q = fb + 84 + 50 * t + 12;  // skip the facet normal
@@ -148,13 +148,17 @@ void weld_exact(PolygonSoup& soup) {
   std::iota(order.begin(), order.end(), 0u);
   // Total order (position, then corner index): the sorted sequence is unique,
   // whatever the thread count.
-  tbb::parallel_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+  auto before = [&](std::uint32_t a, std::uint32_t b) {
     const Vec3 &pa = p[a], &pb = p[b];
     if (pa[0] != pb[0]) return pa[0] < pb[0];
     if (pa[1] != pb[1]) return pa[1] < pb[1];
     if (pa[2] != pb[2]) return pa[2] < pb[2];
     return a < b;
-  });
+  };
+  if (detail::run_serially(n))
+    std::sort(order.begin(), order.end(), before);
+  else
+    tbb::parallel_sort(order.begin(), order.end(), before);
   // rep[c]: first corner (smallest index) with c's position.
   std::vector<std::uint32_t> rep;
   io::resize_huge(rep, n);
@@ -238,7 +242,7 @@ void stl_save(const std::string& path, const Manifold& m, bool binary) {
         if constexpr (std::endian::native == std::endian::big) v = __builtin_bswap32(v);
         std::memcpy(q, &v, 4);
       };
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+      detail::for_range(std::size_t{nf}, 8192, [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t f = r.begin(); f != r.end(); ++f) {
           const std::uint32_t d = s.offsets[f + 1] - s.offsets[f];
           for (std::uint32_t k = 1; k + 1 < d; ++k) {
