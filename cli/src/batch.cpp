@@ -42,7 +42,7 @@
 #include <utility>
 #include <vector>
 
-#include <tbb/parallel_invoke.h>
+#include <tbb/task_group.h>
 
 #include "commands.h"
 #include "common.h"
@@ -194,6 +194,10 @@ void test_sleep(const std::string& input) {
   if (secs > 0) std::this_thread::sleep_for(std::chrono::duration<double>(secs));
 }
 
+// Meshes with fewer allocated halfedges than this get their input summary
+// computed on a copy beside the operations (at most about 2 MB to copy).
+constexpr std::size_t kCopyBelow = std::size_t{1} << 16;
+
 Json run_item(const Item& it, const OperationRegistry& registry) {
   Json r = base_record(it);
   Json seconds = Json::object();
@@ -232,51 +236,89 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
         op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(ts)}});
       }
     };
-    // The input's summary, then the operations. (Until 15 December the
-    // summary ran beside the operations on a copy of the mesh where the worker
-    // had two threads; that showed no wall-time gain at --jobs 1 in any
-    // measurement, as the operations it could hide are about 0.1 ms on a small
-    // mesh and the copy costs about as much. See the README.)
-    r["info_before"] = info_json(it.input, m, report, load_s);
-    run_ops(m);
+    // The two summaries only read a mesh, so where the worker has a second
+    // thread they run there, off the critical path: the input's on a copy of
+    // the freshly loaded mesh (hot in cache; the operations change m) while
+    // this thread runs the operations, the output's beside the save. They are
+    // tasks of one task_group, never waited on by each other, so with one
+    // thread (or a second one that is late) this thread runs them in wait().
+    // The kernel's loops run on the calling thread on small meshes, so the
+    // second thread is otherwise idle at --jobs 1. Errors keep the serial
+    // order's precedence: the input's summary, the operations, the output's
+    // summary, the save; a failed item leaves no output file.
     const std::string after_name = it.output.empty() ? it.input : it.output;
-    if (it.output.empty()) {
-      r["info_after"] = info_json(after_name, m, report, load_s);
-    } else {
-      const auto parent = std::filesystem::path(it.output_path).parent_path();
-      std::error_code ec;  // a failure here shows up as save's error
-      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-      // The summary and the save only read the mesh: side by side they hide
-      // one another where the worker has two threads (one after the other
-      // where it has one). A save error is raised once both are done.
-      Json after;
-      double save_s = -1;
-      std::exception_ptr save_error, info_error;
-      tbb::parallel_invoke(
-          [&] {
-            try {
-              after = info_json(after_name, m, report, load_s);
-            } catch (...) {
-              info_error = std::current_exception();
-            }
-          },
-          [&] {
-            try {
-              const auto ts = Clock::now();
-              save_output(it.output_path, m);
-              save_s = since(ts);
-            } catch (...) {
-              save_error = std::current_exception();
-            }
-          });
-      if (info_error) {  // e.g. out of memory: the item failed, so no output
-        if (!save_error) std::filesystem::remove(it.output_path, ec);
-        std::rethrow_exception(info_error);
+    const bool beside = num_threads() >= 2;
+    // The input's summary goes beside the operations only on a mesh small
+    // enough that its copy is cheap (the kernel's own loops then run on one
+    // thread); on a larger one the operations use both threads themselves.
+    const bool before_beside = beside && (steps.empty() || m.no_allocated_halfedges() < kCopyBelow);
+    Json before, after;
+    std::exception_ptr before_error, ops_error, after_error, save_error;
+    auto summarize_into = [&](Json& out, std::exception_ptr& error, const std::string& name,
+                              const Manifold& mesh) {
+      try {
+        out = info_json(name, mesh, report, load_s);
+      } catch (...) {
+        error = std::current_exception();
       }
-      r["info_after"] = std::move(after);
-      if (save_error) std::rethrow_exception(save_error);
-      seconds["save"] = save_s;
+    };
+    if (!before_beside) summarize_into(before, before_error, it.input, m);
+    if (before_error) std::rethrow_exception(before_error);
+    // Declared before the task_group: tasks read them until wait() returns.
+    std::optional<Manifold> input_copy;
+    if (before_beside && !steps.empty()) input_copy.emplace(m);
+    double save_s = -1;
+    bool saved = false;
+    {
+      tbb::task_group tasks;
+      if (before_beside) {
+        const Manifold& input_mesh = input_copy ? *input_copy : m;
+        tasks.run([&] { summarize_into(before, before_error, it.input, input_mesh); });
+      }
+      try {
+        run_ops(m);
+      } catch (...) {
+        ops_error = std::current_exception();
+      }
+      if (!ops_error) {
+        if (beside)
+          tasks.run([&] { summarize_into(after, after_error, after_name, m); });
+        if (!it.output.empty()) {
+          try {
+            const auto parent = std::filesystem::path(it.output_path).parent_path();
+            std::error_code ec;  // a failure here shows up as save's error
+            if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+            const auto ts = Clock::now();
+            save_output(it.output_path, m);
+            save_s = since(ts);
+            saved = true;
+          } catch (...) {
+            save_error = std::current_exception();
+          }
+        }
+        if (!beside) summarize_into(after, after_error, after_name, m);
+      }
+      tasks.wait();  // every task catches its own exceptions
     }
+    // The record a serial run would leave: what was summarized before the
+    // first failure is kept.
+    if (before_error) {
+      op_times = Json::array();  // serially the operations would not have run
+      std::rethrow_exception(before_error);
+    }
+    r["info_before"] = std::move(before);
+    if (ops_error) std::rethrow_exception(ops_error);
+    if (after_error || save_error) {
+      if (saved) {
+        std::error_code ec;
+        std::filesystem::remove(it.output_path, ec);
+      }
+      if (after_error) std::rethrow_exception(after_error);
+      r["info_after"] = std::move(after);
+      std::rethrow_exception(save_error);
+    }
+    r["info_after"] = std::move(after);
+    if (saved) seconds["save"] = save_s;
     return finish({});
   } catch (const std::bad_alloc&) {
     return finish("out of memory");
