@@ -406,11 +406,14 @@ Rss proc_rss(const ProcFiles& files) {
   char buf[4096];
   std::size_t len = 0;
   for (;;) {  // the whole file (about 1.5 KB), so no line is cut
-    const ssize_t got = ::pread(fd, buf + len, sizeof buf - 1 - len, static_cast<off_t>(len));
+    const std::size_t want = sizeof buf - 1 - len;
+    const ssize_t got = ::pread(fd, buf + len, want, static_cast<off_t>(len));
     if (got < 0 && errno == EINTR) continue;
     if (got <= 0) break;
     len += static_cast<std::size_t>(got);
-    if (len == sizeof buf - 1) break;
+    // A short read is the end: the kernel formats the whole file for each
+    // read, so asking again to see 0 bytes would cost as much as the first.
+    if (static_cast<std::size_t>(got) < want || len == sizeof buf - 1) break;
   }
   buf[len] = '\0';
   auto field = [&](const char* key) -> long long {
