@@ -22,7 +22,9 @@
 //    vertices.
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <memory>
 #include <numeric>
 #include <type_traits>
@@ -692,7 +694,37 @@ std::vector<std::uint8_t> faces_on_multi_edges(const Manifold& m) {
 
 }  // namespace
 
+namespace {
+
+// glibc's malloc adapts two thresholds: a block at least M_MMAP_THRESHOLD
+// (128 KiB at start) big gets its own mmap, and free() hands the top of the
+// heap back to the kernel once more than M_TRIM_THRESHOLD (128 KiB at start)
+// is free there. When an mmap-ed block is freed, the first rises to its size
+// (blocks up to 32 MiB) and the second to twice that, unless the program set
+// them itself (mallopt or GLIBC_TUNABLES), which turns the adaptation off. A loop that loads,
+// processes and frees small meshes (the bunny: about 1 MB of arrays per
+// item) therefore grows the heap, trims it and grows it again on every
+// item, each time paying fresh zeroed pages (on a virtual machine with free
+// page reporting, host page faults): with brk ten times per item that was
+// twice the time of the item's work. So before the first build, one 16 MiB
+// block is allocated and freed, as the first mesh of about 700 k halfedges
+// would do anyway: allocations below 16 MiB then come from the heap and
+// reuse it, and up to 32 MiB of free heap is kept. Where the program set its
+// own thresholds this changes nothing.
+void adapt_malloc_thresholds_once() {
+#if defined(__GLIBC__)
+  static std::once_flag once;
+  std::call_once(once, [] {
+    void* volatile block = std::malloc(std::size_t{16} << 20);  // volatile: not elided
+    std::free(block);
+  });
+#endif
+}
+
+}  // namespace
+
 Manifold build_manifold(PolygonSoup&& soup, BuildReport& report) {
+  adapt_malloc_thresholds_once();
   report = BuildReport{};
   report.input_vertices = soup.positions.size();
   report.input_faces = soup.no_faces();
