@@ -17,12 +17,14 @@
 #include <malloc.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -357,16 +359,26 @@ extern "C" void on_signal(int sig) {
 
 // One worker process of the pool. The parent writes the position of an item
 // (uint32) to `to`; the worker runs it and answers on `from` with one frame:
-// a FrameHeader, then the record as JSON text. `item` is what it is running
-// (null: idle).
+// a FrameHeader, then the record as JSON text. The parent keeps up to
+// kQueueDepth positions in a worker's pipe, so that a worker finds its next
+// item waiting when it answers instead of waiting for the parent to wake up,
+// read the answer and reply (two wake-ups per item, about 0.2 ms on the
+// 2-vCPU test machine, 6 % of a bunny item). `queue` holds them in order: the
+// front is running (since `start`), the others have not started.
 struct Worker {
   int to = -1, from = -1;
   std::string buffer;
-  const Item* item = nullptr;
+  std::deque<std::size_t> queue;  // positions in todo
   Clock::time_point start;
   bool timed_out = false;
   bool retiring = false;  // said it exits after its last answer; gets no more items
+  bool busy() const { return !queue.empty(); }
 };
+constexpr std::size_t kQueueDepth = 2;
+
+// The exit code of a worker that found the stop flag set (the parent got a
+// terminal signal) when it read its next position: it ran nothing more.
+constexpr int kExitStopped = 6;
 
 struct FrameHeader {
   std::uint64_t size = 0;  // bytes of JSON that follow
@@ -442,7 +454,8 @@ constexpr long long kRetireRssBytes = 1LL << 30;
 
 // The worker's life: run items until the parent closes the pipe. Never returns.
 [[noreturn]] void worker_main(int in, int out, const std::vector<const Item*>& todo,
-                              const OperationRegistry& registry, int threads) {
+                              const OperationRegistry& registry, int threads,
+                              const std::atomic<int>* stop) {
   // The worker lives for many items: keep freed memory in the heap rather than
   // hand it back to the kernel and fault it in again (each brk shrink or munmap
   // is a TLB flush, and a first touch costs a page fault).
@@ -455,6 +468,8 @@ constexpr long long kRetireRssBytes = 1LL << 30;
     std::uint32_t pos = 0;
     if (!read_exact(in, &pos, sizeof pos)) ::_exit(0);  // parent closed: no more items
     if (pos >= todo.size()) ::_exit(5);
+    // Stopping: a position queued ahead is not started (see Worker).
+    if (stop && stop->load(std::memory_order_acquire) != 0) ::_exit(kExitStopped);
     std::string text;
     bool retire = false, ok = false;
     try {
@@ -605,6 +620,12 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     std::fprintf(stderr, "hmesh batch: %zu items already in %s, %zu to run\n", skipped,
                  o.log.c_str(), todo.size());
   std::map<pid_t, Worker> workers;  // the pool: at most `jobs`, forked on demand
+  // The stop flag the workers check before they start a queued item, in
+  // memory shared with them. Without it no item is queued ahead.
+  void* const shared = ::mmap(nullptr, sizeof(std::atomic<int>), PROT_READ | PROT_WRITE,
+                              MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  std::atomic<int>* const stop_flag = shared == MAP_FAILED ? nullptr : new (shared) std::atomic<int>(0);
+  const std::size_t depth = stop_flag ? kQueueDepth : 1;
   std::size_t next = 0, finished = 0, failed = 0, n_ok = 0, n_error = 0, n_timeout = 0;
   std::deque<std::size_t> requeued;  // items whose hand-over to a worker failed
   bool log_failed = false;
@@ -667,7 +688,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         if (w.to >= 0) ::close(w.to);
         if (w.from >= 0) ::close(w.from);
       }
-      worker_main(to[0], from[1], todo, registry, threads);
+      worker_main(to[0], from[1], todo, registry, threads, stop_flag);
     }
     ::close(to[0]);
     ::close(from[1]);
@@ -690,9 +711,15 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       std::string text = w.buffer.substr(sizeof h, h.size);
       w.buffer.erase(0, sizeof h + h.size);
       if (h.last) w.retiring = true;
-      if (!w.item) continue;  // nothing asked: ignore
-      const Item* it = w.item;
-      w.item = nullptr;
+      if (!w.busy()) continue;  // nothing asked: ignore
+      const Item* it = todo[w.queue.front()];
+      w.queue.pop_front();
+      w.start = Clock::now();  // the next queued item starts now
+      if (h.last && w.busy()) {
+        // It exits after this answer: what was queued behind runs elsewhere.
+        requeued.insert(requeued.begin(), w.queue.begin(), w.queue.end());
+        w.queue.clear();
+      }
       if (text.size() < 2 || text.front() != '{' || text.back() != '}' ||
           text.find('\n') != std::string::npos) {
         error_record(*it, "worker sent a malformed result");
@@ -720,15 +747,22 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       ::close(w.from);
     }
     if (!w.timed_out) take_frames(w);
-    if (!w.item) return;  // an idle worker that ended (retired): nothing lost
+    if (!w.busy()) return;  // an idle worker that ended (retired): nothing lost
+    // The items queued behind the running one never started: they go back
+    // to the queue (a stopping run does not hand them out again).
+    const std::size_t head = w.queue.front();
+    w.queue.pop_front();
+    requeued.insert(requeued.begin(), w.queue.begin(), w.queue.end());
     const bool by_signal = WIFSIGNALED(wstatus);
     const int sig = by_signal ? WTERMSIG(wstatus) : 0;
-    // Stopping and the worker was killed from outside (e.g. the whole process
-    // group got the signal): record nothing, --resume will run the item.
+    // Stopping and the worker saw the stop flag before starting its next
+    // item, or was killed from outside (e.g. the whole process group got the
+    // signal): record nothing, --resume will run the item.
     if (seen_signals > 0 && !w.timed_out &&
-        (sig == SIGINT || sig == SIGTERM || sig == SIGKILL))
+        ((WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == kExitStopped) || sig == SIGINT ||
+         sig == SIGTERM || sig == SIGKILL))
       return;
-    Json r = base_record(*w.item);
+    Json r = base_record(*todo[head]);
     if (w.timed_out) {
       r["status"] = "timeout";
       char msg[96];
@@ -758,14 +792,25 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         record(std::move(r));
         continue;
       }
+      // An idle worker first, then a new one (up to --jobs), then a place
+      // in a running worker's queue.
+      auto open = [](const Worker& w) { return !w.retiring && w.to >= 0 && w.from >= 0; };
       pid_t pid = -1;
       for (const auto& [p, w] : workers)
-        if (!w.item && !w.retiring && w.to >= 0 && w.from >= 0) {
+        if (!w.busy() && open(w)) {
           pid = p;
           break;
         }
       std::size_t live = 0;
       for (const auto& [p, w] : workers) live += !w.retiring;
+      if (pid < 0 && static_cast<int>(live) >= jobs) {
+        std::size_t shortest = depth;
+        for (const auto& [p, w] : workers)
+          if (open(w) && !w.timed_out && w.queue.size() < shortest) {
+            pid = p;
+            shortest = w.queue.size();
+          }
+      }
       if (pid < 0 && static_cast<int>(live) < jobs) {
         pid = spawn();
         if (pid < 0) {
@@ -787,9 +832,11 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         requeued.push_front(pos);
         continue;
       }
-      w.item = it;
-      w.start = Clock::now();
-      w.timed_out = false;
+      if (!w.busy()) {
+        w.start = Clock::now();
+        w.timed_out = false;
+      }
+      w.queue.push_back(pos);
     }
   };
 
@@ -797,7 +844,8 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     if (static_cast<int>(g_signals) != seen_signals) {
       seen_signals = g_signals;
       std::size_t busy = 0;
-      for (const auto& [pid, w] : workers) busy += w.item != nullptr;
+      for (const auto& [pid, w] : workers) busy += w.busy();
+      if (stop_flag) stop_flag->store(1, std::memory_order_release);
       if (seen_signals == 1) {
         std::fprintf(stderr, "%shmesh batch: %s: no new items; waiting for %zu running (send it "
                      "again to abandon them)\n", ::isatty(STDERR_FILENO) ? "\n" : "",
@@ -808,13 +856,13 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     }
     if (seen_signals == 0) dispatch();
     const bool busy = std::any_of(workers.begin(), workers.end(),
-                                  [](const auto& kv) { return kv.second.item != nullptr; });
+                                  [](const auto& kv) { return kv.second.busy(); });
     const bool more = seen_signals == 0 && (next < todo.size() || !requeued.empty());
     if (!busy && !more) break;
 
     // Retiring workers get no more input: closing it ends them once idle.
     for (auto& [pid, w] : workers)
-      if (w.retiring && !w.item && w.to >= 0) {
+      if (w.retiring && !w.busy() && w.to >= 0) {
         ::close(w.to);
         w.to = -1;
       }
@@ -823,7 +871,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     int wait_ms = 1000;
     if (o.timeout > 0) {
       for (const auto& [pid, w] : workers) {
-        if (!w.item || w.timed_out) continue;
+        if (!w.busy() || w.timed_out) continue;
         const double left = o.timeout - since(w.start);
         wait_ms = std::min(wait_ms, std::max(0, static_cast<int>(std::ceil(left * 1000))));
       }
@@ -860,7 +908,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     }
     if (o.timeout > 0)
       for (auto& [pid, w] : workers)
-        if (w.item && !w.timed_out && since(w.start) >= o.timeout) {
+        if (w.busy() && !w.timed_out && since(w.start) >= o.timeout) {
           ::kill(pid, SIGKILL);
           w.timed_out = true;
         }
@@ -902,6 +950,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
   ::close(wake[0]);
   ::close(wake[1]);
   g_wake_fd = -1;
+  if (stop_flag) ::munmap(shared, sizeof(std::atomic<int>));
   const bool closed_ok = ::close(log_fd) == 0;
 
   const double el = progress.elapsed();
