@@ -27,6 +27,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -36,7 +37,10 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <functional>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <new>
 #include <optional>
 #include <string>
@@ -44,7 +48,6 @@
 #include <utility>
 #include <vector>
 
-#include <tbb/task_group.h>
 
 #include "commands.h"
 #include "common.h"
@@ -196,6 +199,87 @@ void test_sleep(const std::string& input) {
   if (secs > 0) std::this_thread::sleep_for(std::chrono::duration<double>(secs));
 }
 
+// A second thread of the worker for the work beside the critical path (the
+// summaries): jobs run in the order posted, and finish() runs on the calling
+// thread every job the helper has not started, then waits for the one it is
+// running, so no job ever waits on another and nothing waits for the helper
+// to wake up. A plain thread that sleeps on a condition variable when idle,
+// rather than oneTBB tasks: a oneTBB worker spins for a while after each
+// task, which slowed this thread's next load by about 14 % on the 2-vCPU test
+// machine (1.68 -> 1.92 ms per bunny, more than the summaries it hid).
+class Helper {
+ public:
+  Helper() : thread_([this] { loop(); }) {}
+  ~Helper() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  Helper(const Helper&) = delete;
+  Helper& operator=(const Helper&) = delete;
+
+  /// Queue f (which must not throw) to run on the helper thread.
+  void post(std::function<void()> f) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      jobs_.push_back(std::move(f));
+    }
+    wake_.notify_one();
+  }
+  /// Every posted job done: the ones not started run here.
+  void finish() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!jobs_.empty()) {
+      std::function<void()> f = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      f();
+      lock.lock();
+    }
+    idle_.wait(lock, [this] { return !running_; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [this] { return quit_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;  // quit
+      std::function<void()> f = std::move(jobs_.front());
+      jobs_.pop_front();
+      running_ = true;
+      lock.unlock();
+      f();
+      lock.lock();
+      running_ = false;
+      idle_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_, idle_;
+  std::deque<std::function<void()>> jobs_;
+  bool running_ = false, quit_ = false;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
+// The worker's helper, started on first use (the worker is forked from a
+// single-threaded parent and makes its threads itself); null where the thread
+// could not be made (then everything runs on the calling thread).
+Helper* helper() {
+  static const std::unique_ptr<Helper> h = []() -> std::unique_ptr<Helper> {
+    try {
+      return std::make_unique<Helper>();
+    } catch (...) {
+      return nullptr;
+    }
+  }();
+  return h.get();
+}
+
 // Meshes with fewer allocated halfedges than this get their input summary
 // computed on a copy beside the operations (at most about 2 MB to copy).
 constexpr std::size_t kCopyBelow = std::size_t{1} << 16;
@@ -239,17 +323,24 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
       }
     };
     // The two summaries only read a mesh, so where the worker has a second
-    // thread they run there, off the critical path: the input's on a copy of
-    // the freshly loaded mesh (hot in cache; the operations change m) while
-    // this thread runs the operations, the output's beside the save. They are
-    // tasks of one task_group, never waited on by each other, so with one
-    // thread (or a second one that is late) this thread runs them in wait().
+    // thread they run on the helper, off the critical path: the input's on a
+    // copy of the freshly loaded mesh (hot in cache; the operations change m)
+    // while this thread runs the operations, the output's beside the save.
     // The kernel's loops run on the calling thread on small meshes, so the
-    // second thread is otherwise idle at --jobs 1. Errors keep the serial
+    // second core is otherwise idle at --jobs 1. Errors keep the serial
     // order's precedence: the input's summary, the operations, the output's
     // summary, the save; a failed item leaves no output file.
     const std::string after_name = it.output.empty() ? it.input : it.output;
-    const bool beside = num_threads() >= 2;
+    Helper* const side = num_threads() >= 2 ? helper() : nullptr;
+    const bool beside = side != nullptr;
+    // A job for the helper; run here if it cannot be queued (no memory).
+    auto post = [&](auto&& job) {
+      try {
+        side->post(job);
+      } catch (...) {
+        job();
+      }
+    };
     // The input's summary goes beside the operations only on a mesh small
     // enough that its copy is cheap (the kernel's own loops then run on one
     // thread); on a larger one the operations use both threads themselves.
@@ -272,10 +363,9 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
     double save_s = -1;
     bool saved = false;
     {
-      tbb::task_group tasks;
       if (before_beside) {
         const Manifold& input_mesh = input_copy ? *input_copy : m;
-        tasks.run([&] { summarize_into(before, before_error, it.input, input_mesh); });
+        post([&] { summarize_into(before, before_error, it.input, input_mesh); });
       }
       try {
         run_ops(m);
@@ -283,8 +373,7 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
         ops_error = std::current_exception();
       }
       if (!ops_error) {
-        if (beside)
-          tasks.run([&] { summarize_into(after, after_error, after_name, m); });
+        if (beside) post([&] { summarize_into(after, after_error, after_name, m); });
         if (!it.output.empty()) {
           try {
             const auto parent = std::filesystem::path(it.output_path).parent_path();
@@ -300,7 +389,7 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
         }
         if (!beside) summarize_into(after, after_error, after_name, m);
       }
-      tasks.wait();  // every task catches its own exceptions
+      if (beside) side->finish();  // every job catches its own exceptions
     }
     // The record a serial run would leave: what was summarized before the
     // first failure is kept.
