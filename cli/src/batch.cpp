@@ -7,10 +7,10 @@
 // --timeout takes only its current item with it and the next item gets a fresh
 // worker. Reuse saves the fork/exit/reap and the page faults of a fresh
 // process per item (several ms each on a small mesh). The parent (one thread,
-// poll + wait4) sends a worker the position of its next item over a pipe; the
-// worker answers with one framed JSON record, the parent appends one line per
-// finished item to the log with a single write(), so an interrupted run leaves
-// only complete lines. The parent never calls the library's parallel code:
+// poll + wait4) sends a worker the position of its next item over a pipe, one
+// item ahead (see Worker); the worker answers each with one framed JSON
+// record, the parent appends one line per finished item to the log with a
+// single write(), so an interrupted run leaves only complete lines. The parent never calls the library's parallel code:
 // oneTBB starts its worker threads only in the workers (forking a process that
 // has threads is unsafe).
 #include <fcntl.h>
