@@ -357,7 +357,7 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
     };
     if (!before_beside) summarize_into(before, before_error, it.input, m);
     if (before_error) std::rethrow_exception(before_error);
-    // Declared before the task_group: tasks read them until wait() returns.
+    // The helper's jobs read these until finish() returns.
     std::optional<Manifold> input_copy;
     if (before_beside && !steps.empty()) input_copy.emplace(m);
     double save_s = -1;
