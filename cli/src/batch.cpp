@@ -7,24 +7,27 @@
 // --timeout takes only its current item with it and the next item gets a fresh
 // worker. Reuse saves the fork/exit/reap and the page faults of a fresh
 // process per item (several ms each on a small mesh). The parent (one thread,
-// poll + wait4) sends a worker the position of its next item over a pipe; the
-// worker answers with one framed JSON record, the parent appends one line per
-// finished item to the log with a single write(), so an interrupted run leaves
-// only complete lines. The parent never calls the library's parallel code:
+// poll + wait4) sends a worker the position of its next item over a pipe, one
+// item ahead (see Worker); the worker answers each with one framed JSON
+// record, the parent appends one line per finished item to the log with a
+// single write(), so an interrupted run leaves only complete lines. The parent never calls the library's parallel code:
 // oneTBB starts its worker threads only in the workers (forking a process that
 // has threads is unsafe).
 #include <fcntl.h>
 #include <malloc.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -34,7 +37,10 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <functional>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <new>
 #include <optional>
 #include <string>
@@ -42,7 +48,6 @@
 #include <utility>
 #include <vector>
 
-#include <tbb/parallel_invoke.h>
 
 #include "commands.h"
 #include "common.h"
@@ -194,6 +199,91 @@ void test_sleep(const std::string& input) {
   if (secs > 0) std::this_thread::sleep_for(std::chrono::duration<double>(secs));
 }
 
+// A second thread of the worker for the work beside the critical path (the
+// summaries): jobs run in the order posted, and finish() runs on the calling
+// thread every job the helper has not started, then waits for the one it is
+// running, so no job ever waits on another and nothing waits for the helper
+// to wake up. A plain thread that sleeps on a condition variable when idle,
+// rather than oneTBB tasks: a oneTBB worker spins for a while after each
+// task, which slowed this thread's next load by about 14 % on the 2-vCPU test
+// machine (1.68 -> 1.92 ms per bunny, more than the summaries it hid).
+class Helper {
+ public:
+  Helper() : thread_([this] { loop(); }) {}
+  ~Helper() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  Helper(const Helper&) = delete;
+  Helper& operator=(const Helper&) = delete;
+
+  /// Queue f (which must not throw) to run on the helper thread.
+  void post(std::function<void()> f) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      jobs_.push_back(std::move(f));
+    }
+    wake_.notify_one();
+  }
+  /// Every posted job done: the ones not started run here.
+  void finish() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!jobs_.empty()) {
+      std::function<void()> f = std::move(jobs_.front());
+      jobs_.pop_front();
+      lock.unlock();
+      f();
+      lock.lock();
+    }
+    idle_.wait(lock, [this] { return !running_; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [this] { return quit_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;  // quit
+      std::function<void()> f = std::move(jobs_.front());
+      jobs_.pop_front();
+      running_ = true;
+      lock.unlock();
+      f();
+      lock.lock();
+      running_ = false;
+      idle_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_, idle_;
+  std::deque<std::function<void()>> jobs_;
+  bool running_ = false, quit_ = false;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
+// The worker's helper, started on first use (the worker is forked from a
+// single-threaded parent and makes its threads itself); null where the thread
+// could not be made (then everything runs on the calling thread).
+Helper* helper() {
+  static const std::unique_ptr<Helper> h = []() -> std::unique_ptr<Helper> {
+    try {
+      return std::make_unique<Helper>();
+    } catch (...) {
+      return nullptr;
+    }
+  }();
+  return h.get();
+}
+
+// Meshes with fewer allocated halfedges than this get their input summary
+// computed on a copy beside the operations (at most about 2 MB to copy).
+constexpr std::size_t kCopyBelow = std::size_t{1} << 16;
+
 Json run_item(const Item& it, const OperationRegistry& registry) {
   Json r = base_record(it);
   Json seconds = Json::object();
@@ -232,51 +322,94 @@ Json run_item(const Item& it, const OperationRegistry& registry) {
         op_times.push_back(Json{{"op", it.ops[i]}, {"seconds", since(ts)}});
       }
     };
-    // The input's summary, then the operations. (Until 15 December the
-    // summary ran beside the operations on a copy of the mesh where the worker
-    // had two threads; that showed no wall-time gain at --jobs 1 in any
-    // measurement, as the operations it could hide are about 0.1 ms on a small
-    // mesh and the copy costs about as much. See the README.)
-    r["info_before"] = info_json(it.input, m, report, load_s);
-    run_ops(m);
+    // The two summaries only read a mesh, so where the worker has a second
+    // thread they run on the helper, off the critical path: the input's on a
+    // copy of the freshly loaded mesh (hot in cache; the operations change m)
+    // while this thread runs the operations, the output's beside the save.
+    // The kernel's loops run on the calling thread on small meshes, so the
+    // second core is otherwise idle at --jobs 1. Errors keep the serial
+    // order's precedence: the input's summary, the operations, the output's
+    // summary, the save; a failed item leaves no output file.
     const std::string after_name = it.output.empty() ? it.input : it.output;
-    if (it.output.empty()) {
-      r["info_after"] = info_json(after_name, m, report, load_s);
-    } else {
-      const auto parent = std::filesystem::path(it.output_path).parent_path();
-      std::error_code ec;  // a failure here shows up as save's error
-      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-      // The summary and the save only read the mesh: side by side they hide
-      // one another where the worker has two threads (one after the other
-      // where it has one). A save error is raised once both are done.
-      Json after;
-      double save_s = -1;
-      std::exception_ptr save_error, info_error;
-      tbb::parallel_invoke(
-          [&] {
-            try {
-              after = info_json(after_name, m, report, load_s);
-            } catch (...) {
-              info_error = std::current_exception();
-            }
-          },
-          [&] {
-            try {
-              const auto ts = Clock::now();
-              save_output(it.output_path, m);
-              save_s = since(ts);
-            } catch (...) {
-              save_error = std::current_exception();
-            }
-          });
-      if (info_error) {  // e.g. out of memory: the item failed, so no output
-        if (!save_error) std::filesystem::remove(it.output_path, ec);
-        std::rethrow_exception(info_error);
+    Helper* const side = num_threads() >= 2 ? helper() : nullptr;
+    const bool beside = side != nullptr;
+    // A job for the helper; run here if it cannot be queued (no memory).
+    auto post = [&](auto&& job) {
+      try {
+        side->post(job);
+      } catch (...) {
+        job();
       }
-      r["info_after"] = std::move(after);
-      if (save_error) std::rethrow_exception(save_error);
-      seconds["save"] = save_s;
+    };
+    // The input's summary goes beside the operations only on a mesh small
+    // enough that its copy is cheap (the kernel's own loops then run on one
+    // thread); on a larger one the operations use both threads themselves.
+    const bool before_beside = beside && (steps.empty() || m.no_allocated_halfedges() < kCopyBelow);
+    Json before, after;
+    std::exception_ptr before_error, ops_error, after_error, save_error;
+    auto summarize_into = [&](Json& out, std::exception_ptr& error, const std::string& name,
+                              const Manifold& mesh) {
+      try {
+        out = info_json(name, mesh, report, load_s);
+      } catch (...) {
+        error = std::current_exception();
+      }
+    };
+    if (!before_beside) summarize_into(before, before_error, it.input, m);
+    if (before_error) std::rethrow_exception(before_error);
+    // The helper's jobs read these until finish() returns.
+    std::optional<Manifold> input_copy;
+    if (before_beside && !steps.empty()) input_copy.emplace(m);
+    double save_s = -1;
+    bool saved = false;
+    {
+      if (before_beside) {
+        const Manifold& input_mesh = input_copy ? *input_copy : m;
+        post([&] { summarize_into(before, before_error, it.input, input_mesh); });
+      }
+      try {
+        run_ops(m);
+      } catch (...) {
+        ops_error = std::current_exception();
+      }
+      if (!ops_error) {
+        if (beside) post([&] { summarize_into(after, after_error, after_name, m); });
+        if (!it.output.empty()) {
+          try {
+            const auto parent = std::filesystem::path(it.output_path).parent_path();
+            std::error_code ec;  // a failure here shows up as save's error
+            if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+            const auto ts = Clock::now();
+            save_output(it.output_path, m);
+            save_s = since(ts);
+            saved = true;
+          } catch (...) {
+            save_error = std::current_exception();
+          }
+        }
+        if (!beside) summarize_into(after, after_error, after_name, m);
+      }
+      if (beside) side->finish();  // every job catches its own exceptions
     }
+    // The record a serial run would leave: what was summarized before the
+    // first failure is kept.
+    if (before_error) {
+      op_times = Json::array();  // serially the operations would not have run
+      std::rethrow_exception(before_error);
+    }
+    r["info_before"] = std::move(before);
+    if (ops_error) std::rethrow_exception(ops_error);
+    if (after_error || save_error) {
+      if (saved) {
+        std::error_code ec;
+        std::filesystem::remove(it.output_path, ec);
+      }
+      if (after_error) std::rethrow_exception(after_error);
+      r["info_after"] = std::move(after);
+      std::rethrow_exception(save_error);
+    }
+    r["info_after"] = std::move(after);
+    if (saved) seconds["save"] = save_s;
     return finish({});
   } catch (const std::bad_alloc&) {
     return finish("out of memory");
@@ -315,16 +448,26 @@ extern "C" void on_signal(int sig) {
 
 // One worker process of the pool. The parent writes the position of an item
 // (uint32) to `to`; the worker runs it and answers on `from` with one frame:
-// a FrameHeader, then the record as JSON text. `item` is what it is running
-// (null: idle).
+// a FrameHeader, then the record as JSON text. The parent keeps up to
+// kQueueDepth positions in a worker's pipe, so that a worker finds its next
+// item waiting when it answers instead of waiting for the parent to wake up,
+// read the answer and reply (two wake-ups per item, about 0.2 ms on the
+// 2-vCPU test machine, 6 % of a bunny item). `queue` holds them in order: the
+// front is running (since `start`), the others have not started.
 struct Worker {
   int to = -1, from = -1;
   std::string buffer;
-  const Item* item = nullptr;
+  std::deque<std::size_t> queue;  // positions in todo
   Clock::time_point start;
   bool timed_out = false;
   bool retiring = false;  // said it exits after its last answer; gets no more items
+  bool busy() const { return !queue.empty(); }
 };
+constexpr std::size_t kQueueDepth = 2;
+
+// The exit code of a worker that found the stop flag set (the parent got a
+// terminal signal) when it read its next position: it ran nothing more.
+constexpr int kExitStopped = 6;
 
 struct FrameHeader {
   std::uint64_t size = 0;  // bytes of JSON that follow
@@ -364,11 +507,14 @@ Rss proc_rss(const ProcFiles& files) {
   char buf[4096];
   std::size_t len = 0;
   for (;;) {  // the whole file (about 1.5 KB), so no line is cut
-    const ssize_t got = ::pread(fd, buf + len, sizeof buf - 1 - len, static_cast<off_t>(len));
+    const std::size_t want = sizeof buf - 1 - len;
+    const ssize_t got = ::pread(fd, buf + len, want, static_cast<off_t>(len));
     if (got < 0 && errno == EINTR) continue;
     if (got <= 0) break;
     len += static_cast<std::size_t>(got);
-    if (len == sizeof buf - 1) break;
+    // A short read is the end: the kernel formats the whole file for each
+    // read, so asking again to see 0 bytes would cost as much as the first.
+    if (static_cast<std::size_t>(got) < want || len == sizeof buf - 1) break;
   }
   buf[len] = '\0';
   auto field = [&](const char* key) -> long long {
@@ -397,7 +543,8 @@ constexpr long long kRetireRssBytes = 1LL << 30;
 
 // The worker's life: run items until the parent closes the pipe. Never returns.
 [[noreturn]] void worker_main(int in, int out, const std::vector<const Item*>& todo,
-                              const OperationRegistry& registry, int threads) {
+                              const OperationRegistry& registry, int threads,
+                              const std::atomic<int>* stop) {
   // The worker lives for many items: keep freed memory in the heap rather than
   // hand it back to the kernel and fault it in again (each brk shrink or munmap
   // is a TLB flush, and a first touch costs a page fault).
@@ -410,6 +557,8 @@ constexpr long long kRetireRssBytes = 1LL << 30;
     std::uint32_t pos = 0;
     if (!read_exact(in, &pos, sizeof pos)) ::_exit(0);  // parent closed: no more items
     if (pos >= todo.size()) ::_exit(5);
+    // Stopping: a position queued ahead is not started (see Worker).
+    if (stop && stop->load(std::memory_order_acquire) != 0) ::_exit(kExitStopped);
     std::string text;
     bool retire = false, ok = false;
     try {
@@ -560,6 +709,12 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     std::fprintf(stderr, "hmesh batch: %zu items already in %s, %zu to run\n", skipped,
                  o.log.c_str(), todo.size());
   std::map<pid_t, Worker> workers;  // the pool: at most `jobs`, forked on demand
+  // The stop flag the workers check before they start a queued item, in
+  // memory shared with them. Without it no item is queued ahead.
+  void* const shared = ::mmap(nullptr, sizeof(std::atomic<int>), PROT_READ | PROT_WRITE,
+                              MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  std::atomic<int>* const stop_flag = shared == MAP_FAILED ? nullptr : new (shared) std::atomic<int>(0);
+  const std::size_t depth = stop_flag ? kQueueDepth : 1;
   std::size_t next = 0, finished = 0, failed = 0, n_ok = 0, n_error = 0, n_timeout = 0;
   std::deque<std::size_t> requeued;  // items whose hand-over to a worker failed
   bool log_failed = false;
@@ -622,7 +777,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         if (w.to >= 0) ::close(w.to);
         if (w.from >= 0) ::close(w.from);
       }
-      worker_main(to[0], from[1], todo, registry, threads);
+      worker_main(to[0], from[1], todo, registry, threads, stop_flag);
     }
     ::close(to[0]);
     ::close(from[1]);
@@ -645,9 +800,15 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       std::string text = w.buffer.substr(sizeof h, h.size);
       w.buffer.erase(0, sizeof h + h.size);
       if (h.last) w.retiring = true;
-      if (!w.item) continue;  // nothing asked: ignore
-      const Item* it = w.item;
-      w.item = nullptr;
+      if (!w.busy()) continue;  // nothing asked: ignore
+      const Item* it = todo[w.queue.front()];
+      w.queue.pop_front();
+      w.start = Clock::now();  // the next queued item starts now
+      if (h.last && w.busy()) {
+        // It exits after this answer: what was queued behind runs elsewhere.
+        requeued.insert(requeued.begin(), w.queue.begin(), w.queue.end());
+        w.queue.clear();
+      }
       if (text.size() < 2 || text.front() != '{' || text.back() != '}' ||
           text.find('\n') != std::string::npos) {
         error_record(*it, "worker sent a malformed result");
@@ -675,15 +836,22 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
       ::close(w.from);
     }
     if (!w.timed_out) take_frames(w);
-    if (!w.item) return;  // an idle worker that ended (retired): nothing lost
+    if (!w.busy()) return;  // an idle worker that ended (retired): nothing lost
+    // The items queued behind the running one never started: they go back
+    // to the queue (a stopping run does not hand them out again).
+    const std::size_t head = w.queue.front();
+    w.queue.pop_front();
+    requeued.insert(requeued.begin(), w.queue.begin(), w.queue.end());
     const bool by_signal = WIFSIGNALED(wstatus);
     const int sig = by_signal ? WTERMSIG(wstatus) : 0;
-    // Stopping and the worker was killed from outside (e.g. the whole process
-    // group got the signal): record nothing, --resume will run the item.
+    // Stopping and the worker saw the stop flag before starting its next
+    // item, or was killed from outside (e.g. the whole process group got the
+    // signal): record nothing, --resume will run the item.
     if (seen_signals > 0 && !w.timed_out &&
-        (sig == SIGINT || sig == SIGTERM || sig == SIGKILL))
+        ((WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == kExitStopped) || sig == SIGINT ||
+         sig == SIGTERM || sig == SIGKILL))
       return;
-    Json r = base_record(*w.item);
+    Json r = base_record(*todo[head]);
     if (w.timed_out) {
       r["status"] = "timeout";
       char msg[96];
@@ -713,14 +881,25 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         record(std::move(r));
         continue;
       }
+      // An idle worker first, then a new one (up to --jobs), then a place
+      // in a running worker's queue.
+      auto open = [](const Worker& w) { return !w.retiring && w.to >= 0 && w.from >= 0; };
       pid_t pid = -1;
       for (const auto& [p, w] : workers)
-        if (!w.item && !w.retiring && w.to >= 0 && w.from >= 0) {
+        if (!w.busy() && open(w)) {
           pid = p;
           break;
         }
       std::size_t live = 0;
       for (const auto& [p, w] : workers) live += !w.retiring;
+      if (pid < 0 && static_cast<int>(live) >= jobs) {
+        std::size_t shortest = depth;
+        for (const auto& [p, w] : workers)
+          if (open(w) && !w.timed_out && w.queue.size() < shortest) {
+            pid = p;
+            shortest = w.queue.size();
+          }
+      }
       if (pid < 0 && static_cast<int>(live) < jobs) {
         pid = spawn();
         if (pid < 0) {
@@ -742,9 +921,11 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
         requeued.push_front(pos);
         continue;
       }
-      w.item = it;
-      w.start = Clock::now();
-      w.timed_out = false;
+      if (!w.busy()) {
+        w.start = Clock::now();
+        w.timed_out = false;
+      }
+      w.queue.push_back(pos);
     }
   };
 
@@ -752,7 +933,8 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     if (static_cast<int>(g_signals) != seen_signals) {
       seen_signals = g_signals;
       std::size_t busy = 0;
-      for (const auto& [pid, w] : workers) busy += w.item != nullptr;
+      for (const auto& [pid, w] : workers) busy += w.busy();
+      if (stop_flag) stop_flag->store(1, std::memory_order_release);
       if (seen_signals == 1) {
         std::fprintf(stderr, "%shmesh batch: %s: no new items; waiting for %zu running (send it "
                      "again to abandon them)\n", ::isatty(STDERR_FILENO) ? "\n" : "",
@@ -763,13 +945,13 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     }
     if (seen_signals == 0) dispatch();
     const bool busy = std::any_of(workers.begin(), workers.end(),
-                                  [](const auto& kv) { return kv.second.item != nullptr; });
+                                  [](const auto& kv) { return kv.second.busy(); });
     const bool more = seen_signals == 0 && (next < todo.size() || !requeued.empty());
     if (!busy && !more) break;
 
     // Retiring workers get no more input: closing it ends them once idle.
     for (auto& [pid, w] : workers)
-      if (w.retiring && !w.item && w.to >= 0) {
+      if (w.retiring && !w.busy() && w.to >= 0) {
         ::close(w.to);
         w.to = -1;
       }
@@ -778,7 +960,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     int wait_ms = 1000;
     if (o.timeout > 0) {
       for (const auto& [pid, w] : workers) {
-        if (!w.item || w.timed_out) continue;
+        if (!w.busy() || w.timed_out) continue;
         const double left = o.timeout - since(w.start);
         wait_ms = std::min(wait_ms, std::max(0, static_cast<int>(std::ceil(left * 1000))));
       }
@@ -815,7 +997,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
     }
     if (o.timeout > 0)
       for (auto& [pid, w] : workers)
-        if (w.item && !w.timed_out && since(w.start) >= o.timeout) {
+        if (w.busy() && !w.timed_out && since(w.start) >= o.timeout) {
           ::kill(pid, SIGKILL);
           w.timed_out = true;
         }
@@ -857,6 +1039,7 @@ int run_batch(const BatchOptions& o, const OperationRegistry& registry) {
   ::close(wake[0]);
   ::close(wake[1]);
   g_wake_fd = -1;
+  if (stop_flag) ::munmap(shared, sizeof(std::atomic<int>));
   const bool closed_ok = ::close(log_fd) == 0;
 
   const double el = progress.elapsed();
