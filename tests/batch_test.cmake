@@ -486,7 +486,9 @@ elseif(CASE STREQUAL "pool")
   # Items run in reused worker processes: 6 items of 0.3 s each with --jobs 2
   # are run by 2 workers, never one process per item; all succeed. The children
   # are watched until the log is complete (a sanitizer's leak check at exit
-  # starts a child of its own).
+  # starts a child of its own). A failed read of the children list means the
+  # file is missing only while the batch still runs (it may end between the
+  # checks).
   find_program(SH sh)
   if(NOT SH)
     message("SKIP: no sh to watch the workers")
@@ -494,7 +496,7 @@ elseif(CASE STREQUAL "pool")
   endif()
   make_inputs(6)
   execute_process(
-    COMMAND ${SH} -c "HMESH_BATCH_TEST_SLEEP=0.3 \"$0\" batch \"$1\" --log \"$2\" --jobs 2 & p=$!; seen=; while kill -0 $p 2>/dev/null && [ $(cat \"$2\" 2>/dev/null | wc -l) -lt 6 ]; do c=$(cat /proc/$p/task/$p/children 2>/dev/null) || { echo NOCHILDREN; break; }; seen=\"$seen $c\"; sleep 0.05; done; wait $p; rc=$?; echo \"PIDS:$(echo $seen | tr ' ' '\\n' | sort -u | grep -c .)\"; exit $rc"
+    COMMAND ${SH} -c "HMESH_BATCH_TEST_SLEEP=0.3 \"$0\" batch \"$1\" --log \"$2\" --jobs 2 & p=$!; seen=; while kill -0 $p 2>/dev/null && [ $(cat \"$2\" 2>/dev/null | wc -l) -lt 6 ]; do c=$(cat /proc/$p/task/$p/children 2>/dev/null) || { kill -0 $p 2>/dev/null && echo NOCHILDREN; break; }; seen=\"$seen $c\"; sleep 0.05; done; wait $p; rc=$?; echo \"PIDS:$(echo $seen | tr ' ' '\\n' | sort -u | grep -c .)\"; exit $rc"
             "${HMESH}" "${work}/manifest.jsonl" "${work}/log.jsonl"
     RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
   if(out MATCHES "NOCHILDREN")
