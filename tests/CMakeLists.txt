@@ -75,3 +75,6 @@ hmesh_test(test_measures_fast)
 
 # issue 4 (quadric_simplify speed): the patch phase
 hmesh_test(test_simplify_patches hmesh::parallel)
+
+# issue 4 (quadric_simplify speed, sixth pass): the placement's singular solve
+hmesh_test(test_simplify_place hmesh::parallel)

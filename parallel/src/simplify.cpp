@@ -67,7 +67,6 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -76,6 +75,7 @@
 
 #include "flip_rounds.h"
 #include "manifold_access.h"
+#include "quadric_place.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
 #include "simplify_internal.h"
@@ -87,95 +87,9 @@ using detail::kNoKey;
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr double kBoundaryWeight = 10.0;
 
-/// Sum of w (n.x + d)^2 over planes: x^T A x + 2 b.x + c, A stored as its
-/// upper triangle (xx, xy, xz, yy, yz, zz).
-struct Quadric {
-  std::array<double, 6> a{};
-  std::array<double, 3> b{};
-  double c = 0;
-
-  void add_plane(const Vec3& n, double d, double w) {
-    a[0] += w * n[0] * n[0];
-    a[1] += w * n[0] * n[1];
-    a[2] += w * n[0] * n[2];
-    a[3] += w * n[1] * n[1];
-    a[4] += w * n[1] * n[2];
-    a[5] += w * n[2] * n[2];
-    b[0] += w * d * n[0];
-    b[1] += w * d * n[1];
-    b[2] += w * d * n[2];
-    c += w * d * d;
-  }
-  Quadric operator+(const Quadric& o) const {
-    Quadric r;
-    for (int i = 0; i < 6; ++i) r.a[i] = a[i] + o.a[i];
-    for (int i = 0; i < 3; ++i) r.b[i] = b[i] + o.b[i];
-    r.c = c + o.c;
-    return r;
-  }
-  Eigen::Matrix3d A() const {
-    Eigen::Matrix3d m;
-    m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
-    return m;
-  }
-  /// Sum of the plane weights (the normals are unit vectors).
-  double weight() const { return a[0] + a[3] + a[5]; }
-};
-
-struct Placement {
-  Vec3 x;
-  double err;
-};
-
-/// The minimiser of q near the midpoint of p0 and p1: directions with an
-/// eigenvalue below singular_thresh x the largest stay at the midpoint.
-///
-/// Fast path: for a symmetric positive semi-definite A with trace t,
-/// determinant d and sum of principal 2 x 2 minors s2 (= l0 l1 + l0 l2 +
-/// l1 l2 >= the product of the two largest eigenvalues), the largest
-/// eigenvalue is at most t and the smallest at least d / s2, so
-/// d > singular_thresh x t x s2 proves that every eigenvalue passes the
-/// threshold; then the full solve A y = -bb by the adjugate gives
-/// the same point as the eigen-decomposition (up to rounding) for a fraction
-/// of the cost. Otherwise (flat or creased neighbourhoods) the eigenvectors
-/// decide which directions to solve in.
-Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
-  const Vec3 x0 = 0.5 * (p0 + p1);
-  const auto& a = q.a;
-  // A x0, and bb = b + A x0: in coordinates y = x - x0 the quadric is
-  // y^T A y + 2 bb.y + c0.
-  const Vec3 ax(a[0] * x0[0] + a[1] * x0[1] + a[2] * x0[2], a[1] * x0[0] + a[3] * x0[1] + a[4] * x0[2],
-                a[2] * x0[0] + a[4] * x0[1] + a[5] * x0[2]);
-  const Vec3 b(q.b[0], q.b[1], q.b[2]);
-  const Vec3 bb = b + ax;
-  const double c0 = x0.dot(ax) + 2 * b.dot(x0) + q.c;
-  const double t = a[0] + a[3] + a[5];
-  if (!(t > 0)) return {x0, std::max(0.0, c0)};
-  const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5],
-               c02 = a[1] * a[4] - a[2] * a[3], c11 = a[0] * a[5] - a[2] * a[2],
-               c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
-  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  Vec3 y = Vec3::Zero();
-  if (det > singular_thresh * t * (c00 + c11 + c22)) {
-    const double s = -1.0 / det;
-    y = Vec3(c00 * bb[0] + c01 * bb[1] + c02 * bb[2], c01 * bb[0] + c11 * bb[1] + c12 * bb[2],
-             c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
-        s;
-  } else {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(q.A());
-    const Vec3 lam = es.eigenvalues();
-    const double lmax = lam[2];
-    if (lmax > 0)
-      for (int i = 0; i < 3; ++i)
-        if (lam[i] > singular_thresh * lmax) {
-          const Vec3 u = es.eigenvectors().col(i);
-          y -= u * (u.dot(bb) / lam[i]);
-        }
-  }
-  const double err = std::max(0.0, c0 + bb.dot(y));
-  return {x0 + y, err};
-}
+using detail::Placement;
+using detail::Quadric;
+using detail::place;
 
 /// 2 x the vector area of face f, with the corners v0 and v1 moved to x when
 /// `moved` (Newell's formula about the first corner).
