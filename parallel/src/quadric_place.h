@@ -92,7 +92,7 @@ inline bool null_direction(const std::array<double, 6>& s, Vec3& u) {
   const Vec3& c = n0 >= n1 ? (n0 >= n2 ? c0 : c2) : (n1 >= n2 ? c1 : c2);
   const double n = std::max(n0, std::max(n1, n2));
   if (!(n > 0) || !std::isfinite(n)) return false;
-  u = c / std::sqrt(n);
+  u = c * (1.0 / std::sqrt(n));
   return true;
 }
 
@@ -127,11 +127,15 @@ inline Vec3 singular_step(const std::array<double, 6>& a, const Vec3& bb, double
   // l1 <= s2 / l2 and l2 >= t / 3, so s2 <= thresh t^2 / 9 means l1 (and l0)
   // are at most thresh x l2: only the largest direction is solved in.
   const bool rank1 = s2 <= thresh * t * t / 9;
-  double l0 = 0, l1 = 0, l2 = 0;
+  double l0 = 0, l1l2 = 0, l2 = 0;
   if (!rank1) {
     // The smallest eigenvalue by Newton's method from 0: p is convex and
     // decreasing on [0, l0] (l0 <= t / 3), so the iterates rise
-    // monotonically to l0 (fast when l0 is well below l1).
+    // monotonically to l0 (fast when l0 is well below l1). Near l0 the error
+    // after a step is about step^2 x p'' / (2 |p'|) <= step^2 t / s2, so the
+    // loop ends after a step with step^2 <= 1e-14 s2: l0 is then known to
+    // about 1e-14 t, enough for the direction (error ~ that / (l1 - l0)) and
+    // far below the threshold's scale.
     double l = 0;
     bool converged = false;
     for (int it = 0; it < 32; ++it) {
@@ -144,6 +148,10 @@ inline Vec3 singular_step(const std::array<double, 6>& a, const Vec3& bb, double
         break;
       }
       l += step;
+      if (step * step <= 1e-14 * s2) {
+        converged = true;
+        break;
+      }
     }
     if (!converged) return eigen_step(a, bb, thresh);
     l0 = l;
@@ -151,7 +159,7 @@ inline Vec3 singular_step(const std::array<double, 6>& a, const Vec3& bb, double
     const double sum = t - l0, prod = s2 - l0 * sum;
     l2 = 0.5 * (sum + std::sqrt(std::max(0.0, sum * sum - 4 * prod)));
     if (!(l2 > 0)) return eigen_step(a, bb, thresh);
-    l1 = prod / l2;
+    l1l2 = prod;  // l1 x l2: the tests below compare l1 without dividing
   } else if (!largest(l2) || !(l2 > 0)) {
     return eigen_step(a, bb, thresh);
   }
@@ -167,7 +175,7 @@ inline Vec3 singular_step(const std::array<double, 6>& a, const Vec3& bb, double
                 c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
            s;
   }
-  if (rank1 || !(l1 > cut)) {
+  if (rank1 || !(l1l2 > cut * l2)) {
     // Only the largest direction: u2 spans the null space of A - l2 I,
     // whose other eigenvalues (l0 - l2, l1 - l2) are both far from 0.
     Vec3 u;
@@ -176,7 +184,7 @@ inline Vec3 singular_step(const std::array<double, 6>& a, const Vec3& bb, double
   }
   // Two directions: l0 is dropped. Its eigenvector u0 spans the null space
   // of A - l0 I, well defined only if l0 is clearly apart from l1.
-  if (!(l1 - l0 > 1e-3 * l1)) return eigen_step(a, bb, thresh);
+  if (!(l1l2 - l0 * l2 > 1e-3 * l1l2)) return eigen_step(a, bb, thresh);
   Vec3 u;
   if (!null_direction(shifted(l0), u)) return eigen_step(a, bb, thresh);
   // On the plane normal to u0, A equals B = A + l2 u0 u0^T, which is

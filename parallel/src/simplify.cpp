@@ -311,6 +311,8 @@ struct Simplifier {
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
+  // The patches frozen[] was last worked out for (shift 0: none, or one patch).
+  std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
   std::array<std::size_t, 4> counts{};   // patch phase: pops, stale, outside, failed
   std::size_t rounds = 0;               // rounds run() ran
@@ -778,6 +780,12 @@ struct Simplifier {
         for (std::uint32_t p = pr.begin(); p != pr.end(); ++p) f(p, patches[p]);
       });
     };
+    // frozen[] from the call before stays right for every vertex it did not
+    // mark when this call's patches are unions of that call's: a vertex with
+    // all its neighbours in its patch keeps them there (a collapse next to it
+    // had its whole region in that patch), so only marked vertices are
+    // looked at again.
+    const bool nested = np > 1 && frozen_shift != 0 && offset == 0 && frozen_offset == 0 && shift >= frozen_shift;
     // The patch's edges (both ends inside), each once from its lower end;
     // costs only where not known from an earlier pass (a known cost is
     // current: every collapse renews the costs of the edges it changes).
@@ -792,7 +800,7 @@ struct Simplifier {
       // them), so no collapse at it ever has its region inside: its edges
       // stay out of the lists and the heaps.
       for (std::uint32_t v = lo; np > 1 && v < hi; ++v) {  // one patch: nothing is outside
-        if (!m.vertex_in_use(VertexID{v})) continue;
+        if (!m.vertex_in_use(VertexID{v}) || (nested && !frozen[v])) continue;
         bool out = false;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
         frozen[v] = out;
@@ -819,6 +827,8 @@ struct Simplifier {
         });
       }
     });
+    frozen_shift = np > 1 ? shift : 0;
+    frozen_offset = offset;
     // Usable now: alive (dead edges are marked 3), a cost within the error
     // limit, not blocked.
     auto usable = [&](std::uint32_t e) { return ekey[e] != kNoKey && !blocked[e]; };
@@ -917,11 +927,37 @@ struct Simplifier {
       for (const Patch& pt : patches) live += pt.live;
       if (live == 0) break;
       if (np == 1) {
-        // One patch: the plain greedy order to the end.
-        patches[0].cap = need;
-        advance(0, patches[0], ceiling);
+        // One patch: the plain greedy order to the end. The heap holds only
+        // the keys up to a bound (about the 4 x need-th smallest usable
+        // key), so it stays small and cache-resident; entries above it are
+        // not pushed. While it is not empty its top is the smallest usable
+        // key of all (every usable key up to the bound is in it), so the
+        // order is exactly that of one heap of all keys; when it runs empty
+        // the next bound is taken from what is left.
+        Patch& pt = patches[0];
+        std::vector<std::uint64_t> usable_keys;
+        for (int round = 0; pt.done < need; ++round) {
+          const std::size_t rest = need - pt.done;
+          usable_keys.clear();
+          for (std::uint32_t e : pt.edges)
+            if (usable(e) && ekey[e] <= ceiling) usable_keys.push_back(ekey[e]);
+          if (usable_keys.empty()) break;
+          const std::size_t rank = 4 * rest;
+          std::uint64_t bound = ceiling;
+          if (rank < usable_keys.size()) {
+            std::nth_element(usable_keys.begin(), usable_keys.begin() + static_cast<std::ptrdiff_t>(rank),
+                             usable_keys.end());
+            bound = usable_keys[rank];
+          }
+          pt.cap = rest;
+          const std::size_t before = pt.done;
+          advance(0, pt, bound);
+          // Nothing taken up to the bound with keys above it left: the
+          // blocked and failing ones stay; a larger bound must follow.
+          if (pt.done == before && bound == ceiling) break;
+        }
         if (last_limit) *last_limit = ceiling;
-        total = patches[0].done;
+        total = pt.done;
         break;
       }
       if (ceiling != kNoKey) {
