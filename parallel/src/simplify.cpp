@@ -109,6 +109,16 @@ Vec3 face_area_vector(const Manifold& m, FaceID f, VertexID v0, VertexID v1, con
   return s;
 }
 
+/// face_area_vector(m, f, ., ., ., false) for a triangle: the same operations
+/// in the same order (about the corner at last(f)), so the same bits.
+inline Vec3 triangle_area_vector(const Manifold& m, FaceID f) {
+  const HalfEdgeID h0 = m.last(f), h1 = m.next(h0), h2 = m.next(h1);
+  const Vec3 o = m.pos(m.vert(h0));
+  Vec3 s = Vec3::Zero();
+  s += (m.pos(m.vert(h1)) - o).cross(m.pos(m.vert(h2)) - o);
+  return s;
+}
+
 bool is_triangle(const Manifold& m, HalfEdgeID h) { return m.next(m.next(m.next(h))) == h; }
 
 bool on_hole(const Manifold& m, VertexID v) {
@@ -347,7 +357,8 @@ struct Simplifier {
                           m.for_each_outgoing(v, [&](HalfEdgeID h) {
                             const FaceID f = m.face(h);
                             if (f.valid()) {
-                              const Vec3 s = face_area_vector(m, f, v, v, Vec3::Zero(), false);
+                              const Vec3 s = all_tri ? triangle_area_vector(m, f)
+                                                     : face_area_vector(m, f, v, v, Vec3::Zero(), false);
                               const double len = s.norm();
                               if (len > 0) {
                                 const Vec3 n = s / len;
@@ -356,6 +367,7 @@ struct Simplifier {
                             }
                             // Boundary edges at v: a plane through the edge,
                             // at right angles to its face.
+                            if (closed) return;
                             const HalfEdgeID hb = f.valid() ? Manifold::opp(h) : h;
                             const FaceID fi = m.face(Manifold::opp(hb));
                             if (!m.face(hb).valid() && fi.valid()) {
