@@ -1070,27 +1070,89 @@ struct Renumbering {
 };
 
 /// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
-/// id (a counting sort: bucket() in parallel, two sequential passes), written
-/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
+/// id, written to out[0, ...); returns how many, or SIZE_MAX if a bucket is
+/// nb or more. A stable sort in two counting passes, both parallel over a
+/// fixed cut of the input (so the same for any thread count): by the high
+/// bits of the bucket over kChunks chunks of ids, then by the low bits inside
+/// each high-bits group. Each pass keeps the order of the one before for
+/// equal digits, so the result is the plain counting sort's (bucket, id)
+/// order.
 template <class Bucket>
 std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
                               std::vector<std::uint32_t>& out) {
+  constexpr std::uint32_t kChunks = 16, kLowBits = 10, kLow = 1u << kLowBits;
+  const std::uint32_t nhi = (nb >> kLowBits) + 1;  // high digits 0 .. nb >> kLowBits
   std::vector<std::uint32_t> b;
   detail::resize_huge(b, n);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
-                    });
-  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) {
-      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
-      ++off[b[i] + 1];
+  const std::uint32_t chunk = (n + kChunks - 1) / kChunks;
+  // Pass 1: buckets, and per chunk a count of each high digit.
+  std::vector<std::uint32_t> cnt(std::size_t{kChunks} * nhi, 0);
+  std::array<std::uint8_t, kChunks> bad{};
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, kChunks, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+      std::uint32_t* cc = cnt.data() + std::size_t{c} * nhi;
+      const std::uint32_t end = static_cast<std::uint32_t>(std::min<std::uint64_t>(n, std::uint64_t{c + 1} * chunk));
+      for (std::uint32_t i = c * chunk; i < end; ++i) {
+        const std::uint32_t x = bucket(i);
+        b[i] = x;
+        if (x == kNone) continue;
+        if (x >= nb) {
+          bad[c] = 1;
+          continue;
+        }
+        ++cc[x >> kLowBits];
+      }
     }
-  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) out[off[b[i]]++] = i;
-  return off[nb];
+  });
+  for (std::uint8_t x : bad)
+    if (x) return std::numeric_limits<std::size_t>::max();
+  // Start of each (high digit, chunk) run, digit-major; hstart[d] is the
+  // start of high digit d in the output.
+  std::vector<std::uint32_t> hstart(std::size_t{nhi} + 1, 0);
+  std::uint32_t at = 0;
+  for (std::uint32_t d = 0; d < nhi; ++d) {
+    hstart[d] = at;
+    for (std::uint32_t c = 0; c < kChunks; ++c) {
+      std::uint32_t& x = cnt[std::size_t{c} * nhi + d];
+      const std::uint32_t k = x;
+      x = at;
+      at += k;
+    }
+  }
+  hstart[nhi] = at;
+  // (bucket, id) pairs grouped by high digit, ids ascending in each group.
+  std::vector<std::uint64_t> tmp;
+  detail::resize_huge(tmp, at);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, kChunks, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+      std::uint32_t* cc = cnt.data() + std::size_t{c} * nhi;
+      const std::uint32_t end = static_cast<std::uint32_t>(std::min<std::uint64_t>(n, std::uint64_t{c + 1} * chunk));
+      for (std::uint32_t i = c * chunk; i < end; ++i) {
+        const std::uint32_t x = b[i];
+        if (x == kNone) continue;
+        tmp[cc[x >> kLowBits]++] = std::uint64_t{x} << 32 | i;
+      }
+    }
+  });
+  // Pass 2: inside each high-digit group, a counting sort on the low bits.
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nhi, 16), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    std::array<std::uint32_t, kLow> off;
+    for (std::uint32_t d = r.begin(); d != r.end(); ++d) {
+      const std::uint32_t lo = hstart[d], hi = hstart[d + 1];
+      if (lo == hi) continue;
+      off.fill(0);
+      for (std::uint32_t j = lo; j < hi; ++j) ++off[(tmp[j] >> 32) & (kLow - 1)];
+      std::uint32_t s = lo;
+      for (std::uint32_t k = 0; k < kLow; ++k) {
+        const std::uint32_t x = off[k];
+        off[k] = s;
+        s += x;
+      }
+      for (std::uint32_t j = lo; j < hi; ++j)
+        out[off[(tmp[j] >> 32) & (kLow - 1)]++] = static_cast<std::uint32_t>(tmp[j]);
+    }
+  });
+  return at;
 }
 
 /// The renumbering, or false if the mesh's counts do not add up (then the
