@@ -312,6 +312,89 @@ void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, bool closed, Kills& k) {
   m.fix_out(a1);
 }
 
+/// A min-heap of edge keys (cost, then edge id) with at most one entry per
+/// edge and four children per node; slot[e] is edge e's place in it (kNone
+/// when it has none), so a key is changed or removed where it is instead of
+/// being pushed again and skipped later as stale. Keys are distinct (each
+/// holds its edge id), so pops come in key order as from any min-heap.
+struct EdgeHeap {
+  std::vector<std::uint64_t>& h;
+  std::uint32_t* slot;
+
+  static std::uint32_t edge_of(std::uint64_t k) { return static_cast<std::uint32_t>(k); }
+  bool empty() const { return h.empty(); }
+  void put(std::size_t i, std::uint64_t k) {
+    h[i] = k;
+    slot[edge_of(k)] = static_cast<std::uint32_t>(i);
+  }
+  void up(std::size_t i, std::uint64_t k) {
+    while (i > 0) {
+      const std::size_t p = (i - 1) / 4;
+      if (!(k < h[p])) break;
+      put(i, h[p]);
+      i = p;
+    }
+    put(i, k);
+  }
+  void down(std::size_t i, std::uint64_t k) {
+    const std::size_t n = h.size();
+    for (;;) {
+      const std::size_t c = 4 * i + 1;
+      if (c >= n) break;
+      const std::size_t end = std::min(c + 4, n);
+      std::size_t best = c;
+      std::uint64_t bk = h[c];
+      for (std::size_t j = c + 1; j < end; ++j)
+        if (h[j] < bk) {
+          bk = h[j];
+          best = j;
+        }
+      if (!(bk < k)) break;
+      put(i, bk);
+      i = best;
+    }
+    put(i, k);
+  }
+  /// Heap order over the keys already in h (one per edge).
+  void build() {
+    if (h.size() >= 2)
+      for (std::size_t i = (h.size() - 2) / 4 + 1; i-- > 0;) down(i, h[i]);
+    for (std::size_t i = 0; i < h.size(); ++i) slot[edge_of(h[i])] = static_cast<std::uint32_t>(i);
+  }
+  /// Edge e's key becomes k (inserted if e has none).
+  void set(std::uint32_t e, std::uint64_t k) {
+    const std::uint32_t i = slot[e];
+    if (i == kNone) {
+      h.push_back(k);
+      up(h.size() - 1, k);
+    } else if (k < h[i]) {
+      up(i, k);
+    } else {
+      down(i, k);
+    }
+  }
+  void erase(std::uint32_t e) {
+    const std::uint32_t i = slot[e];
+    if (i == kNone) return;
+    slot[e] = kNone;
+    const std::uint64_t gone = h[i], last = h.back();
+    h.pop_back();
+    if (i == h.size()) return;
+    if (last < gone) up(i, last);
+    else down(i, last);
+  }
+  std::uint64_t pop() {
+    const std::uint64_t top = h.front();
+    erase(edge_of(top));
+    return top;
+  }
+  /// Empty the heap, clearing the slots it used.
+  void clear() {
+    for (std::uint64_t k : h) slot[edge_of(k)] = kNone;
+    h.clear();
+  }
+};
+
 struct Simplifier {
   Manifold& m;
   double singular_thresh;
@@ -321,6 +404,7 @@ struct Simplifier {
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
+  std::vector<std::uint32_t> hslot;  // patch phase: the edge's place in its patch's heap (EdgeHeap)
   // The patches frozen[] was last worked out for (shift 0: none, or one patch).
   std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
@@ -423,6 +507,7 @@ struct Simplifier {
     detail::assign_huge(hasblk, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
     detail::assign_huge(known, ne, std::uint8_t{0});
     detail::assign_huge(frozen, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
+    detail::assign_huge(hslot, ne, kNone);
   }
 
   std::size_t run(std::size_t work) {
@@ -782,7 +867,6 @@ struct Simplifier {
     // Min-heap on keys (cost, then edge id): the same order as the rounds'.
     // Each stage builds it afresh from the patch's edge list in a buffer of
     // the thread (no stale entries carried over, no fresh memory per patch).
-    auto heap_less = [](std::uint64_t a, std::uint64_t b) { return a > b; };
     tbb::enumerable_thread_specific<std::vector<std::uint64_t>> heaps;
     auto inside_of = [shift, offset](std::uint32_t p) {
       return [p, shift, offset](std::uint32_t u) { return ((std::uint64_t{u} + offset) >> shift) == p; };
@@ -847,24 +931,25 @@ struct Simplifier {
     // One patch's greedy loop up to key `limit` and its cap.
     auto advance = [&](std::uint32_t p, Patch& pt, std::uint64_t limit) {
       const auto inside = inside_of(p);
-      auto& heap = heaps.local();
-      heap.clear();
+      auto& buffer = heaps.local();
+      buffer.clear();
       for (std::uint32_t e : pt.edges)
-        if (usable(e) && ekey[e] <= limit) heap.push_back(ekey[e]);
-      std::make_heap(heap.begin(), heap.end(), heap_less);
-      auto push = [&](std::uint64_t k) {
-        if (k > limit) return;  // not this stage's; the next one rebuilds
-        heap.push_back(k);
-        std::push_heap(heap.begin(), heap.end(), heap_less);
+        if (usable(e) && ekey[e] <= limit) buffer.push_back(ekey[e]);
+      EdgeHeap heap{buffer, hslot.data()};
+      heap.build();
+      // Edge e's entry after its key or flags changed: present while usable,
+      // takeable here (no frozen end) and within this stage's limit (the
+      // next stage rebuilds from the lists).
+      auto renew = [&](std::uint32_t e, bool takeable) {
+        if (takeable && usable(e) && ekey[e] <= limit) heap.set(e, ekey[e]);
+        else heap.erase(e);
       };
       std::size_t done = 0;
       while (done < pt.cap && !heap.empty()) {
-        std::pop_heap(heap.begin(), heap.end(), heap_less);
-        const std::uint64_t k = heap.back();
-        heap.pop_back();
+        const std::uint64_t k = heap.pop();
         const auto e = static_cast<std::uint32_t>(k);
         ++pt.pops;
-        // Stale entries: the edge died, got a new cost, or is blocked.
+        // Every entry is current (kept so by renew); the test stays as a guard.
         if (ekey[e] != k || blocked[e]) {
           ++pt.stale;
           continue;
@@ -903,6 +988,7 @@ struct Simplifier {
         for (int i = 0; i < kk.ne; ++i) {
           ekey[kk.e[i]] = kNoKey;
           blocked[kk.e[i]] = 3;
+          heap.erase(kk.e[i]);
         }
         ++done;
         // New costs on the edges at v1 (all inside: they were in the region);
@@ -916,17 +1002,18 @@ struct Simplifier {
           const VertexID w = m.vert(y);
           blocked[ey] = 0;
           ekey[ey] = edge_key(ey);
-          if (ekey[ey] != kNoKey && !frozen[w.index()]) push(ekey[ey]);
+          renew(ey, !frozen[w.index()]);
           if (!hasblk[w.index()]) return;
           hasblk[w.index()] = 0;
           m.for_each_outgoing(w, [&](HalfEdgeID z) {
             const std::uint32_t ez = z.index() >> 1;
             if (blocked[ez] != 1) return;
             blocked[ez] = 0;
-            if (ekey[ez] != kNoKey && !frozen[m.vert(z).index()]) push(ekey[ez]);
+            renew(ez, !frozen[m.vert(z).index()]);
           });
         });
       }
+      heap.clear();
       pt.done += done;
       pt.live -= done;
     };
@@ -1434,7 +1521,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
