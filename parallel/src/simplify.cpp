@@ -3,7 +3,7 @@
 // quadric_simplify runs on a Morton-renumbered copy of the mesh (see the end
 // of this comment) in three phases (Simplifier::patch_phase):
 //  a. patches of 2^14 consecutive vertex ids, in parallel, each with its own
-//     binary heap and the classic greedy loop, taking only collapses whose
+//     heap and the classic greedy loop, taking only collapses whose
 //     whole region lies in the patch, in stages up to a common cost limit,
 //     to 93% of the collapses asked for;
 //  b. merge levels: patches of 2^15, 2^16, ... ids (two of the level below
@@ -814,8 +814,8 @@ struct Simplifier {
 
   /// The patch phase: the vertex ids are cut into patches of 2^shift
   /// consecutive ids, and each patch, on its own task, runs the classic
-  /// sequential greedy loop (cheapest collapse first, from a binary heap with
-  /// lazy deletion) over its edges, with the rounds' cost, placement, checks
+  /// sequential greedy loop (cheapest collapse first, from a heap with one
+  /// entry per edge, EdgeHeap) over its edges, with the rounds' cost, placement, checks
   /// and error limit. A collapse is taken only if its whole region (both end
   /// points and every corner of every face around them) lies in the patch.
   /// What a collapse reads and writes is then the patch's alone: the
