@@ -3,7 +3,7 @@
 // quadric_simplify runs on a Morton-renumbered copy of the mesh (see the end
 // of this comment) in three phases (Simplifier::patch_phase):
 //  a. patches of 2^14 consecutive vertex ids, in parallel, each with its own
-//     binary heap and the classic greedy loop, taking only collapses whose
+//     heap and the classic greedy loop, taking only collapses whose
 //     whole region lies in the patch, in stages up to a common cost limit,
 //     to 93% of the collapses asked for;
 //  b. merge levels: patches of 2^15, 2^16, ... ids (two of the level below
@@ -67,7 +67,6 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -76,6 +75,7 @@
 
 #include "flip_rounds.h"
 #include "manifold_access.h"
+#include "quadric_place.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
 #include "simplify_internal.h"
@@ -87,95 +87,9 @@ using detail::kNoKey;
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr double kBoundaryWeight = 10.0;
 
-/// Sum of w (n.x + d)^2 over planes: x^T A x + 2 b.x + c, A stored as its
-/// upper triangle (xx, xy, xz, yy, yz, zz).
-struct Quadric {
-  std::array<double, 6> a{};
-  std::array<double, 3> b{};
-  double c = 0;
-
-  void add_plane(const Vec3& n, double d, double w) {
-    a[0] += w * n[0] * n[0];
-    a[1] += w * n[0] * n[1];
-    a[2] += w * n[0] * n[2];
-    a[3] += w * n[1] * n[1];
-    a[4] += w * n[1] * n[2];
-    a[5] += w * n[2] * n[2];
-    b[0] += w * d * n[0];
-    b[1] += w * d * n[1];
-    b[2] += w * d * n[2];
-    c += w * d * d;
-  }
-  Quadric operator+(const Quadric& o) const {
-    Quadric r;
-    for (int i = 0; i < 6; ++i) r.a[i] = a[i] + o.a[i];
-    for (int i = 0; i < 3; ++i) r.b[i] = b[i] + o.b[i];
-    r.c = c + o.c;
-    return r;
-  }
-  Eigen::Matrix3d A() const {
-    Eigen::Matrix3d m;
-    m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
-    return m;
-  }
-  /// Sum of the plane weights (the normals are unit vectors).
-  double weight() const { return a[0] + a[3] + a[5]; }
-};
-
-struct Placement {
-  Vec3 x;
-  double err;
-};
-
-/// The minimiser of q near the midpoint of p0 and p1: directions with an
-/// eigenvalue below singular_thresh x the largest stay at the midpoint.
-///
-/// Fast path: for a symmetric positive semi-definite A with trace t,
-/// determinant d and sum of principal 2 x 2 minors s2 (= l0 l1 + l0 l2 +
-/// l1 l2 >= the product of the two largest eigenvalues), the largest
-/// eigenvalue is at most t and the smallest at least d / s2, so
-/// d > singular_thresh x t x s2 proves that every eigenvalue passes the
-/// threshold; then the full solve A y = -bb by the adjugate gives
-/// the same point as the eigen-decomposition (up to rounding) for a fraction
-/// of the cost. Otherwise (flat or creased neighbourhoods) the eigenvectors
-/// decide which directions to solve in.
-Placement place(const Quadric& q, const Vec3& p0, const Vec3& p1, double singular_thresh) {
-  const Vec3 x0 = 0.5 * (p0 + p1);
-  const auto& a = q.a;
-  // A x0, and bb = b + A x0: in coordinates y = x - x0 the quadric is
-  // y^T A y + 2 bb.y + c0.
-  const Vec3 ax(a[0] * x0[0] + a[1] * x0[1] + a[2] * x0[2], a[1] * x0[0] + a[3] * x0[1] + a[4] * x0[2],
-                a[2] * x0[0] + a[4] * x0[1] + a[5] * x0[2]);
-  const Vec3 b(q.b[0], q.b[1], q.b[2]);
-  const Vec3 bb = b + ax;
-  const double c0 = x0.dot(ax) + 2 * b.dot(x0) + q.c;
-  const double t = a[0] + a[3] + a[5];
-  if (!(t > 0)) return {x0, std::max(0.0, c0)};
-  const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5],
-               c02 = a[1] * a[4] - a[2] * a[3], c11 = a[0] * a[5] - a[2] * a[2],
-               c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
-  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-  Vec3 y = Vec3::Zero();
-  if (det > singular_thresh * t * (c00 + c11 + c22)) {
-    const double s = -1.0 / det;
-    y = Vec3(c00 * bb[0] + c01 * bb[1] + c02 * bb[2], c01 * bb[0] + c11 * bb[1] + c12 * bb[2],
-             c02 * bb[0] + c12 * bb[1] + c22 * bb[2]) *
-        s;
-  } else {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(q.A());
-    const Vec3 lam = es.eigenvalues();
-    const double lmax = lam[2];
-    if (lmax > 0)
-      for (int i = 0; i < 3; ++i)
-        if (lam[i] > singular_thresh * lmax) {
-          const Vec3 u = es.eigenvectors().col(i);
-          y -= u * (u.dot(bb) / lam[i]);
-        }
-  }
-  const double err = std::max(0.0, c0 + bb.dot(y));
-  return {x0 + y, err};
-}
+using detail::Placement;
+using detail::Quadric;
+using detail::place;
 
 /// 2 x the vector area of face f, with the corners v0 and v1 moved to x when
 /// `moved` (Newell's formula about the first corner).
@@ -192,6 +106,16 @@ Vec3 face_area_vector(const Manifold& m, FaceID f, VertexID v0, VertexID v1, con
     s += prev.cross(cur);
     prev = cur;
   }
+  return s;
+}
+
+/// face_area_vector(m, f, ., ., ., false) for a triangle: the same operations
+/// in the same order (about the corner at last(f)), so the same bits.
+inline Vec3 triangle_area_vector(const Manifold& m, FaceID f) {
+  const HalfEdgeID h0 = m.last(f), h1 = m.next(h0), h2 = m.next(h1);
+  const Vec3 o = m.pos(m.vert(h0));
+  Vec3 s = Vec3::Zero();
+  s += (m.pos(m.vert(h1)) - o).cross(m.pos(m.vert(h2)) - o);
   return s;
 }
 
@@ -388,6 +312,89 @@ void collapse(Manifold& m, HalfEdgeID h, const Vec3& x, bool closed, Kills& k) {
   m.fix_out(a1);
 }
 
+/// A min-heap of edge keys (cost, then edge id) with at most one entry per
+/// edge and four children per node; slot[e] is edge e's place in it (kNone
+/// when it has none), so a key is changed or removed where it is instead of
+/// being pushed again and skipped later as stale. Keys are distinct (each
+/// holds its edge id), so pops come in key order as from any min-heap.
+struct EdgeHeap {
+  std::vector<std::uint64_t>& h;
+  std::uint32_t* slot;
+
+  static std::uint32_t edge_of(std::uint64_t k) { return static_cast<std::uint32_t>(k); }
+  bool empty() const { return h.empty(); }
+  void put(std::size_t i, std::uint64_t k) {
+    h[i] = k;
+    slot[edge_of(k)] = static_cast<std::uint32_t>(i);
+  }
+  void up(std::size_t i, std::uint64_t k) {
+    while (i > 0) {
+      const std::size_t p = (i - 1) / 4;
+      if (!(k < h[p])) break;
+      put(i, h[p]);
+      i = p;
+    }
+    put(i, k);
+  }
+  void down(std::size_t i, std::uint64_t k) {
+    const std::size_t n = h.size();
+    for (;;) {
+      const std::size_t c = 4 * i + 1;
+      if (c >= n) break;
+      const std::size_t end = std::min(c + 4, n);
+      std::size_t best = c;
+      std::uint64_t bk = h[c];
+      for (std::size_t j = c + 1; j < end; ++j)
+        if (h[j] < bk) {
+          bk = h[j];
+          best = j;
+        }
+      if (!(bk < k)) break;
+      put(i, bk);
+      i = best;
+    }
+    put(i, k);
+  }
+  /// Heap order over the keys already in h (one per edge).
+  void build() {
+    if (h.size() >= 2)
+      for (std::size_t i = (h.size() - 2) / 4 + 1; i-- > 0;) down(i, h[i]);
+    for (std::size_t i = 0; i < h.size(); ++i) slot[edge_of(h[i])] = static_cast<std::uint32_t>(i);
+  }
+  /// Edge e's key becomes k (inserted if e has none).
+  void set(std::uint32_t e, std::uint64_t k) {
+    const std::uint32_t i = slot[e];
+    if (i == kNone) {
+      h.push_back(k);
+      up(h.size() - 1, k);
+    } else if (k < h[i]) {
+      up(i, k);
+    } else {
+      down(i, k);
+    }
+  }
+  void erase(std::uint32_t e) {
+    const std::uint32_t i = slot[e];
+    if (i == kNone) return;
+    slot[e] = kNone;
+    const std::uint64_t gone = h[i], last = h.back();
+    h.pop_back();
+    if (i == h.size()) return;
+    if (last < gone) up(i, last);
+    else down(i, last);
+  }
+  std::uint64_t pop() {
+    const std::uint64_t top = h.front();
+    erase(edge_of(top));
+    return top;
+  }
+  /// Empty the heap, clearing the slots it used.
+  void clear() {
+    for (std::uint64_t k : h) slot[edge_of(k)] = kNone;
+    h.clear();
+  }
+};
+
 struct Simplifier {
   Manifold& m;
   double singular_thresh;
@@ -397,6 +404,9 @@ struct Simplifier {
   std::vector<std::uint8_t> blocked, mdirty, ldirty, lead, hasblk;  // hasblk: may have a blocked edge
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
+  std::vector<std::uint32_t> hslot;  // patch phase: the edge's place in its patch's heap (EdgeHeap)
+  // The patches frozen[] was last worked out for (shift 0: none, or one patch).
+  std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
   std::array<std::size_t, 4> counts{};   // patch phase: pops, stale, outside, failed
   std::size_t rounds = 0;               // rounds run() ran
@@ -431,7 +441,8 @@ struct Simplifier {
                           m.for_each_outgoing(v, [&](HalfEdgeID h) {
                             const FaceID f = m.face(h);
                             if (f.valid()) {
-                              const Vec3 s = face_area_vector(m, f, v, v, Vec3::Zero(), false);
+                              const Vec3 s = all_tri ? triangle_area_vector(m, f)
+                                                     : face_area_vector(m, f, v, v, Vec3::Zero(), false);
                               const double len = s.norm();
                               if (len > 0) {
                                 const Vec3 n = s / len;
@@ -440,6 +451,7 @@ struct Simplifier {
                             }
                             // Boundary edges at v: a plane through the edge,
                             // at right angles to its face.
+                            if (closed) return;
                             const HalfEdgeID hb = f.valid() ? Manifold::opp(h) : h;
                             const FaceID fi = m.face(Manifold::opp(hb));
                             if (!m.face(hb).valid() && fi.valid()) {
@@ -495,6 +507,7 @@ struct Simplifier {
     detail::assign_huge(hasblk, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
     detail::assign_huge(known, ne, std::uint8_t{0});
     detail::assign_huge(frozen, static_cast<std::uint32_t>(m.no_allocated_vertices()), std::uint8_t{0});
+    detail::assign_huge(hslot, ne, kNone);
   }
 
   std::size_t run(std::size_t work) {
@@ -801,8 +814,8 @@ struct Simplifier {
 
   /// The patch phase: the vertex ids are cut into patches of 2^shift
   /// consecutive ids, and each patch, on its own task, runs the classic
-  /// sequential greedy loop (cheapest collapse first, from a binary heap with
-  /// lazy deletion) over its edges, with the rounds' cost, placement, checks
+  /// sequential greedy loop (cheapest collapse first, from a heap with one
+  /// entry per edge, EdgeHeap) over its edges, with the rounds' cost, placement, checks
   /// and error limit. A collapse is taken only if its whole region (both end
   /// points and every corner of every face around them) lies in the patch.
   /// What a collapse reads and writes is then the patch's alone: the
@@ -854,7 +867,6 @@ struct Simplifier {
     // Min-heap on keys (cost, then edge id): the same order as the rounds'.
     // Each stage builds it afresh from the patch's edge list in a buffer of
     // the thread (no stale entries carried over, no fresh memory per patch).
-    auto heap_less = [](std::uint64_t a, std::uint64_t b) { return a > b; };
     tbb::enumerable_thread_specific<std::vector<std::uint64_t>> heaps;
     auto inside_of = [shift, offset](std::uint32_t p) {
       return [p, shift, offset](std::uint32_t u) { return ((std::uint64_t{u} + offset) >> shift) == p; };
@@ -864,6 +876,12 @@ struct Simplifier {
         for (std::uint32_t p = pr.begin(); p != pr.end(); ++p) f(p, patches[p]);
       });
     };
+    // frozen[] from the call before stays right for every vertex it did not
+    // mark when this call's patches are unions of that call's: a vertex with
+    // all its neighbours in its patch keeps them there (a collapse next to it
+    // had its whole region in that patch), so only marked vertices are
+    // looked at again.
+    const bool nested = np > 1 && frozen_shift != 0 && offset == 0 && frozen_offset == 0 && shift >= frozen_shift;
     // The patch's edges (both ends inside), each once from its lower end;
     // costs only where not known from an earlier pass (a known cost is
     // current: every collapse renews the costs of the edges it changes).
@@ -878,7 +896,7 @@ struct Simplifier {
       // them), so no collapse at it ever has its region inside: its edges
       // stay out of the lists and the heaps.
       for (std::uint32_t v = lo; np > 1 && v < hi; ++v) {  // one patch: nothing is outside
-        if (!m.vertex_in_use(VertexID{v})) continue;
+        if (!m.vertex_in_use(VertexID{v}) || (nested && !frozen[v])) continue;
         bool out = false;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
         frozen[v] = out;
@@ -905,30 +923,33 @@ struct Simplifier {
         });
       }
     });
+    frozen_shift = np > 1 ? shift : 0;
+    frozen_offset = offset;
     // Usable now: alive (dead edges are marked 3), a cost within the error
     // limit, not blocked.
     auto usable = [&](std::uint32_t e) { return ekey[e] != kNoKey && !blocked[e]; };
     // One patch's greedy loop up to key `limit` and its cap.
     auto advance = [&](std::uint32_t p, Patch& pt, std::uint64_t limit) {
       const auto inside = inside_of(p);
-      auto& heap = heaps.local();
-      heap.clear();
+      auto& buffer = heaps.local();
+      buffer.clear();
       for (std::uint32_t e : pt.edges)
-        if (usable(e) && ekey[e] <= limit) heap.push_back(ekey[e]);
-      std::make_heap(heap.begin(), heap.end(), heap_less);
-      auto push = [&](std::uint64_t k) {
-        if (k > limit) return;  // not this stage's; the next one rebuilds
-        heap.push_back(k);
-        std::push_heap(heap.begin(), heap.end(), heap_less);
+        if (usable(e) && ekey[e] <= limit) buffer.push_back(ekey[e]);
+      EdgeHeap heap{buffer, hslot.data()};
+      heap.build();
+      // Edge e's entry after its key or flags changed: present while usable,
+      // takeable here (no frozen end) and within this stage's limit (the
+      // next stage rebuilds from the lists).
+      auto renew = [&](std::uint32_t e, bool takeable) {
+        if (takeable && usable(e) && ekey[e] <= limit) heap.set(e, ekey[e]);
+        else heap.erase(e);
       };
       std::size_t done = 0;
       while (done < pt.cap && !heap.empty()) {
-        std::pop_heap(heap.begin(), heap.end(), heap_less);
-        const std::uint64_t k = heap.back();
-        heap.pop_back();
+        const std::uint64_t k = heap.pop();
         const auto e = static_cast<std::uint32_t>(k);
         ++pt.pops;
-        // Stale entries: the edge died, got a new cost, or is blocked.
+        // Every entry is current (kept so by renew); the test stays as a guard.
         if (ekey[e] != k || blocked[e]) {
           ++pt.stale;
           continue;
@@ -967,6 +988,7 @@ struct Simplifier {
         for (int i = 0; i < kk.ne; ++i) {
           ekey[kk.e[i]] = kNoKey;
           blocked[kk.e[i]] = 3;
+          heap.erase(kk.e[i]);
         }
         ++done;
         // New costs on the edges at v1 (all inside: they were in the region);
@@ -980,17 +1002,18 @@ struct Simplifier {
           const VertexID w = m.vert(y);
           blocked[ey] = 0;
           ekey[ey] = edge_key(ey);
-          if (ekey[ey] != kNoKey && !frozen[w.index()]) push(ekey[ey]);
+          renew(ey, !frozen[w.index()]);
           if (!hasblk[w.index()]) return;
           hasblk[w.index()] = 0;
           m.for_each_outgoing(w, [&](HalfEdgeID z) {
             const std::uint32_t ez = z.index() >> 1;
             if (blocked[ez] != 1) return;
             blocked[ez] = 0;
-            if (ekey[ez] != kNoKey && !frozen[m.vert(z).index()]) push(ekey[ez]);
+            renew(ez, !frozen[m.vert(z).index()]);
           });
         });
       }
+      heap.clear();
       pt.done += done;
       pt.live -= done;
     };
@@ -1003,11 +1026,37 @@ struct Simplifier {
       for (const Patch& pt : patches) live += pt.live;
       if (live == 0) break;
       if (np == 1) {
-        // One patch: the plain greedy order to the end.
-        patches[0].cap = need;
-        advance(0, patches[0], ceiling);
+        // One patch: the plain greedy order to the end. The heap holds only
+        // the keys up to a bound (about the 4 x need-th smallest usable
+        // key), so it stays small and cache-resident; entries above it are
+        // not pushed. While it is not empty its top is the smallest usable
+        // key of all (every usable key up to the bound is in it), so the
+        // order is exactly that of one heap of all keys; when it runs empty
+        // the next bound is taken from what is left.
+        Patch& pt = patches[0];
+        std::vector<std::uint64_t> usable_keys;
+        for (int round = 0; pt.done < need; ++round) {
+          const std::size_t rest = need - pt.done;
+          usable_keys.clear();
+          for (std::uint32_t e : pt.edges)
+            if (usable(e) && ekey[e] <= ceiling) usable_keys.push_back(ekey[e]);
+          if (usable_keys.empty()) break;
+          const std::size_t rank = 4 * rest;
+          std::uint64_t bound = ceiling;
+          if (rank < usable_keys.size()) {
+            std::nth_element(usable_keys.begin(), usable_keys.begin() + static_cast<std::ptrdiff_t>(rank),
+                             usable_keys.end());
+            bound = usable_keys[rank];
+          }
+          pt.cap = rest;
+          const std::size_t before = pt.done;
+          advance(0, pt, bound);
+          // Nothing taken up to the bound with keys above it left: the
+          // blocked and failing ones stay; a larger bound must follow.
+          if (pt.done == before && bound == ceiling) break;
+        }
         if (last_limit) *last_limit = ceiling;
-        total = patches[0].done;
+        total = pt.done;
         break;
       }
       if (ceiling != kNoKey) {
@@ -1108,27 +1157,89 @@ struct Renumbering {
 };
 
 /// The ids i in [0, n) with bucket(i) != kNone, in order of bucket and then
-/// id (a counting sort: bucket() in parallel, two sequential passes), written
-/// to out[0, ...); returns how many, or SIZE_MAX if a bucket is nb or more.
+/// id, written to out[0, ...); returns how many, or SIZE_MAX if a bucket is
+/// nb or more. A stable sort in two counting passes, both parallel over a
+/// fixed cut of the input (so the same for any thread count): by the high
+/// bits of the bucket over kChunks chunks of ids, then by the low bits inside
+/// each high-bits group. Each pass keeps the order of the one before for
+/// equal digits, so the result is the plain counting sort's (bucket, id)
+/// order.
 template <class Bucket>
 std::size_t sort_into_buckets(std::uint32_t n, std::uint32_t nb, Bucket&& bucket,
                               std::vector<std::uint32_t>& out) {
+  constexpr std::uint32_t kChunks = 16, kLowBits = 10, kLow = 1u << kLowBits;
+  const std::uint32_t nhi = (nb >> kLowBits) + 1;  // high digits 0 .. nb >> kLowBits
   std::vector<std::uint32_t> b;
   detail::resize_huge(b, n);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, n, 8192),
-                    [&](const tbb::blocked_range<std::uint32_t>& r) {
-                      for (std::uint32_t i = r.begin(); i != r.end(); ++i) b[i] = bucket(i);
-                    });
-  std::vector<std::uint32_t> off(std::size_t(nb) + 1, 0);
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) {
-      if (b[i] >= nb) return std::numeric_limits<std::size_t>::max();
-      ++off[b[i] + 1];
+  const std::uint32_t chunk = (n + kChunks - 1) / kChunks;
+  // Pass 1: buckets, and per chunk a count of each high digit.
+  std::vector<std::uint32_t> cnt(std::size_t{kChunks} * nhi, 0);
+  std::array<std::uint8_t, kChunks> bad{};
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, kChunks, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+      std::uint32_t* cc = cnt.data() + std::size_t{c} * nhi;
+      const std::uint32_t end = static_cast<std::uint32_t>(std::min<std::uint64_t>(n, std::uint64_t{c + 1} * chunk));
+      for (std::uint32_t i = c * chunk; i < end; ++i) {
+        const std::uint32_t x = bucket(i);
+        b[i] = x;
+        if (x == kNone) continue;
+        if (x >= nb) {
+          bad[c] = 1;
+          continue;
+        }
+        ++cc[x >> kLowBits];
+      }
     }
-  for (std::uint32_t u = 0; u < nb; ++u) off[u + 1] += off[u];
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (b[i] != kNone) out[off[b[i]]++] = i;
-  return off[nb];
+  });
+  for (std::uint8_t x : bad)
+    if (x) return std::numeric_limits<std::size_t>::max();
+  // Start of each (high digit, chunk) run, digit-major; hstart[d] is the
+  // start of high digit d in the output.
+  std::vector<std::uint32_t> hstart(std::size_t{nhi} + 1, 0);
+  std::uint32_t at = 0;
+  for (std::uint32_t d = 0; d < nhi; ++d) {
+    hstart[d] = at;
+    for (std::uint32_t c = 0; c < kChunks; ++c) {
+      std::uint32_t& x = cnt[std::size_t{c} * nhi + d];
+      const std::uint32_t k = x;
+      x = at;
+      at += k;
+    }
+  }
+  hstart[nhi] = at;
+  // (bucket, id) pairs grouped by high digit, ids ascending in each group.
+  std::vector<std::uint64_t> tmp;
+  detail::resize_huge(tmp, at);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, kChunks, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+      std::uint32_t* cc = cnt.data() + std::size_t{c} * nhi;
+      const std::uint32_t end = static_cast<std::uint32_t>(std::min<std::uint64_t>(n, std::uint64_t{c + 1} * chunk));
+      for (std::uint32_t i = c * chunk; i < end; ++i) {
+        const std::uint32_t x = b[i];
+        if (x == kNone) continue;
+        tmp[cc[x >> kLowBits]++] = std::uint64_t{x} << 32 | i;
+      }
+    }
+  });
+  // Pass 2: inside each high-digit group, a counting sort on the low bits.
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nhi, 16), [&](const tbb::blocked_range<std::uint32_t>& r) {
+    std::array<std::uint32_t, kLow> off;
+    for (std::uint32_t d = r.begin(); d != r.end(); ++d) {
+      const std::uint32_t lo = hstart[d], hi = hstart[d + 1];
+      if (lo == hi) continue;
+      off.fill(0);
+      for (std::uint32_t j = lo; j < hi; ++j) ++off[(tmp[j] >> 32) & (kLow - 1)];
+      std::uint32_t s = lo;
+      for (std::uint32_t k = 0; k < kLow; ++k) {
+        const std::uint32_t x = off[k];
+        off[k] = s;
+        s += x;
+      }
+      for (std::uint32_t j = lo; j < hi; ++j)
+        out[off[(tmp[j] >> 32) & (kLow - 1)]++] = static_cast<std::uint32_t>(tmp[j]);
+    }
+  });
+  return at;
 }
 
 /// The renumbering, or false if the mesh's counts do not add up (then the
@@ -1410,7 +1521,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
