@@ -111,12 +111,17 @@ TEST(Smooth, ArmadilloVolume) {
 }
 
 TEST(Determinism, SmoothingIsIdenticalForOneAndTwoThreads) {
-  const Manifold ref = shapes::icosphere(4);
-  Manifold a = ref, b = ref, c = ref, d = ref;
-  with_threads(1, [&] { laplacian_smooth(a, 0.3, 4); taubin_smooth(c, 5); });
-  with_threads(2, [&] { laplacian_smooth(b, 0.3, 4); taubin_smooth(d, 5); });
-  EXPECT_TRUE(test::same_arrays(a, b));
-  EXPECT_TRUE(test::same_arrays(c, d));
+  // Level 6 (40 962 vertices) is above the size below which the loops run
+  // on the calling thread (kernel/src/loops.h), so two threads really split
+  // the work; level 4 stays below it.
+  for (const int level : {4, 6}) {
+    const Manifold ref = shapes::icosphere(level);
+    Manifold a = ref, b = ref, c = ref, d = ref;
+    with_threads(1, [&] { laplacian_smooth(a, 0.3, 4); taubin_smooth(c, 5); });
+    with_threads(2, [&] { laplacian_smooth(b, 0.3, 4); taubin_smooth(d, 5); });
+    EXPECT_TRUE(test::same_arrays(a, b)) << "level " << level;
+    EXPECT_TRUE(test::same_arrays(c, d)) << "level " << level;
+  }
 }
 
 TEST(GelParity, TaubinSmooth10) {

@@ -245,21 +245,26 @@ TEST(Subdivide, VertexAttributesAreCarried) {
 }
 
 TEST(Determinism, SubdivisionIsIdenticalForOneAndTwoThreads) {
-  const Manifold tri = shapes::icosphere(4), quad = shapes::torus(60, 40);
-  Manifold a[2] = {tri, tri}, b[2] = {quad, quad}, c[2] = {tri, tri}, d[2] = {tri, tri};
-  for (int k = 0; k < 2; ++k)
-    with_threads(k + 1, [&] {
-      loop_subdivide(a[k]);
-      cc_subdivide(b[k]);
-      cc_split(c[k]);
-      cc_smooth(c[k], 2);
-      loop_split(d[k]);
-      loop_smooth(d[k]);
-    });
-  EXPECT_TRUE(test::same_arrays(a[0], a[1]));
-  EXPECT_TRUE(test::same_arrays(b[0], b[1]));
-  EXPECT_TRUE(test::same_arrays(c[0], c[1]));
-  EXPECT_TRUE(test::same_arrays(d[0], d[1]));
+  // Both sizes: below the size where the loops run on the calling thread
+  // (kernel/src/loops.h) and above it (40 962 and 38 400 vertices), where two
+  // threads really split the work.
+  for (const bool big : {false, true}) {
+    const Manifold tri = shapes::icosphere(big ? 6 : 4), quad = big ? shapes::torus(240, 160) : shapes::torus(60, 40);
+    Manifold a[2] = {tri, tri}, b[2] = {quad, quad}, c[2] = {tri, tri}, d[2] = {tri, tri};
+    for (int k = 0; k < 2; ++k)
+      with_threads(k + 1, [&] {
+        loop_subdivide(a[k]);
+        cc_subdivide(b[k]);
+        cc_split(c[k]);
+        cc_smooth(c[k], 2);
+        loop_split(d[k]);
+        loop_smooth(d[k]);
+      });
+    EXPECT_TRUE(test::same_arrays(a[0], a[1])) << "big " << big;
+    EXPECT_TRUE(test::same_arrays(b[0], b[1])) << "big " << big;
+    EXPECT_TRUE(test::same_arrays(c[0], c[1])) << "big " << big;
+    EXPECT_TRUE(test::same_arrays(d[0], d[1])) << "big " << big;
+  }
 }
 
 TEST(RealMeshes, EveryClosedMeshStaysValidAndClosed) {

@@ -508,22 +508,26 @@ TEST(RegularizeQuads, SquaresAreFixedAndJitterShrinks) {
 // --- determinism, real meshes, GEL parity -----------------------------------------
 
 TEST(Determinism, TheseSchemesAreIdenticalForOneAndTwoThreads) {
-  const Manifold tri = shapes::icosphere(4), quad = shapes::torus(60, 40);
-  using Op = std::function<void(Manifold&)>;
-  const std::vector<std::pair<Op, const Manifold*>> ops = {
-      {[](Manifold& m) { root3_subdivide(m); }, &tri},
-      {[](Manifold& m) { root3_subdivide(m); }, &quad},
-      {[](Manifold& m) { rootCC_subdivide(m); }, &quad},
-      {[](Manifold& m) { butterfly_subdivide(m); }, &tri},
-      {[](Manifold& m) { volume_preserving_cc_smooth(m, 2); }, &quad},
-      {[](Manifold& m) { anisotropic_smooth(m, 0.5, 2); }, &tri},
-      {[](Manifold& m) { regularize_quads(m, 0.5, 0.1, 2); }, &quad},
-  };
-  for (std::size_t i = 0; i < ops.size(); ++i) {
-    Manifold a = *ops[i].second, b = *ops[i].second;
-    with_threads(1, [&] { ops[i].first(a); });
-    with_threads(3, [&] { ops[i].first(b); });
-    EXPECT_TRUE(test::same_arrays(a, b)) << "operation " << i;
+  // Both sizes: below the size where the loops run on the calling thread
+  // (kernel/src/loops.h) and above it (40 962 and 38 400 vertices).
+  for (const bool big : {false, true}) {
+    const Manifold tri = shapes::icosphere(big ? 6 : 4), quad = big ? shapes::torus(240, 160) : shapes::torus(60, 40);
+    using Op = std::function<void(Manifold&)>;
+    const std::vector<std::pair<Op, const Manifold*>> ops = {
+        {[](Manifold& m) { root3_subdivide(m); }, &tri},
+        {[](Manifold& m) { root3_subdivide(m); }, &quad},
+        {[](Manifold& m) { rootCC_subdivide(m); }, &quad},
+        {[](Manifold& m) { butterfly_subdivide(m); }, &tri},
+        {[](Manifold& m) { volume_preserving_cc_smooth(m, 2); }, &quad},
+        {[](Manifold& m) { anisotropic_smooth(m, 0.5, 2); }, &tri},
+        {[](Manifold& m) { regularize_quads(m, 0.5, 0.1, 2); }, &quad},
+    };
+    for (std::size_t i = 0; i < ops.size(); ++i) {
+      Manifold a = *ops[i].second, b = *ops[i].second;
+      with_threads(1, [&] { ops[i].first(a); });
+      with_threads(3, [&] { ops[i].first(b); });
+      EXPECT_TRUE(test::same_arrays(a, b)) << "operation " << i << (big ? " (big)" : "");
+    }
   }
 }
 
