@@ -24,6 +24,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <mutex>
 #include <memory>
 #include <numeric>
@@ -32,7 +33,6 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include "build_internal.h"
 #include "io/io_util.h"
@@ -405,10 +405,7 @@ void drop_duplicate_faces(Faces& fc, BuildReport& report) {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order(nf);
   for (std::size_t f = 0; f < nf; ++f) order[f] = {hash[f], static_cast<std::uint32_t>(f)};
   // (hash, face) pairs are distinct, so any sort gives the same order.
-  if (run_serially(nf))
-    std::sort(order.begin(), order.end());
-  else
-    tbb::parallel_sort(order.begin(), order.end());
+  sort_range(order.begin(), order.end(), std::less<>{});
   std::vector<std::uint8_t> drop(nf, 0);
   auto same = [&](std::uint32_t a, std::uint32_t b) {
     const std::size_t ka = fc.offsets[a + 1] - fc.offsets[a], kb = fc.offsets[b + 1] - fc.offsets[b];

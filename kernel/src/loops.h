@@ -12,12 +12,15 @@
 // The bodies handed to these helpers compute each element on its own (or
 // per chunk of a partition that does not depend on the thread count), so the
 // results are the same bits either way, for any thread count.
+#include <algorithm>
 #include <cstddef>
+#include <iterator>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 
 namespace hmesh::detail {
 
@@ -61,6 +64,17 @@ template <class I, class T, class Body, class Join>
 T reduce_range(I n, std::size_t grain, T identity, const Body& body, const Join& join) {
   if (run_serially(static_cast<std::size_t>(n))) return body(tbb::blocked_range<I>(I{0}, n), identity);
   return tbb::parallel_reduce(tbb::blocked_range<I>(I{0}, n, grain), identity, body, join);
+}
+
+/// Sort [first, last) by less: std::sort on the calling thread when short,
+/// else tbb::parallel_sort. Only for total orders (no two elements equivalent),
+/// where every sort gives the same sequence.
+template <class It, class Less>
+void sort_range(It first, It last, const Less& less) {
+  if (run_serially(static_cast<std::size_t>(std::distance(first, last))))
+    std::sort(first, last, less);
+  else
+    tbb::parallel_sort(first, last, less);
 }
 
 /// The functions one after another on the calling thread when `work` is

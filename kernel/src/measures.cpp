@@ -4,6 +4,7 @@
 #include "hmesh/measures.h"
 
 #include "hmesh/threads.h"
+#include "loops.h"
 
 #include <algorithm>
 #include <atomic>
@@ -28,12 +29,13 @@ using Range = tbb::blocked_range<std::size_t>;
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr std::size_t kGrain = 4096;
 
-// Below this many elements (or with one thread) the passes run serially: on
-// a mesh of a few thousand elements waking oneTBB's workers and spawning tasks
-// costs more than the work (hmesh batch runs two summaries per small item).
-constexpr std::size_t kSerialBelow = 32768;
+// Below the kernel's serial threshold (loops.h), or with one thread, the
+// passes run serially: on a mesh of a few thousand elements waking oneTBB's
+// workers and spawning tasks costs more than the work (hmesh batch runs two
+// summaries per small item).
+using detail::kSerialBelow;
 
-bool serial(std::size_t n) { return n < kSerialBelow || num_threads() <= 1; }
+bool serial(std::size_t n) { return detail::run_serially(n) || num_threads() <= 1; }
 
 // The value parallel_deterministic_reduce computes with a simple partitioner,
 // without tasks: it splits a range in halves (blocked_range's split) while it
@@ -562,9 +564,8 @@ struct Arrays {
   bool h_live(std::uint32_t h) const { return m.halfedge_in_use(HalfEdgeID{h}); }  // h < nh
   bool v_live(std::uint32_t v) const { return m.vertex_in_use(VertexID{v}); }
   bool f_live(std::uint32_t f) const { return m.face_in_use(FaceID{f}); }
-  /// One alive flag per allocated edge, vertex and face (the raw loops index
-  /// the flags with ids checked against nh, nv, nf only).
-  /// The arrays the raw loops index with ids checked against nh, nv, nf only.
+  /// The arrays the raw loops index with ids checked against nh, nv, nf only
+  /// have the sizes those bounds assume.
   bool consistent() const {
     return nh % 2 == 0 && m.position_array().size() == nv && m.prev_array().size() == nh &&
            m.vert_array().size() == nh && m.face_array().size() == nh && m.out_array().size() == nv;

@@ -8,7 +8,6 @@
 #include <cstdint>
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "../../kernel/src/loops.h"
 
@@ -16,14 +15,9 @@ namespace hmesh::detail {
 
 template <class F>
 void par(std::size_t n, F&& f, std::size_t grain = 4096) {
-  if (run_serially(n)) {
-    for (std::size_t i = 0; i < n; ++i) f(static_cast<std::uint32_t>(i));
-    return;
-  }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
-                    });
+  for_range(n, grain, [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) f(static_cast<std::uint32_t>(i));
+  });
 }
 
 }  // namespace hmesh::detail

@@ -10,7 +10,6 @@
 #include <numeric>
 
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 
 #include "hmesh/io.h"
 #include "io/io_util.h"
@@ -155,10 +154,7 @@ void weld_exact(PolygonSoup& soup) {
     if (pa[2] != pb[2]) return pa[2] < pb[2];
     return a < b;
   };
-  if (detail::run_serially(n))
-    std::sort(order.begin(), order.end(), before);
-  else
-    tbb::parallel_sort(order.begin(), order.end(), before);
+  detail::sort_range(order.begin(), order.end(), before);
   // rep[c]: first corner (smallest index) with c's position.
   std::vector<std::uint32_t> rep;
   io::resize_huge(rep, n);
