@@ -276,16 +276,22 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
       }
     });
   };
-  for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) {
-    std::atomic_ref<std::uint32_t>(b.start[std::min(a, d)]).fetch_add(1, std::memory_order_relaxed);
-  });
+  // On the calling thread (a small mesh) the counters need no atomic
+  // read-modify-write: a locked add per corner was most of this function's
+  // time on the 3.5 k-vertex bunny.
+  const bool serial = detail::run_serially(nf);
+  auto bump = [serial](std::uint32_t& x) -> std::uint32_t {
+    if (serial) return x++;
+    return std::atomic_ref<std::uint32_t>(x).fetch_add(1, std::memory_order_relaxed);
+  };
+  for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) { bump(b.start[std::min(a, d)]); });
   exclusive_scan_inplace(b.start);
   b.keys = Scratch<std::uint64_t>(nc);
   // start[v] doubles as bucket v's cursor; afterwards it holds the bucket's
   // end, and shifting by one restores the starts.
   for_corner_edges([&](std::uint32_t c, std::uint32_t a, std::uint32_t d) {
     const std::uint32_t lo = std::min(a, d), hi = std::max(a, d);
-    const std::uint32_t slot = std::atomic_ref<std::uint32_t>(b.start[lo]).fetch_add(1, std::memory_order_relaxed);
+    const std::uint32_t slot = bump(b.start[lo]);
     b.keys[slot] = (std::uint64_t(hi) << 32) | c;
   });
   std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
@@ -296,8 +302,16 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
       std::uint64_t* p = b.keys.data() + b.start[v];
       const std::size_t n = b.start[v + 1] - b.start[v];
       if (n <= 16) {
-        for (std::size_t i = 1; i < n; ++i)
-          for (std::size_t j = i; j > 0 && p[j - 1] > p[j]; --j) std::swap(p[j - 1], p[j]);
+        // Insertion sort holding the moving key in a register. (The form with
+        // std::swap compiled to 16-byte loads of two keys just stored 8 bytes
+        // at a time, which cannot be forwarded from the store buffer: a stall
+        // per step, a seventh of loading the bunny.)
+        for (std::size_t i = 1; i < n; ++i) {
+          const std::uint64_t x = p[i];
+          std::size_t j = i;
+          for (; j > 0 && p[j - 1] > x; --j) p[j] = p[j - 1];
+          p[j] = x;
+        }
       } else {
         std::sort(p, p + n);
       }
@@ -560,17 +574,26 @@ Manifold assemble(const Faces& fc, const Pairing& pr, std::vector<Vec3>&& positi
   });
 
   // Vertex fans: degree (outgoing interior halfedges) and the smallest of them.
+  // (Plain stores where the loop runs on the calling thread, as in bucket_edges.)
   Scratch<std::uint32_t> deg(nv0, 0u), first(nv0, kNone);
-  detail::for_range(std::size_t{nc}, 8192, [&](const Range& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+  if (detail::run_serially(nc)) {
+    for (std::size_t c = 0; c != nc; ++c) {
       const std::uint32_t v = fc.indices[c], h = pr.corner_he[c];
-      std::atomic_ref<std::uint32_t>(deg[v]).fetch_add(1, std::memory_order_relaxed);
-      std::atomic_ref<std::uint32_t> m(first[v]);
-      std::uint32_t cur = m.load(std::memory_order_relaxed);
-      while (h < cur && !m.compare_exchange_weak(cur, h, std::memory_order_relaxed)) {
-      }
+      ++deg[v];
+      first[v] = std::min(first[v], h);
     }
-  });
+  } else {
+    detail::for_range(std::size_t{nc}, 8192, [&](const Range& r) {
+      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+        const std::uint32_t v = fc.indices[c], h = pr.corner_he[c];
+        std::atomic_ref<std::uint32_t>(deg[v]).fetch_add(1, std::memory_order_relaxed);
+        std::atomic_ref<std::uint32_t> m(first[v]);
+        std::uint32_t cur = m.load(std::memory_order_relaxed);
+        while (h < cur && !m.compare_exchange_weak(cur, h, std::memory_order_relaxed)) {
+        }
+      }
+    });
+  }
 
   // Walk the fan that contains h (an interior halfedge leaving its source):
   // returns the number of interior outgoing halfedges visited and the
