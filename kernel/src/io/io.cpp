@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 
 #include <tbb/parallel_for.h>
 
@@ -24,7 +25,10 @@ namespace detail {
 namespace io {
 
 FileData::~FileData() {
-  if (mapped_) ::munmap(const_cast<char*>(data_), size_);
+  if (mapped_)
+    ::munmap(const_cast<char*>(data_), size_);
+  else
+    delete[] data_;
 }
 
 void hint_huge_pages(const void* p, std::size_t bytes) {
@@ -47,6 +51,32 @@ FileData read_whole_file(const std::string& path) {
   if (n == 0) {
     ::close(fd);
     return FileData(nullptr, 0, false);
+  }
+  // A small file is read into the heap: a mapping's set-up, page faults and
+  // unmapping (a TLB flush) cost more than copying it, and the heap's pages
+  // are reused from file to file (hmesh batch, a user's loop over files).
+  if (n <= kReadBelow) {
+    std::unique_ptr<char[]> buf;
+    try {
+      buf.reset(new char[n]);
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
+    std::size_t got = 0;
+    while (got < n) {
+      const ssize_t r = ::read(fd, buf.get() + got, n - got);
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) {
+        const int err = r < 0 ? errno : 0;
+        ::close(fd);
+        fail(path, err ? std::string("read failed: ") + std::strerror(err)
+                       : std::string("the file got shorter while it was read"));
+      }
+      got += static_cast<std::size_t>(r);
+    }
+    ::close(fd);
+    return FileData(buf.release(), n, false);
   }
   void* m = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd, 0);
   const int err = errno;

@@ -28,6 +28,8 @@ namespace hmesh::detail::io {
 class FileData {
  public:
   FileData() = default;
+  /// d: n bytes mapped by mmap (mapped) or allocated with operator new[]
+  /// (otherwise, when not null); freed the same way.
   FileData(const char* d, std::size_t n, bool mapped) : data_(d), size_(n), mapped_(mapped) {}
   FileData(FileData&& o) noexcept : data_(o.data_), size_(o.size_), mapped_(o.mapped_) {
     o.data_ = nullptr;
@@ -69,7 +71,11 @@ void resize_huge(V& v, std::size_t n) {
   v.resize(n);
 }
 
-/// Map path into memory. @throws IoError if it cannot be opened or mapped.
+/// Files up to this size are read into the heap, larger ones mapped.
+inline constexpr std::size_t kReadBelow = std::size_t{4} << 20;
+
+/// The contents of path, read (small files) or mapped into memory.
+/// @throws IoError if it cannot be opened, read or mapped.
 FileData read_whole_file(const std::string& path);
 
 /// 1-based line number of p within [begin, p].
