@@ -8,6 +8,7 @@ add_library(hmesh_kernel
   src/stitch.cpp
   src/operations.cpp
   src/io/io.cpp
+  src/io/format_double.cpp
   src/io/obj.cpp
   src/io/off.cpp
   src/io/ply.cpp
@@ -15,6 +16,13 @@ add_library(hmesh_kernel
   src/io/stl.cpp
 )
 add_library(hmesh::kernel ALIAS hmesh_kernel)
+# fmt (libfmt-dev) is used header-only by src/io/format_double.cpp: its
+# Dragonbox gives the writers' shortest decimal digits. Nothing is linked.
+find_path(HMESH_FMT_INCLUDE_DIR fmt/format.h)
+if(NOT HMESH_FMT_INCLUDE_DIR)
+  message(FATAL_ERROR "fmt/format.h not found: install libfmt-dev (scripts/deps)")
+endif()
+target_include_directories(hmesh_kernel SYSTEM PRIVATE ${HMESH_FMT_INCLUDE_DIR})
 set_target_properties(hmesh_kernel PROPERTIES EXPORT_NAME kernel OUTPUT_NAME hmesh_kernel
                       POSITION_INDEPENDENT_CODE ON)
 target_include_directories(hmesh_kernel PUBLIC

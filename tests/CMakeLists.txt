@@ -79,6 +79,7 @@ hmesh_test(test_simplify_patches hmesh::parallel)
 # issue 7 (batch speed): loads, batch operations and saves give the same bits
 # for any thread count on both sides of the kernel's serial threshold
 hmesh_test(test_io_threads)
+hmesh_test(test_io_format_double)
 
 # issue 4 (quadric_simplify speed, sixth pass): the placement's singular solve
 hmesh_test(test_simplify_place hmesh::parallel)

@@ -127,8 +127,11 @@ void write_file_atomic(const std::string& path, const std::function<void(FileSin
   static std::atomic<unsigned> counter{0};
   namespace fs = std::filesystem;
   const fs::path target(path);
-  const std::string tmp_name = "." + target.filename().string() + ".tmp-" +
-                               std::to_string(::getpid()) + "-" + std::to_string(counter++);
+  // Built by appends: GCC 12 warns (-Wrestrict, a false positive) on
+  // "." + std::string.
+  std::string tmp_name = ".";
+  tmp_name += target.filename().string();
+  tmp_name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   const fs::path tmp = target.parent_path() / tmp_name;
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f)

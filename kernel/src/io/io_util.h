@@ -209,11 +209,9 @@ class FileSink {
 void write_file_atomic(const std::string& path, const std::function<void(FileSink&)>& body);
 
 /// Append the shortest round-trip decimal form of v.
-inline void append_double(std::string& out, double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  out.append(buf, r.ptr);
-}
+/// The same bytes as std::to_chars(double), about twice as fast (see
+/// format_double.cpp).
+void append_double(std::string& out, double v);
 inline void append_uint(std::string& out, std::uint64_t v) {
   char buf[24];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
