@@ -277,13 +277,39 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
     });
   };
   // On the calling thread (a small mesh) the counters need no atomic
-  // read-modify-write: a locked add per corner was most of this function's
-  // time on the 3.5 k-vertex bunny.
+  // read-modify-write (a locked add per corner was most of this function's
+  // time on the 3.5 k-vertex bunny), and the buckets no sort.
   const bool serial = detail::run_serially(nf);
-  auto bump = [serial](std::uint32_t& x) -> std::uint32_t {
-    if (serial) return x++;
+  auto bump = [](std::uint32_t& x) -> std::uint32_t {
     return std::atomic_ref<std::uint32_t>(x).fetch_add(1, std::memory_order_relaxed);
   };
+  if (serial) {
+    // On one thread the buckets come out sorted without sorting them: a
+    // stable counting sort of the corner edges (visited in corner order) by
+    // their larger vertex, then a stable one by the smaller vertex into the
+    // buckets, leaves each bucket in (larger vertex, corner) order, which is
+    // the order of its keys, as the sort below gives. (That sort's branches
+    // were a seventh of loading the 3.5 k-vertex bunny.)
+    std::vector<std::uint32_t> hstart(nv + 1, 0u);
+    for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) {
+      ++b.start[std::min(a, d)];
+      ++hstart[std::max(a, d)];
+    });
+    exclusive_scan_inplace(b.start);
+    exclusive_scan_inplace(hstart);
+    Scratch<std::uint64_t> by_hi(nc);
+    Scratch<std::uint32_t> lo_of(nc);
+    for_corner_edges([&](std::uint32_t c, std::uint32_t a, std::uint32_t d) {
+      const std::uint32_t hi = std::max(a, d), slot = hstart[hi]++;
+      by_hi[slot] = (std::uint64_t(hi) << 32) | c;
+      lo_of[slot] = std::min(a, d);
+    });
+    b.keys = Scratch<std::uint64_t>(nc);
+    for (std::size_t i = 0; i < nc; ++i) b.keys[b.start[lo_of[i]]++] = by_hi[i];
+    std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
+    b.start[0] = 0;
+    return b;
+  }
   for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) { bump(b.start[std::min(a, d)]); });
   exclusive_scan_inplace(b.start);
   b.keys = Scratch<std::uint64_t>(nc);
