@@ -98,3 +98,30 @@ TEST(FormatDouble, EdgeCases) {
 }
 
 }  // namespace
+
+namespace {
+
+// The writers' line helpers against the same lines built piece by piece.
+TEST(FormatDouble, VertexAndFaceLines) {
+  using namespace hmesh::detail::io;
+  std::string got;
+  append_xyz(got, "v ", -0.0260146, 1e-300, -1.7976931348623157e308);
+  EXPECT_EQ(got, "v -0.0260146 1e-300 -1.7976931348623157e+308\n");
+  std::mt19937 rng(3);
+  for (std::size_t n : {0u, 1u, 3u, 4u, 11u, 12u, 13u, 19u, 20u, 21u, 100u, 1000u}) {
+    std::vector<std::uint32_t> idx(n);
+    for (auto& i : idx) i = n == 1000 ? 0xfffffffeu - (rng() % 3) : rng();
+    for (char lead : {'f', '\0'}) {
+      for (std::uint32_t add : {0u, 1u}) {
+        std::string want = lead ? std::string(1, lead) : std::to_string(n);
+        for (std::uint32_t i : idx) want += ' ' + std::to_string(std::uint64_t{i} + add);
+        want += '\n';
+        std::string line = "prefix";
+        append_face(line, lead, idx.data(), idx.size(), add);
+        EXPECT_EQ(line, "prefix" + want) << n << " corners";
+      }
+    }
+  }
+}
+
+}  // namespace

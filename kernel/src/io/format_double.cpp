@@ -1,4 +1,4 @@
-// append_double(): std::to_chars(double)'s shortest round-trip form, from the
+// put_double(): std::to_chars(double)'s shortest round-trip form, from the
 // digits of fmt's Dragonbox (libfmt-dev, used header-only here: nothing of
 // fmt is linked or exported). libstdc++'s to_chars took about 570
 // instructions per value, most of the time of saving a mesh's positions as
@@ -24,9 +24,7 @@
 
 namespace hmesh::detail::io {
 
-namespace {
-
-char* to_chars_shortest(char* out, double v) {
+char* put_double(char* out, double v) {
   if (!std::isfinite(v) || v == 0 || std::fabs(v) >= 1e15) return std::to_chars(out, out + 32, v).ptr;
   if (std::signbit(v)) {
     *out++ = '-';
@@ -71,13 +69,6 @@ char* to_chars_shortest(char* out, double v) {
   *out++ = static_cast<char>('0' + ax / 10 % 10);
   *out++ = static_cast<char>('0' + ax % 10);
   return out;
-}
-
-}  // namespace
-
-void append_double(std::string& out, double v) {
-  char buf[40];
-  out.append(buf, to_chars_shortest(buf, v));
 }
 
 }  // namespace hmesh::detail::io

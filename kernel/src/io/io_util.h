@@ -209,9 +209,55 @@ class FileSink {
 void write_file_atomic(const std::string& path, const std::function<void(FileSink&)>& body);
 
 /// Append the shortest round-trip decimal form of v.
-/// The same bytes as std::to_chars(double), about twice as fast (see
-/// format_double.cpp).
-void append_double(std::string& out, double v);
+/// Write v at p as std::to_chars(double) does (the same bytes, about twice as
+/// fast: see format_double.cpp); returns the end, at most kDoubleChars on.
+inline constexpr std::size_t kDoubleChars = 32;
+char* put_double(char* p, double v);
+/// Write v in decimal at p; returns the end (at most 20 characters on).
+inline char* put_uint(char* p, std::uint64_t v) { return std::to_chars(p, p + 20, v).ptr; }
+
+inline void append_double(std::string& out, double v) {
+  char buf[kDoubleChars];
+  out.append(buf, put_double(buf, v));
+}
+
+/// The text writers' vertex line: lead ("v " or ""), x y z separated by
+/// single spaces, '\n'; formatted in a local buffer and appended at once.
+inline void append_xyz(std::string& out, std::string_view lead, double x, double y, double z) {
+  char buf[8 + 3 * kDoubleChars];
+  char* p = buf;
+  const std::size_t nl = std::min<std::size_t>(lead.size(), 8);
+  std::memcpy(p, lead.data(), nl);
+  p += nl;
+  p = put_double(p, x);
+  *p++ = ' ';
+  p = put_double(p, y);
+  *p++ = ' ';
+  p = put_double(p, z);
+  *p++ = '\n';
+  out.append(buf, p);
+}
+
+/// The text writers' face line: lead ('f' for OBJ; 0 for OFF and PLY, which
+/// start with the degree n), then ' ' and idx[k] + add for each corner, '\n'.
+inline void append_face(std::string& out, char lead, const std::uint32_t* idx, std::size_t n, std::uint32_t add) {
+  char buf[256];
+  char* p = buf;
+  if (lead)
+    *p++ = lead;
+  else
+    p = put_uint(p, n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (p > buf + sizeof buf - 22) {  // a long polygon: what is there goes first
+      out.append(buf, p);
+      p = buf;
+    }
+    *p++ = ' ';
+    p = put_uint(p, std::uint64_t{idx[k]} + add);
+  }
+  *p++ = '\n';
+  out.append(buf, p);
+}
 inline void append_uint(std::string& out, std::uint64_t v) {
   char buf[24];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);

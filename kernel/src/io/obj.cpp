@@ -174,21 +174,10 @@ void obj_save(const std::string& path, const Manifold& m) {
     out.write("# written by hmesh\n");
     detail::io::write_formatted(out, s.positions.size(), [&](std::size_t i, std::string& o) {
       const Vec3& p = s.positions[i];
-      o += "v ";
-      detail::io::append_double(o, p[0]);
-      o += ' ';
-      detail::io::append_double(o, p[1]);
-      o += ' ';
-      detail::io::append_double(o, p[2]);
-      o += '\n';
+      detail::io::append_xyz(o, "v ", p[0], p[1], p[2]);
     });
     detail::io::write_formatted(out, s.no_faces(), [&](std::size_t f, std::string& o) {
-      o += 'f';
-      for (std::uint32_t k = s.offsets[f]; k < s.offsets[f + 1]; ++k) {
-        o += ' ';
-        detail::io::append_uint(o, std::uint64_t{s.indices[k]} + 1);
-      }
-      o += '\n';
+      detail::io::append_face(o, 'f', s.indices.data() + s.offsets[f], s.offsets[f + 1] - s.offsets[f], 1);
     });
   });
 }

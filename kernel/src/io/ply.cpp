@@ -586,20 +586,10 @@ void ply_save(const std::string& path, const Manifold& m, bool binary) {
     if (!binary) {
       detail::io::write_formatted(out, nv, [&](std::size_t i, std::string& o) {
         const Vec3& p = s.positions[i];
-        detail::io::append_double(o, p[0]);
-        o += ' ';
-        detail::io::append_double(o, p[1]);
-        o += ' ';
-        detail::io::append_double(o, p[2]);
-        o += '\n';
+        detail::io::append_xyz(o, "", p[0], p[1], p[2]);
       });
       detail::io::write_formatted(out, nf, [&](std::size_t f, std::string& o) {
-        detail::io::append_uint(o, s.offsets[f + 1] - s.offsets[f]);
-        for (std::uint32_t k = s.offsets[f]; k < s.offsets[f + 1]; ++k) {
-          o += ' ';
-          detail::io::append_uint(o, s.indices[k]);
-        }
-        o += '\n';
+        detail::io::append_face(o, 0, s.indices.data() + s.offsets[f], s.offsets[f + 1] - s.offsets[f], 0);
       });
       return;
     }
