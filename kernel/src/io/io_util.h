@@ -71,8 +71,12 @@ void resize_huge(V& v, std::size_t n) {
   v.resize(n);
 }
 
-/// Files up to this size are read into the heap, larger ones mapped.
-inline constexpr std::size_t kReadBelow = std::size_t{4} << 20;
+/// Files up to this size are read into the heap, larger ones mapped. (A
+/// fresh process pays a first-touch fault per 4 KiB of a heap buffer, a
+/// mapping only one per 64 KiB of file: loading a 2.7 MB file once took
+/// 15-35 % longer read than mapped; a loop over 226 KB files, whose buffers
+/// the heap reuses, 20-40 % less wall time read.)
+inline constexpr std::size_t kReadBelow = std::size_t{1} << 20;
 
 /// The contents of path, read (small files) or mapped into memory.
 /// @throws IoError if it cannot be opened, read or mapped.
