@@ -374,6 +374,42 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
   auto is_forward = [&](std::uint64_t key, std::size_t v) {
     return fc.indices[static_cast<std::uint32_t>(key)] == v;
   };
+  // Pass B's work on one bucket's group: assign halfedges from edge e on;
+  // the bad groups counted (3+ corners, or two in the same direction).
+  std::vector<std::uint32_t> fw, bw;  // the serial pass's scratch
+  auto assign_group = [&](std::uint32_t& e, std::uint32_t& bad, const std::uint64_t* g, std::size_t n,
+                          std::size_t v, std::vector<std::uint32_t>& fwd, std::vector<std::uint32_t>& bwd) {
+    if (n == 2 && is_forward(g[0], v) != is_forward(g[1], v)) {  // the common case
+      const std::uint32_t c0 = static_cast<std::uint32_t>(g[0]), c1 = static_cast<std::uint32_t>(g[1]);
+      const bool f0 = is_forward(g[0], v);
+      p.corner_he[f0 ? c0 : c1] = 2 * e;
+      p.corner_he[f0 ? c1 : c0] = 2 * e + 1;
+      ++e;
+      return;
+    }
+    fwd.clear();
+    bwd.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      (is_forward(g[i], v) ? fwd : bwd).push_back(static_cast<std::uint32_t>(g[i]));
+    const std::size_t pairs = std::min(fwd.size(), bwd.size());
+    bad += (n > 2 || (n == 2 && pairs == 0));
+    for (std::size_t i = 0; i < pairs; ++i, ++e) {
+      p.corner_he[fwd[i]] = 2 * e;
+      p.corner_he[bwd[i]] = 2 * e + 1;
+    }
+    for (std::size_t i = pairs; i < fwd.size(); ++i, ++e) p.corner_he[fwd[i]] = 2 * e;
+    for (std::size_t i = pairs; i < bwd.size(); ++i, ++e) p.corner_he[bwd[i]] = 2 * e;
+  };
+  if (detail::run_serially(nv)) {
+    // One pass: the edges are numbered in bucket order as they are met, the
+    // numbering pass A's counts and their scan give the parallel pass B.
+    std::uint32_t e = 0, bad = 0;
+    for (std::size_t v = 0; v != nv; ++v)
+      for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) { assign_group(e, bad, g, n, v, fw, bw); });
+    p.n_edges = e;
+    p.bad_groups = bad;
+    return p;
+  }
   // Pass A: count edges per bucket.
   detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
@@ -394,30 +430,11 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
   p.bad_groups = bad_total.load();
   // Pass B: assign halfedges to corners.
   detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
-    std::vector<std::uint32_t> fw, bw;
+    std::vector<std::uint32_t> fwd, bwd;
+    std::uint32_t unused_bad = 0;  // pass A counted them
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       std::uint32_t e = edges_in[v];
-      for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) {
-        if (n == 2 && is_forward(g[0], v) != is_forward(g[1], v)) {  // the common case
-          const std::uint32_t c0 = static_cast<std::uint32_t>(g[0]), c1 = static_cast<std::uint32_t>(g[1]);
-          const bool f0 = is_forward(g[0], v);
-          p.corner_he[f0 ? c0 : c1] = 2 * e;
-          p.corner_he[f0 ? c1 : c0] = 2 * e + 1;
-          ++e;
-          return;
-        }
-        fw.clear();
-        bw.clear();
-        for (std::size_t i = 0; i < n; ++i)
-          (is_forward(g[i], v) ? fw : bw).push_back(static_cast<std::uint32_t>(g[i]));
-        const std::size_t pairs = std::min(fw.size(), bw.size());
-        for (std::size_t i = 0; i < pairs; ++i, ++e) {
-          p.corner_he[fw[i]] = 2 * e;
-          p.corner_he[bw[i]] = 2 * e + 1;
-        }
-        for (std::size_t i = pairs; i < fw.size(); ++i, ++e) p.corner_he[fw[i]] = 2 * e;
-        for (std::size_t i = pairs; i < bw.size(); ++i, ++e) p.corner_he[bw[i]] = 2 * e;
-      });
+      for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) { assign_group(e, unused_bad, g, n, v, fwd, bwd); });
     }
   });
   return p;
