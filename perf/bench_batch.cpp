@@ -1,6 +1,9 @@
 // Benchmarks of what `hmesh batch` adds per item on small meshes (issue 7):
 // summarize(m), the `hmesh info` summary the log holds twice per item (and
-// BM_summarize_large: the same on large meshes, below).
+// BM_summarize_large: the same on large meshes, below); and what the item's
+// own work costs there, loading an OFF file and saving an OBJ file
+// (BM_load_small, BM_save_small: the kernel's serial paths below its
+// threshold, where a batch of small files spends its time).
 //
 // Arguments are (threads, mesh): threads 1 and 2 (hmesh::set_num_threads);
 // mesh 0 = a generated closed triangle torus of 60 x 58 (3480 vertices, 6960
@@ -11,6 +14,8 @@
 #include <deque>
 #include <exception>
 #include <filesystem>
+#include <map>
+#include <utility>
 #include <memory>
 #include <string>
 
@@ -87,6 +92,75 @@ void BM_summarize(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_summarize)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+
+namespace {
+
+// The small mesh `id` as a file of the given extension in the benchmarks'
+// temporary folder (the bunny: its own OFF file for ".off"); written once.
+const std::string& small_file(int id, const std::string& ext) {
+  static std::map<std::pair<int, std::string>, std::string> files;
+  auto it = files.find({id, ext});
+  if (it != files.end()) return it->second;
+  std::string path = id == 1 && ext == ".off" ? bunny_path() : perf::temp_path("small" + std::to_string(id) + ext);
+  if (path != bunny_path()) hmesh::save(path, *small_mesh(id));
+  return files.emplace(std::make_pair(id, ext), std::move(path)).first->second;
+}
+
+// Shared by both: threads, the mesh, skipping where the bunny is absent;
+// null where skipped.
+const Manifold* small_setup(benchmark::State& st) {
+  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
+  hmesh::set_num_threads(static_cast<int>(st.range(0)));
+  const Manifold* m = nullptr;
+  try {
+    m = small_mesh(static_cast<int>(st.range(1)));
+  } catch (const std::exception& e) {
+    messages.push_back(std::string("setup failed: ") + e.what());
+    st.SkipWithError(messages.back().c_str());
+    return nullptr;
+  }
+  if (!m) {
+    messages.push_back(bunny_path() + " not found (set HMESH_DATA_DIR)");
+    st.SkipWithError(messages.back().c_str());
+    return nullptr;
+  }
+  st.SetLabel(st.range(1) == 0 ? "torus 60x58" : "igl-bunny.off");
+  st.counters["threads"] = hmesh::num_threads();
+  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
+  return m;
+}
+
+void BM_load_small(benchmark::State& st) {
+  const Manifold* m = small_setup(st);
+  if (!m) return;
+  const std::string& path = small_file(static_cast<int>(st.range(1)), ".off");
+  for (auto _ : st) {
+    Manifold loaded = hmesh::load(path);
+    benchmark::DoNotOptimize(loaded.next_array().data());
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_faces()));
+}
+
+void BM_save_small(benchmark::State& st) {
+  const Manifold* m = small_setup(st);
+  if (!m) return;
+  const std::string path = perf::temp_path("small_out" + std::to_string(st.range(1)) + ".obj");
+  for (auto _ : st) hmesh::obj_save(path, *m);
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m->no_faces()));
+}
+
+}  // namespace
+
+BENCHMARK(BM_load_small)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "mesh"})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
+BENCHMARK(BM_save_small)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->ArgNames({"threads", "mesh"})
     ->Unit(benchmark::kMicrosecond)
