@@ -538,7 +538,7 @@ inline std::uint32_t uf_find(std::uint32_t* parent, std::uint32_t x) {
 // them (larger ones, with one thread, get buffers of their own), so they stay
 // small.
 struct SummaryScratch {
-  std::vector<std::uint32_t> parent;  // union-find over faces
+  std::vector<std::uint32_t> parent;  // union-find over vertices (or faces: the components)
   std::vector<std::uint32_t> mark;    // per vertex: the last fan centre that reached it
   std::vector<std::uint8_t> edge_live;  // the edges' alive flags, copied
 };
@@ -810,7 +810,7 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   if (nh > kNone || nv > kNone || nf > kNone) return false;  // ids would not fit: the general path
   const Arrays a(m);
   if (!a.consistent()) return false;
-  const std::uint32_t *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
+  const std::uint32_t *prev = a.prev, *vert = a.vert, *face = a.face;
   const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
 
   // Small meshes reuse this thread's buffers; large ones (one thread) do not
@@ -840,8 +840,34 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   const WalkFlags flags{m, edge_live};
 
   // Vertices: the fans, the used count and the box (in bbox()'s tree: the
-  // same min/max in the same order).
-  std::size_t cycles = 0, used = 0, boundary = 0;
+  // same min/max in the same order), and on the way the boundary halfedges
+  // and the components.
+  //
+  // Boundary: each live halfedge leaves one vertex, so the steps with no face
+  // count the boundary halfedges once. Where a fan has one, out(v) (the first
+  // step) must be on it, valid()'s rule. An edge with no face on either side
+  // shows as two faceless steps in a row: h without a face has p = prev(h)
+  // without one (face(p) == face(h) is checked), and the next step is p's
+  // opposite; every faceless halfedge is such a p for the vertex it ends at,
+  // so every edge is looked at (the last step's next is the first).
+  //
+  // Components: the used vertices joined along each edge (from its smaller
+  // end), less the joins that merged two sets. On a valid mesh where no fan
+  // has more than one gap (one faceless outgoing halfedge) this is the count
+  // of faces joined across edges (connected_components()): a face's corners
+  // are joined by its sides, two faces across an edge share its ends, and
+  // the faces around a vertex then form one run whose consecutive faces share
+  // an edge; a used vertex has a face, as every edge has one. A vertex
+  // between two holes joins faces that share no edge, so where a fan has two
+  // gaps the faces are joined across the edges instead, after the walk. (The
+  // vertices' union-find is smaller than the faces' and its ends are the
+  // walk's loads already: the summary after a load took about 10 % less
+  // than with the separate loop over the edges.)
+  scratch.parent.resize(nv);
+  std::uint32_t* const parent = scratch.parent.data();
+  for (std::uint32_t i = 0; i < nv32; ++i) parent[i] = i;
+  std::size_t cycles = 0, used = 0, boundary = 0, merges = 0;
+  bool gaps = false;  // a fan with two gaps or more
   // Every value that must equal another xor-ed with it, or-ed together: zero
   // for a valid mesh; and every liveness a link needs and-ed.
   std::uint32_t diff = 0;
@@ -853,10 +879,12 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
     const std::uint32_t *next = a.next, *prev = a.prev, *vert = a.vert, *face = a.face, *out = a.out;
     const Vec3* pos = a.pos;
     std::uint32_t* const mk = mark;
+    std::uint32_t* const par = parent;
     const WalkFlags live = flags;
     const std::uint32_t nh32 = a.nh, nv32 = a.nv, nf32 = a.nf;
     Box box;
-    std::size_t leaf_cycles = 0, leaf_used = 0;
+    std::size_t leaf_cycles = 0, leaf_used = 0, leaf_boundary = 0, leaf_merges = 0;
+    bool leaf_gaps = false;
     std::uint32_t d = 0;
     std::uint8_t al = 1;
     bool leaf_failed = false;
@@ -872,7 +900,9 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
       }
       // v marked as its own neighbour: an edge from v to v is a repeat.
       mk[v] = v;
-      std::uint32_t h = h0;
+      std::uint32_t root = uf_find(par, v);  // v's set (only this walk joins it)
+      const std::uint32_t f0 = face[h0];
+      std::uint32_t last_f = f0, open = 0, h = h0, later = 0;
       do {
         const std::uint32_t w = vert[h], f = face[h], p = prev[h];
         if ((!kRanged && (w >= nv32 || p >= nh32 || f + 1u > nf32)) || next[p] != h) {
@@ -880,15 +910,38 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
           break;
         }
         al &= live.e[p >> 1];
-        d |= (vert[p] ^ v) | (face[p] ^ f) | static_cast<std::uint32_t>(mk[w] == v);
+        const std::uint32_t no_face = static_cast<std::uint32_t>(f == kNone);
+        d |= (vert[p] ^ v) | (face[p] ^ f) | static_cast<std::uint32_t>(mk[w] == v) |
+             (later & static_cast<std::uint32_t>(last_f == kNone) & no_face);
         mk[w] = v;
+        open += no_face;
+        leaf_boundary += no_face;
+        last_f = f;
+        later = 1;
+        if (w > v) {
+          const std::uint32_t r = uf_find(par, w);
+          if (r != root) {
+            // The smaller root wins: the count does not depend on the order.
+            par[std::max(r, root)] = std::min(r, root);
+            root = std::min(r, root);
+            ++leaf_merges;
+          }
+        }
         h = p ^ 1u;
         ++leaf_cycles;
       } while (h != h0);
       if (leaf_failed) break;
+      // The wrap-around pair of steps, and out(v) on the boundary where the
+      // fan has one.
+      d |= static_cast<std::uint32_t>((last_f == kNone) & (f0 == kNone)) |
+           (static_cast<std::uint32_t>(open != 0) & static_cast<std::uint32_t>(f0 != kNone));
+      leaf_gaps |= open > 1;
     }
     cycles += leaf_cycles;
     used += leaf_used;
+    boundary += leaf_boundary;
+    merges += leaf_merges;
+    gaps |= leaf_gaps;
     diff |= d;
     alive &= al;
     failed |= leaf_failed;
@@ -902,36 +955,6 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
   if (failed || diff != 0 || alive == 0 || cycles != m.no_halfedges()) return false;
   if (m.no_vertices() == 0) box = Box::zero();
   const Vec3 lo = box.lo, hi = box.hi;
-
-  // Edges: the boundary halfedges and their checks (an edge has a face on
-  // one side at least; the source of a boundary halfedge has its out() on a
-  // boundary halfedge, which for a vertex with one fan is valid()'s "out() on
-  // the boundary where the fan has one"; that out() is a live halfedge, as
-  // the fan walks passed), and the components: the faces joined across each
-  // edge with faces on both sides, the live faces less the joins that merged
-  // two sets (the face pass below shows every such face live).
-  scratch.parent.resize(nf);
-  std::uint32_t* parent = scratch.parent.data();
-  for (std::uint32_t i = 0; i < nf32; ++i) parent[i] = i;
-  std::size_t merges = 0;
-  for (std::uint32_t e = 0; e < nh32 / 2; ++e) {
-    if (!flags.edge(e)) continue;
-    const std::uint32_t f = face[2 * e], g = face[2 * e + 1];
-    if (f == kNone || g == kNone) {
-      if (f == g) return false;  // no face on either side
-      const std::uint32_t src = vert[f == kNone ? 2 * e + 1 : 2 * e];  // the boundary half's source
-      diff |= static_cast<std::uint32_t>(face[out[src]] != kNone);
-      ++boundary;
-      continue;
-    }
-    if (parent[f] == parent[g]) continue;  // one set already
-    const std::uint32_t x = uf_find(parent, f), y = uf_find(parent, g);
-    if (x != y) {
-      parent[std::max(x, y)] = std::min(x, y);
-      ++merges;
-    }
-  }
-  if (diff != 0) return false;
   const std::size_t with_face = m.no_halfedges() - boundary;
 
   // Faces: the loop checks, degrees, area and volume, in det_sum_of's tree.
@@ -945,7 +968,27 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
                       return l;
                     });
   if (ft.bad || ft.loops != with_face) return false;
-  finish_summary(m, s, used, ft.faces - merges, boundary, lo, hi, ft);
+  std::size_t components = used - merges;
+  if (gaps) {
+    // The faces joined across each edge with faces on both sides (the mesh
+    // is valid: every id is in range).
+    scratch.parent.resize(nf);
+    std::uint32_t* const fp = scratch.parent.data();
+    for (std::uint32_t i = 0; i < nf32; ++i) fp[i] = i;
+    std::size_t face_merges = 0;
+    for (std::uint32_t e = 0; e < nh32 / 2; ++e) {
+      if (!flags.edge(e)) continue;
+      const std::uint32_t f = face[2 * e], g = face[2 * e + 1];
+      if (f == kNone || g == kNone || fp[f] == fp[g]) continue;
+      const std::uint32_t x = uf_find(fp, f), y = uf_find(fp, g);
+      if (x != y) {
+        fp[std::max(x, y)] = std::min(x, y);
+        ++face_merges;
+      }
+    }
+    components = ft.faces - face_merges;
+  }
+  finish_summary(m, s, used, components, boundary, lo, hi, ft);
   return true;
 }
 
