@@ -52,3 +52,7 @@ target_sources(hmesh_bench PRIVATE bench_first_touch.cpp)
 add_executable(hmesh_simplify_probe simplify_probe.cpp)
 target_link_libraries(hmesh_simplify_probe PRIVATE hmesh::kernel hmesh::parallel $<BUILD_INTERFACE:hmesh_warnings>)
 target_compile_definitions(hmesh_simplify_probe PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")
+# triangulate's wall / CPU per call and output hash (issue 4; a measuring tool).
+add_executable(hmesh_triangulate_probe triangulate_probe.cpp)
+target_link_libraries(hmesh_triangulate_probe PRIVATE hmesh::kernel hmesh::parallel $<BUILD_INTERFACE:hmesh_warnings>)
+target_compile_definitions(hmesh_triangulate_probe PRIVATE HMESH_DATA_DIR="${HMESH_DATA_DIR}")
