@@ -30,5 +30,8 @@ endif()
 
 # triangulate's quad shape scores are computed lane by lane and must round as
 # the scalar rule does: no fused multiply-add contraction (HMESH_NATIVE builds).
+# -fno-trapping-math changes no result (it only lets the compiler evaluate
+# both sides of a select, so those loops vectorise); -Wno-psabi: the file's
+# lambdas on GCC vector types are inlined, no call passes them by value.
 set_source_files_properties(src/triangulate.cpp PROPERTIES
-                            COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>")
+                            COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off;-fno-trapping-math>;$<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>")

@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -305,14 +306,20 @@ struct QuadBatch {
   double x[4][kBatch], y[4][kBatch], z[4][kBatch];
   double nx[kBatch], ny[kBatch], nz[kBatch];
   double score[4][kBatch];
+  // The ear-clipping diagonal where the best-shaped corner is a strict ear
+  // (first_diagonal()'s usual case), else kUndecided.
+  std::uint8_t pick[kBatch];
 };
+constexpr std::uint8_t kUndecided = 2;
 
 /// Newell normals and scores of all lanes of q, with the operations of
 /// first_diagonal()'s Newell sum and of quality() in the same order (Eigen
 /// sums a 3-vector's products as (x + y) + z and adds the four cross products
-/// left to right), so with the same bits; written lane by lane so that it
-/// vectorises (square roots through SSE2, correctly rounded like sqrt()), and
-/// cloned for AVX2, which has no fused multiply-add, so rounds the same.
+/// left to right), so with the same bits; then each lane's pick: the diagonal
+/// first_diagonal() returns when its usual case holds, else kUndecided.
+/// Written lane by lane so that it vectorises (square roots through SSE2,
+/// correctly rounded like sqrt()), and cloned for AVX2, which has no fused
+/// multiply-add, so rounds the same.
 __attribute__((target_clones("avx2", "default")))
 void quad_batch_geometry(QuadBatch& q) {
   double cn[4][kBatch], ss[4][kBatch];
@@ -355,6 +362,58 @@ void quad_batch_geometry(QuadBatch& q) {
       const double v = 2.0 * std::numbers::sqrt3 * cn[k][i] / ss[k][i];
       q.score[k][i] = ss[k][i] > 0 ? v : 0.0;
     }
+  // first_diagonal()'s usual case, lane by lane: the best-shaped corner t
+  // (the first of equal scores; no NaN among them) is a strict ear. The four
+  // orientations are first_diagonal()'s level_of(t) with the same operands in
+  // the same order (Eigen's cross product is (a1 b2 - a2 b1, a2 b0 - a0 b2,
+  // a0 b1 - a1 b0), its dot product (x + y) + z), so they have the same signs.
+  // (GCC vector types: four lanes per operation, 256-bit in the AVX2 clone,
+  // two 128-bit halves in the default one; each operation rounds as scalar.)
+  using D4 = double __attribute__((vector_size(32)));
+  using M4 = std::int64_t __attribute__((vector_size(32)));  // lane masks: -1 or 0
+  auto load = [](const double* x) {
+    D4 r;
+    std::memcpy(&r, x, sizeof r);
+    return r;
+  };
+  for (std::uint32_t i = 0; i < kBatch; i += 4) {
+    const D4 s0 = load(&q.score[0][i]), s1 = load(&q.score[1][i]), s2 = load(&q.score[2][i]),
+             s3 = load(&q.score[3][i]);
+    const M4 ordered = (s0 == s0) & (s1 == s1) & (s2 == s2) & (s3 == s3);
+    // t = the first corner of the largest score (as first_diagonal()'s scan).
+    const M4 g1 = s1 > s0;
+    const D4 b1 = g1 ? s1 : s0;
+    const M4 g2 = s2 > b1;
+    const D4 b2 = g2 ? s2 : b1;
+    const M4 t3 = s3 > b2, t2 = g2 & ~t3, t1 = g1 & ~g2 & ~t3, t0 = ~(t1 | t2 | t3);
+    // Corner t + r of each lane.
+    auto at = [&](const double (&w)[4][kBatch], int r) {
+      const D4 w0 = load(&w[r & 3][i]), w1 = load(&w[(r + 1) & 3][i]), w2 = load(&w[(r + 2) & 3][i]),
+               w3 = load(&w[(r + 3) & 3][i]);
+      return t0 ? w0 : t1 ? w1 : t2 ? w2 : w3;
+    };
+    const D4 ax = at(q.x, 3), ay = at(q.y, 3), az = at(q.z, 3);
+    const D4 cx = at(q.x, 0), cy = at(q.y, 0), cz = at(q.z, 0);
+    const D4 bx = at(q.x, 1), by = at(q.y, 1), bz = at(q.z, 1);
+    const D4 ox = at(q.x, 2), oy = at(q.y, 2), oz = at(q.z, 2);
+    const D4 nx = load(&q.nx[i]), ny = load(&q.ny[i]), nz = load(&q.nz[i]);
+    // orient(p, r, x) = (r - p).cross(x - p).dot(n)
+    auto orient = [&](D4 px, D4 py, D4 pz, D4 rx, D4 ry, D4 rz, D4 xx, D4 xy, D4 xz) {
+      const D4 dx = rx - px, dy = ry - py, dz = rz - pz;
+      const D4 ex = xx - px, ey = xy - py, ez = xz - pz;
+      const D4 kx = dy * ez - dz * ey, ky = dz * ex - dx * ez, kz = dx * ey - dy * ex;
+      return (kx * nx + ky * ny) + kz * nz;
+    };
+    const D4 zero = {0.0, 0.0, 0.0, 0.0};
+    const M4 convex = orient(ax, ay, az, cx, cy, cz, bx, by, bz) > zero;
+    const M4 inside = (orient(ax, ay, az, cx, cy, cz, ox, oy, oz) >= zero) &
+                      (orient(cx, cy, cz, bx, by, bz, ox, oy, oz) >= zero) &
+                      (orient(bx, by, bz, ax, ay, az, ox, oy, oz) >= zero);
+    // Ear t cuts the diagonal 1 - (t & 1).
+    const M4 strict = ordered & convex & ~inside, odd = t1 | t3;
+    for (int l = 0; l < 4; ++l)
+      q.pick[i + l] = strict[l] ? (odd[l] ? 0 : 1) : kUndecided;
+  }
 }
 
 /// The diagonal a quad with corner positions p (corners in order from
@@ -523,9 +582,12 @@ void triangulate(Manifold& m, bool clip_ear) {
           if (clip_ear) quad_batch_geometry(qb);
           for (std::uint32_t i = 0; i < n; ++i) {
             if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
-            const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
-            const double score[4] = {qb.score[0][i], qb.score[1][i], qb.score[2][i], qb.score[3][i]};
-            const std::uint32_t s = first_diagonal(p, clip_ear, Vec3(qb.nx[i], qb.ny[i], qb.nz[i]), score);
+            std::uint32_t s = clip_ear ? qb.pick[i] : kUndecided;
+            if (s == kUndecided) {
+              const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
+              const double score[4] = {qb.score[0][i], qb.score[1][i], qb.score[2][i], qb.score[3][i]};
+              s = first_diagonal(p, clip_ear, Vec3(qb.nx[i], qb.ny[i], qb.nz[i]), score);
+            }
             d1[i] = s;
             // The walk goes around the end with the larger id: subdivision
             // numbers its new vertices last, and those have short rings
