@@ -463,6 +463,26 @@ std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear, const Vec3& n, c
   return 0;  // not reached: every corner has level 1 or 2
 }
 
+/// ring_allows(nx, pv, vt, fc, f, hs, v) for a halfedge hs of f whose target
+/// is not v, from h1 = nx[hs ^ 1] on: the walk's first step (hs) can only
+/// fail by vt[hs] == v, since its face fc[hs] = f is not lower than f, so the
+/// caller compares that from the corners it has and the walk starts at the
+/// second halfedge (whose lines the caller has prefetched).
+bool ring_allows_after(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
+                       const std::uint32_t* fc, std::uint32_t f, std::uint32_t hs, std::uint32_t h1,
+                       std::uint32_t v) {
+  for (std::uint32_t h = h1; h != hs; h = nx[h ^ 1u]) {
+    if (vt[h] == v) return false;
+    const std::uint32_t g = fc[h];
+    if (g != kNone && g < f) {
+      const std::uint32_t stop = pv[h];
+      for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
+        if (vt[x] == v) return false;
+    }
+  }
+  return true;
+}
+
 /// diagonal_allowed(m, f, u, v) for the vertex u that hs leaves, on the raw
 /// arrays: the same walk around u (h -> next(opp(h))), started at hs instead
 /// of out(u). The walk visits the same cycle of outgoing halfedges whatever
@@ -485,107 +505,6 @@ bool ring_allows(const std::uint32_t* nx, const std::uint32_t* pv, const std::ui
   } while (h != hs);
   return true;
 }
-
-/// ring_allows() for a batch of quads at once, the walks interleaved: each
-/// round takes one step of every unfinished walk and prefetches the lines its
-/// next step reads, so the walks' cache misses overlap instead of following
-/// one another. A step is either a ring halfedge h (vt, fc, nx of h ^ 1 and,
-/// when a lower face g lies on it, nx and pv of h: all at index h) or the
-/// check of that face g, which for a quad reads its far corner vt[nx[h]]
-/// and tells it from a larger face by pv[pv[h]] == nx[nx[h]] (nx and pv are
-/// inverse permutations in a Manifold, so that is the plain loop's test
-/// nx[nx[nx[h]]] == pv[h]); a triangle (nx[nx[h]] == pv[h]) has no such
-/// corner, and a larger face runs the plain loop. The halfedges visited and
-/// the tests made are those of ring_allows(), so are the answers.
-class RingWalks {
- public:
-  /// Walk i: around the vertex hs leaves, for target v and face f; h1 =
-  /// nx[hs ^ 1], the walk's second halfedge (hs itself is f's own, whose
-  /// target the caller has compared with v, and fc[hs] = f is not lower).
-  void start(std::uint32_t i, std::uint32_t hs, std::uint32_t h1, std::uint32_t v, std::uint32_t f) {
-    if (h1 == hs) {
-      ok_[i] = 1;
-      return;
-    }
-    w_[i] = W{h1, hs, v, f, 0, 0, 0, false};
-    act_[n_++] = static_cast<std::uint8_t>(i);
-  }
-  void finish(std::uint32_t i, bool allowed) { ok_[i] = allowed ? 1 : 0; }
-  /// Runs every started walk to its end.
-  void run(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt, const std::uint32_t* fc) {
-    while (n_ > 0) {
-      std::uint32_t kept = 0;
-      for (std::uint32_t k = 0; k < n_; ++k) {
-        const std::uint32_t i = act_[k];
-        W& w = w_[i];
-        if (!w.inner) {
-          const std::uint32_t h = w.h;
-          if (vt[h] == w.v) {
-            ok_[i] = 0;
-            continue;
-          }
-          const std::uint32_t g = fc[h];
-          w.hn = nx[h ^ 1u];
-          if (g != kNone && g < w.f) {
-            w.x1 = nx[h];
-            w.x3 = pv[h];
-            w.inner = true;
-            __builtin_prefetch(nx + w.x1);
-            __builtin_prefetch(vt + w.x1);
-            __builtin_prefetch(pv + w.x3);
-            act_[kept++] = static_cast<std::uint8_t>(i);
-            continue;
-          }
-        } else {
-          const std::uint32_t x2 = nx[w.x1];
-          if (x2 != w.x3) {    // not a triangle
-            if (pv[w.x3] == x2) {  // a quad: its one corner that is no neighbour
-              if (vt[w.x1] == w.v) {
-                ok_[i] = 0;
-                continue;
-              }
-            } else {
-              bool hit = false;
-              for (std::uint32_t x = w.x1; nx[x] != w.x3; x = nx[x])
-                if (vt[x] == w.v) {
-                  hit = true;
-                  break;
-                }
-              if (hit) {
-                ok_[i] = 0;
-                continue;
-              }
-            }
-          }
-          w.inner = false;
-        }
-        if (w.hn == w.hs) {
-          ok_[i] = 1;
-          continue;
-        }
-        w.h = w.hn;
-        __builtin_prefetch(vt + w.h);
-        __builtin_prefetch(fc + w.h);
-        __builtin_prefetch(nx + w.h);
-        __builtin_prefetch(pv + w.h);
-        act_[kept++] = static_cast<std::uint8_t>(i);
-      }
-      n_ = kept;
-    }
-  }
-  bool allowed(std::uint32_t i) const { return ok_[i] != 0; }
-
- private:
-  struct W {
-    std::uint32_t h, hs, v, f;  // current ring halfedge, start, target, face
-    std::uint32_t x1, x3, hn;   // a lower face's check: nx[h], pv[h]; the next ring halfedge
-    bool inner;                 // checking the face of h (else at h itself)
-  };
-  W w_[kBatch];
-  std::uint8_t ok_[kBatch] = {};
-  std::uint8_t act_[kBatch];
-  std::uint32_t n_ = 0;
-};
 
 void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
   load_face(m, f, c);
@@ -643,7 +562,6 @@ void triangulate(Manifold& m, bool clip_ear) {
       std::vector<Polygon>* mine = nullptr;
       std::uint32_t h[kBatch][5], v[kBatch][4], d1[kBatch], first[kBatch];
       QuadBatch qb;
-      RingWalks walks;
       for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
         const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
         std::uint64_t k_block = 0;
@@ -703,19 +621,6 @@ void triangulate(Manifold& m, bool clip_ear) {
             prefetch(FC + x);
             first[i] = x;
           }
-          // The first diagonals' walks, interleaved (ring_allows() for the
-          // corner with the larger id, as may() below).
-          for (std::uint32_t i = 0; i < n; ++i) {
-            if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
-            const std::uint32_t s = d1[i], a = v[i][s], bb = v[i][s + 2];
-            const std::uint32_t corner = a > bb ? s : s + 2, target = a > bb ? bb : a;
-            // The walk's first halfedge h[i][corner] is f's side to corner + 1.
-            if (a == bb || v[i][(corner + 1) & 3] == target)
-              walks.finish(i, false);
-            else
-              walks.start(i, h[i][corner], first[i], target, fb + i);
-          }
-          walks.run(NX, PV, VT, FC);
           for (std::uint32_t i = 0; i < n; ++i) {
             const std::uint32_t f = fb + i;
             if (h[i][3] == h[i][0]) {  // triangle
@@ -729,9 +634,15 @@ void triangulate(Manifold& m, bool clip_ear) {
                 return a > bb ? ring_allows(NX, PV, VT, FC, f, h[i][s], bb)
                               : ring_allows(NX, PV, VT, FC, f, h[i][s + 2], a);
               };
-              const std::uint32_t s = d1[i];
-              code[f] = walks.allowed(i) ? static_cast<std::uint8_t>(s)
-                                         : may(1 - s) ? static_cast<std::uint8_t>(1 - s) : kNoDiagonal;
+              // The first diagonal as may(s), its walk from the halfedge
+              // after f's own side (first[i], prefetched above); v[i][corner
+              // + 1] is that side's target.
+              const std::uint32_t s = d1[i], a = v[i][s], bb = v[i][s + 2];
+              const std::uint32_t corner = a > bb ? s : s + 2, target = a > bb ? bb : a;
+              bool first_ok = a != bb && v[i][(corner + 1) & 3] != target &&
+                              ring_allows_after(NX, PV, VT, FC, f, h[i][corner], first[i], target);
+              code[f] = first_ok ? static_cast<std::uint8_t>(s)
+                                 : may(1 - s) ? static_cast<std::uint8_t>(1 - s) : kNoDiagonal;
               k_block += code[f] != kNoDiagonal;
               continue;
             }
