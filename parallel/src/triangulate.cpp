@@ -764,13 +764,19 @@ void triangulate(Manifold& m, bool clip_ear) {
               h[i][k] = nx[h[i][k - 1]];
               prefetch(nx + h[i][k]);
             }
-          // The other arrays' lines of the quads' halfedges (read or written below).
-          for (std::uint32_t i = 0; i < n; ++i)
-            for (int k = 0; k < 4; ++k) {
-              __builtin_prefetch(pv + h[i][k], 1);
-              __builtin_prefetch(fc + h[i][k], 1);
-              prefetch(vt + h[i][k]);
-            }
+          // The other arrays' lines that the relinking below reads or writes
+          // (pv at sides s and t, fc at sides t and t + 1, vt at sides s + 1
+          // and t + 1; nx's are in cache from the chain).
+          for (std::uint32_t i = 0; i < n; ++i) {
+            const std::uint32_t s = code[qf[i]], t = s + 2, t1 = (t + 1) & 3;
+            const std::uint32_t* hh = h[i];
+            __builtin_prefetch(pv + hh[s], 1);
+            __builtin_prefetch(pv + hh[t], 1);
+            __builtin_prefetch(fc + hh[t], 1);
+            __builtin_prefetch(fc + hh[t1], 1);
+            prefetch(vt + hh[s + 1]);
+            prefetch(vt + hh[t1]);
+          }
           for (std::uint32_t i = 0; i < n; ++i) {
             const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
             const std::uint32_t* hh = h[i];
