@@ -560,35 +560,46 @@ void triangulate(Manifold& m, bool clip_ear) {
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
       Cut c;
       std::vector<Polygon>* mine = nullptr;
-      std::uint32_t h[kBatch][5], v[kBatch][4], d1[kBatch], first[kBatch];
+      // Two batches' chains and corners: the next batch's are read (and its
+      // corners' positions prefetched) before this batch is worked on.
+      std::uint32_t hbuf[2][kBatch][5], vbuf[2][kBatch][4], d1[kBatch], first[kBatch];
       QuadBatch qb;
+      // The first five halfedges of each face of the batch at fb (a
+      // triangle's repeat), level by level; a quad's corners (corner k =
+      // source of side k = target of side k - 1) and their positions' lines.
+      auto chains = [&](std::uint32_t fb, std::uint32_t n, std::uint32_t (&h)[kBatch][5],
+                        std::uint32_t (&v)[kBatch][4]) {
+        for (std::uint32_t i = 0; i < n; ++i) {
+          h[i][0] = FL[fb + i];
+          prefetch(NX + h[i][0]);
+          prefetch(VT + h[i][0]);
+        }
+        for (int k = 1; k < 5; ++k)
+          for (std::uint32_t i = 0; i < n; ++i) {
+            h[i][k] = NX[h[i][k - 1]];
+            prefetch(NX + h[i][k]);
+            prefetch(VT + h[i][k]);
+          }
+        for (std::uint32_t i = 0; i < n; ++i) {
+          if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
+          for (int k = 0; k < 4; ++k) {
+            v[i][k] = VT[h[i][(k + 3) & 3]];
+            const char* q = reinterpret_cast<const char*>(P + v[i][k]);
+            prefetch(q);
+            prefetch(q + sizeof(Vec3) - 1);
+          }
+        }
+      };
       for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
         const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
         std::uint64_t k_block = 0;
-        for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
+        chains(b * kBlock, std::min(kBatch, f_end - b * kBlock), hbuf[0], vbuf[0]);
+        for (std::uint32_t fb = b * kBlock, j = 0; fb < f_end; fb += kBatch, ++j) {
           const std::uint32_t n = std::min(kBatch, f_end - fb);
-          // The first five halfedges of each face (a triangle's repeat), level by level.
-          for (std::uint32_t i = 0; i < n; ++i) {
-            h[i][0] = FL[fb + i];
-            prefetch(NX + h[i][0]);
-            prefetch(VT + h[i][0]);
-          }
-          for (int k = 1; k < 5; ++k)
-            for (std::uint32_t i = 0; i < n; ++i) {
-              h[i][k] = NX[h[i][k - 1]];
-              prefetch(NX + h[i][k]);
-              prefetch(VT + h[i][k]);
-            }
-          // Quads: corners (corner k = source of side k = target of side k - 1).
-          for (std::uint32_t i = 0; i < n; ++i) {
-            if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
-            for (int k = 0; k < 4; ++k) {
-              v[i][k] = VT[h[i][(k + 3) & 3]];
-              const char* q = reinterpret_cast<const char*>(P + v[i][k]);
-              prefetch(q);
-              prefetch(q + sizeof(Vec3) - 1);
-            }
-          }
+          if (f_end - fb > kBatch)
+            chains(fb + kBatch, std::min(kBatch, f_end - fb - kBatch), hbuf[(j + 1) & 1], vbuf[(j + 1) & 1]);
+          std::uint32_t(&h)[kBatch][5] = hbuf[j & 1];
+          std::uint32_t(&v)[kBatch][4] = vbuf[j & 1];
           // Quads: the diagonal to try first, and the first step of its walk.
           for (std::uint32_t i = 0; i < kBatch; ++i) {
             const bool is_quad = i < n && h[i][3] != h[i][0] && h[i][4] == h[i][0];
