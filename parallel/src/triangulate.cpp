@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -305,14 +306,20 @@ struct QuadBatch {
   double x[4][kBatch], y[4][kBatch], z[4][kBatch];
   double nx[kBatch], ny[kBatch], nz[kBatch];
   double score[4][kBatch];
+  // The ear-clipping diagonal where the best-shaped corner is a strict ear
+  // (first_diagonal()'s usual case), else kUndecided.
+  std::uint8_t pick[kBatch];
 };
+constexpr std::uint8_t kUndecided = 2;
 
 /// Newell normals and scores of all lanes of q, with the operations of
 /// first_diagonal()'s Newell sum and of quality() in the same order (Eigen
 /// sums a 3-vector's products as (x + y) + z and adds the four cross products
-/// left to right), so with the same bits; written lane by lane so that it
-/// vectorises (square roots through SSE2, correctly rounded like sqrt()), and
-/// cloned for AVX2, which has no fused multiply-add, so rounds the same.
+/// left to right), so with the same bits; then each lane's pick: the diagonal
+/// first_diagonal() returns when its usual case holds, else kUndecided.
+/// Written lane by lane so that it vectorises (square roots through SSE2,
+/// correctly rounded like sqrt()), and cloned for AVX2, which has no fused
+/// multiply-add, so rounds the same.
 __attribute__((target_clones("avx2", "default")))
 void quad_batch_geometry(QuadBatch& q) {
   double cn[4][kBatch], ss[4][kBatch];
@@ -355,6 +362,58 @@ void quad_batch_geometry(QuadBatch& q) {
       const double v = 2.0 * std::numbers::sqrt3 * cn[k][i] / ss[k][i];
       q.score[k][i] = ss[k][i] > 0 ? v : 0.0;
     }
+  // first_diagonal()'s usual case, lane by lane: the best-shaped corner t
+  // (the first of equal scores; no NaN among them) is a strict ear. The four
+  // orientations are first_diagonal()'s level_of(t) with the same operands in
+  // the same order (Eigen's cross product is (a1 b2 - a2 b1, a2 b0 - a0 b2,
+  // a0 b1 - a1 b0), its dot product (x + y) + z), so they have the same signs.
+  // (GCC vector types: four lanes per operation, 256-bit in the AVX2 clone,
+  // two 128-bit halves in the default one; each operation rounds as scalar.)
+  using D4 = double __attribute__((vector_size(32)));
+  using M4 = std::int64_t __attribute__((vector_size(32)));  // lane masks: -1 or 0
+  auto load = [](const double* x) {
+    D4 r;
+    std::memcpy(&r, x, sizeof r);
+    return r;
+  };
+  for (std::uint32_t i = 0; i < kBatch; i += 4) {
+    const D4 s0 = load(&q.score[0][i]), s1 = load(&q.score[1][i]), s2 = load(&q.score[2][i]),
+             s3 = load(&q.score[3][i]);
+    const M4 ordered = (s0 == s0) & (s1 == s1) & (s2 == s2) & (s3 == s3);
+    // t = the first corner of the largest score (as first_diagonal()'s scan).
+    const M4 g1 = s1 > s0;
+    const D4 b1 = g1 ? s1 : s0;
+    const M4 g2 = s2 > b1;
+    const D4 b2 = g2 ? s2 : b1;
+    const M4 t3 = s3 > b2, t2 = g2 & ~t3, t1 = g1 & ~g2 & ~t3, t0 = ~(t1 | t2 | t3);
+    // Corner t + r of each lane.
+    auto at = [&](const double (&w)[4][kBatch], int r) {
+      const D4 w0 = load(&w[r & 3][i]), w1 = load(&w[(r + 1) & 3][i]), w2 = load(&w[(r + 2) & 3][i]),
+               w3 = load(&w[(r + 3) & 3][i]);
+      return t0 ? w0 : t1 ? w1 : t2 ? w2 : w3;
+    };
+    const D4 ax = at(q.x, 3), ay = at(q.y, 3), az = at(q.z, 3);
+    const D4 cx = at(q.x, 0), cy = at(q.y, 0), cz = at(q.z, 0);
+    const D4 bx = at(q.x, 1), by = at(q.y, 1), bz = at(q.z, 1);
+    const D4 ox = at(q.x, 2), oy = at(q.y, 2), oz = at(q.z, 2);
+    const D4 nx = load(&q.nx[i]), ny = load(&q.ny[i]), nz = load(&q.nz[i]);
+    // orient(p, r, x) = (r - p).cross(x - p).dot(n)
+    auto orient = [&](D4 px, D4 py, D4 pz, D4 rx, D4 ry, D4 rz, D4 xx, D4 xy, D4 xz) {
+      const D4 dx = rx - px, dy = ry - py, dz = rz - pz;
+      const D4 ex = xx - px, ey = xy - py, ez = xz - pz;
+      const D4 kx = dy * ez - dz * ey, ky = dz * ex - dx * ez, kz = dx * ey - dy * ex;
+      return (kx * nx + ky * ny) + kz * nz;
+    };
+    const D4 zero = {0.0, 0.0, 0.0, 0.0};
+    const M4 convex = orient(ax, ay, az, cx, cy, cz, bx, by, bz) > zero;
+    const M4 inside = (orient(ax, ay, az, cx, cy, cz, ox, oy, oz) >= zero) &
+                      (orient(cx, cy, cz, bx, by, bz, ox, oy, oz) >= zero) &
+                      (orient(bx, by, bz, ax, ay, az, ox, oy, oz) >= zero);
+    // Ear t cuts the diagonal 1 - (t & 1).
+    const M4 strict = ordered & convex & ~inside, odd = t1 | t3;
+    for (int l = 0; l < 4; ++l)
+      q.pick[i + l] = strict[l] ? (odd[l] ? 0 : 1) : kUndecided;
+  }
 }
 
 /// The diagonal a quad with corner positions p (corners in order from
@@ -402,6 +461,26 @@ std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear, const Vec3& n, c
     if (cand >= 0) return diagonal_of(cand);
   }
   return 0;  // not reached: every corner has level 1 or 2
+}
+
+/// ring_allows(nx, pv, vt, fc, f, hs, v) for a halfedge hs of f whose target
+/// is not v, from h1 = nx[hs ^ 1] on: the walk's first step (hs) can only
+/// fail by vt[hs] == v, since its face fc[hs] = f is not lower than f, so the
+/// caller compares that from the corners it has and the walk starts at the
+/// second halfedge (whose lines the caller has prefetched).
+bool ring_allows_after(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
+                       const std::uint32_t* fc, std::uint32_t f, std::uint32_t hs, std::uint32_t h1,
+                       std::uint32_t v) {
+  for (std::uint32_t h = h1; h != hs; h = nx[h ^ 1u]) {
+    if (vt[h] == v) return false;
+    const std::uint32_t g = fc[h];
+    if (g != kNone && g < f) {
+      const std::uint32_t stop = pv[h];
+      for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
+        if (vt[x] == v) return false;
+    }
+  }
+  return true;
 }
 
 /// diagonal_allowed(m, f, u, v) for the vertex u that hs leaves, on the raw
@@ -481,35 +560,46 @@ void triangulate(Manifold& m, bool clip_ear) {
                       [&](const tbb::blocked_range<std::uint32_t>& r) {
       Cut c;
       std::vector<Polygon>* mine = nullptr;
-      std::uint32_t h[kBatch][5], v[kBatch][4], d1[kBatch];
+      // Two batches' chains and corners: the next batch's are read (and its
+      // corners' positions prefetched) before this batch is worked on.
+      std::uint32_t hbuf[2][kBatch][5], vbuf[2][kBatch][4], d1[kBatch], first[kBatch];
       QuadBatch qb;
+      // The first five halfedges of each face of the batch at fb (a
+      // triangle's repeat), level by level; a quad's corners (corner k =
+      // source of side k = target of side k - 1) and their positions' lines.
+      auto chains = [&](std::uint32_t fb, std::uint32_t n, std::uint32_t (&h)[kBatch][5],
+                        std::uint32_t (&v)[kBatch][4]) {
+        for (std::uint32_t i = 0; i < n; ++i) {
+          h[i][0] = FL[fb + i];
+          prefetch(NX + h[i][0]);
+          prefetch(VT + h[i][0]);
+        }
+        for (int k = 1; k < 5; ++k)
+          for (std::uint32_t i = 0; i < n; ++i) {
+            h[i][k] = NX[h[i][k - 1]];
+            prefetch(NX + h[i][k]);
+            prefetch(VT + h[i][k]);
+          }
+        for (std::uint32_t i = 0; i < n; ++i) {
+          if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
+          for (int k = 0; k < 4; ++k) {
+            v[i][k] = VT[h[i][(k + 3) & 3]];
+            const char* q = reinterpret_cast<const char*>(P + v[i][k]);
+            prefetch(q);
+            prefetch(q + sizeof(Vec3) - 1);
+          }
+        }
+      };
       for (std::uint32_t b = r.begin(); b != r.end(); ++b) {
         const std::uint32_t f_end = std::min(nf, (b + 1) * kBlock);
         std::uint64_t k_block = 0;
-        for (std::uint32_t fb = b * kBlock; fb < f_end; fb += kBatch) {
+        chains(b * kBlock, std::min(kBatch, f_end - b * kBlock), hbuf[0], vbuf[0]);
+        for (std::uint32_t fb = b * kBlock, j = 0; fb < f_end; fb += kBatch, ++j) {
           const std::uint32_t n = std::min(kBatch, f_end - fb);
-          // The first five halfedges of each face (a triangle's repeat), level by level.
-          for (std::uint32_t i = 0; i < n; ++i) {
-            h[i][0] = FL[fb + i];
-            prefetch(NX + h[i][0]);
-            prefetch(VT + h[i][0]);
-          }
-          for (int k = 1; k < 5; ++k)
-            for (std::uint32_t i = 0; i < n; ++i) {
-              h[i][k] = NX[h[i][k - 1]];
-              prefetch(NX + h[i][k]);
-              prefetch(VT + h[i][k]);
-            }
-          // Quads: corners (corner k = source of side k = target of side k - 1).
-          for (std::uint32_t i = 0; i < n; ++i) {
-            if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
-            for (int k = 0; k < 4; ++k) {
-              v[i][k] = VT[h[i][(k + 3) & 3]];
-              const char* q = reinterpret_cast<const char*>(P + v[i][k]);
-              prefetch(q);
-              prefetch(q + sizeof(Vec3) - 1);
-            }
-          }
+          if (f_end - fb > kBatch)
+            chains(fb + kBatch, std::min(kBatch, f_end - fb - kBatch), hbuf[(j + 1) & 1], vbuf[(j + 1) & 1]);
+          std::uint32_t(&h)[kBatch][5] = hbuf[j & 1];
+          std::uint32_t(&v)[kBatch][4] = vbuf[j & 1];
           // Quads: the diagonal to try first, and the first step of its walk.
           for (std::uint32_t i = 0; i < kBatch; ++i) {
             const bool is_quad = i < n && h[i][3] != h[i][0] && h[i][4] == h[i][0];
@@ -523,9 +613,12 @@ void triangulate(Manifold& m, bool clip_ear) {
           if (clip_ear) quad_batch_geometry(qb);
           for (std::uint32_t i = 0; i < n; ++i) {
             if (h[i][3] == h[i][0] || h[i][4] != h[i][0]) continue;
-            const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
-            const double score[4] = {qb.score[0][i], qb.score[1][i], qb.score[2][i], qb.score[3][i]};
-            const std::uint32_t s = first_diagonal(p, clip_ear, Vec3(qb.nx[i], qb.ny[i], qb.nz[i]), score);
+            std::uint32_t s = clip_ear ? qb.pick[i] : kUndecided;
+            if (s == kUndecided) {
+              const Vec3 p[4] = {P[v[i][0]], P[v[i][1]], P[v[i][2]], P[v[i][3]]};
+              const double score[4] = {qb.score[0][i], qb.score[1][i], qb.score[2][i], qb.score[3][i]};
+              s = first_diagonal(p, clip_ear, Vec3(qb.nx[i], qb.ny[i], qb.nz[i]), score);
+            }
             d1[i] = s;
             // The walk goes around the end with the larger id: subdivision
             // numbers its new vertices last, and those have short rings
@@ -537,6 +630,7 @@ void triangulate(Manifold& m, bool clip_ear) {
             prefetch(PV + x);
             prefetch(VT + x);
             prefetch(FC + x);
+            first[i] = x;
           }
           for (std::uint32_t i = 0; i < n; ++i) {
             const std::uint32_t f = fb + i;
@@ -551,9 +645,15 @@ void triangulate(Manifold& m, bool clip_ear) {
                 return a > bb ? ring_allows(NX, PV, VT, FC, f, h[i][s], bb)
                               : ring_allows(NX, PV, VT, FC, f, h[i][s + 2], a);
               };
-              const std::uint32_t s = d1[i];
-              code[f] = may(s) ? static_cast<std::uint8_t>(s)
-                               : may(1 - s) ? static_cast<std::uint8_t>(1 - s) : kNoDiagonal;
+              // The first diagonal as may(s), its walk from the halfedge
+              // after f's own side (first[i], prefetched above); v[i][corner
+              // + 1] is that side's target.
+              const std::uint32_t s = d1[i], a = v[i][s], bb = v[i][s + 2];
+              const std::uint32_t corner = a > bb ? s : s + 2, target = a > bb ? bb : a;
+              bool first_ok = a != bb && v[i][(corner + 1) & 3] != target &&
+                              ring_allows_after(NX, PV, VT, FC, f, h[i][corner], first[i], target);
+              code[f] = first_ok ? static_cast<std::uint8_t>(s)
+                                 : may(1 - s) ? static_cast<std::uint8_t>(1 - s) : kNoDiagonal;
               k_block += code[f] != kNoDiagonal;
               continue;
             }
@@ -675,13 +775,19 @@ void triangulate(Manifold& m, bool clip_ear) {
               h[i][k] = nx[h[i][k - 1]];
               prefetch(nx + h[i][k]);
             }
-          // The other arrays' lines of the quads' halfedges (read or written below).
-          for (std::uint32_t i = 0; i < n; ++i)
-            for (int k = 0; k < 4; ++k) {
-              __builtin_prefetch(pv + h[i][k], 1);
-              __builtin_prefetch(fc + h[i][k], 1);
-              prefetch(vt + h[i][k]);
-            }
+          // The other arrays' lines that the relinking below reads or writes
+          // (pv at sides s and t, fc at sides t and t + 1, vt at sides s + 1
+          // and t + 1; nx's are in cache from the chain).
+          for (std::uint32_t i = 0; i < n; ++i) {
+            const std::uint32_t s = code[qf[i]], t = s + 2, t1 = (t + 1) & 3;
+            const std::uint32_t* hh = h[i];
+            __builtin_prefetch(pv + hh[s], 1);
+            __builtin_prefetch(pv + hh[t], 1);
+            __builtin_prefetch(fc + hh[t], 1);
+            __builtin_prefetch(fc + hh[t1], 1);
+            prefetch(vt + hh[s + 1]);
+            prefetch(vt + hh[t1]);
+          }
           for (std::uint32_t i = 0; i < n; ++i) {
             const std::uint32_t f = qf[i], s = code[f], t = s + 2;  // diagonal between corners s and t
             const std::uint32_t* hh = h[i];
