@@ -132,9 +132,17 @@ int valency(const Manifold& m, VertexID v) {
   return n;
 }
 
+/// Does nothing with the halfedges can_collapse walks.
+struct NoVisit {
+  void operator()(HalfEdgeID) const {}
+};
+
 /// The kernel's precond_collapse_edge (same seven tests, same answers) on
 /// small stack arrays; very high valencies go to the kernel's version.
-bool can_collapse(const Manifold& m, HalfEdgeID h) {
+/// `visit` sees every outgoing halfedge of both end points first (the
+/// patch loop starts loading what the collapse will need there).
+template <class Visit = NoVisit>
+bool can_collapse(const Manifold& m, HalfEdgeID h, Visit&& visit = {}) {
   constexpr int K = 48;
   const HalfEdgeID ho = Manifold::opp(h);
   const VertexID v0 = m.source(h), v1 = m.vert(h);
@@ -142,6 +150,7 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
   int n0 = 0, n1 = 0, nf0 = 0, nf1 = 0;
   bool overflow = false;
   m.for_each_outgoing(v0, [&](HalfEdgeID x) {
+    visit(x);
     if (n0 == K) {
       overflow = true;
       return;
@@ -150,6 +159,7 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
     if (x != h) faces0[nf0++] = m.face(x).index();
   });
   m.for_each_outgoing(v1, [&](HalfEdgeID x) {
+    visit(x);
     if (n1 == K) {
       overflow = true;
       return;
@@ -190,11 +200,12 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
 
 /// can_collapse, and besides (a rule of ours, not the kernel's): a hole of
 /// three edges is not closed by collapsing one of them, so boundaries stay.
-bool can_simplify(const Manifold& m, HalfEdgeID h) {
+template <class Visit = NoVisit>
+bool can_simplify(const Manifold& m, HalfEdgeID h, Visit&& visit = {}) {
   const HalfEdgeID ho = Manifold::opp(h);
   if (!m.face(h).valid() && is_triangle(m, h)) return false;
   if (!m.face(ho).valid() && is_triangle(m, ho)) return false;
-  return can_collapse(m, h);
+  return can_collapse(m, h, visit);
 }
 
 /// No face around v0 or v1 turns by 90 degrees or more, or loses its area,
@@ -405,6 +416,10 @@ struct Simplifier {
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
   std::vector<std::uint32_t> hslot;  // patch phase: the edge's place in its patch's heap (EdgeHeap)
+  // Merge levels and final pass: the live edges in id order (dead ones are
+  // dropped at each use), once the first such call made it.
+  std::vector<std::uint32_t> live_edges;
+  bool have_live_edges = false;
   // The patches frozen[] was last worked out for (shift 0: none, or one patch).
   std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
@@ -418,6 +433,12 @@ struct Simplifier {
     const Placement p = place(qq, m.pos(v0), m.pos(v1), singular_thresh);
     if (p.err > limit2 * qq.weight()) return kNoKey;
     return detail::make_key(p.err, e);
+  }
+  /// Start loading vertex v's quadric (it spans two cache lines).
+  void prefetch_quadric(std::uint32_t v) const {
+    const char* p = reinterpret_cast<const char*>(q.data() + v);
+    __builtin_prefetch(p);
+    __builtin_prefetch(p + sizeof(Quadric) - 1);
   }
   std::uint64_t vertex_best(std::uint32_t v) const {
     std::uint64_t b = kNoKey;
@@ -812,6 +833,90 @@ struct Simplifier {
     return done;
   }
 
+  /// Refresh live_edges (all live edges in id order) and bucket them by
+  /// patch: out[start[p], start[p + 1]) are the live edges with both ends in
+  /// patch p (ids u with (u + offset) >> shift == p), in id order. Parallel
+  /// over a fixed cut of the list, so the same for any thread count.
+  void bucket_live_edges(std::uint32_t shift, std::uint32_t offset, std::uint32_t np,
+                         std::vector<std::uint32_t>& out, std::vector<std::uint32_t>& start) {
+    const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+    constexpr std::uint32_t kChunk = 1u << 15;
+    if (!have_live_edges) {
+      // First use: every edge id is a candidate (a dead one is dropped below).
+      live_edges.resize(ne);
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 1u << 16),
+                        [&](const tbb::blocked_range<std::uint32_t>& r) {
+                          for (std::uint32_t e = r.begin(); e != r.end(); ++e) live_edges[e] = e;
+                        });
+      have_live_edges = true;
+    }
+    const auto n = static_cast<std::uint32_t>(live_edges.size());
+    const std::uint32_t nc = (n + kChunk - 1) / kChunk;
+    // Per list entry its bucket: a patch, np for an edge across patches,
+    // np + 1 for a dead edge; per chunk the count of each bucket.
+    const std::uint32_t nb = np + 2;
+    std::vector<std::uint32_t> bk(n), cnt(std::size_t{nc} * nb, 0);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        std::uint32_t* cc = cnt.data() + std::size_t{c} * nb;
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        for (std::uint32_t i = c * kChunk; i < end; ++i) {
+          const std::uint32_t e = live_edges[i];
+          std::uint32_t b = np + 1;
+          if (m.edge_in_use(EdgeID{e})) {
+            const std::uint64_t pa = (std::uint64_t{m.vert(HalfEdgeID{2 * e}).index()} + offset) >> shift;
+            const std::uint64_t pb = (std::uint64_t{m.vert(HalfEdgeID{2 * e + 1}).index()} + offset) >> shift;
+            b = pa == pb && pa < np ? static_cast<std::uint32_t>(pa) : np;
+          }
+          bk[i] = b;
+          ++cc[b];
+        }
+      }
+    });
+    // Offsets bucket-major, chunk-minor (so each bucket keeps id order), and
+    // for the live list (buckets below np + 1) chunk-major.
+    start.assign(std::size_t{np} + 2, 0);
+    std::uint32_t at = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      start[b] = at;
+      for (std::uint32_t c = 0; c < nc; ++c) {
+        std::uint32_t& x = cnt[std::size_t{c} * nb + b];
+        const std::uint32_t k = x;
+        x = at;
+        at += k;
+      }
+    }
+    // start[np]: the edges across patches begin; start[np + 1]: the dead ones.
+    // The live list keeps buckets 0 .. np in id order: its chunk offsets.
+    std::vector<std::uint32_t> lstart(std::size_t{nc} + 1, 0), alive_in(nc, 0);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        std::uint32_t k = 0;
+        for (std::uint32_t i = c * kChunk; i < end; ++i) k += bk[i] <= np;
+        alive_in[c] = k;
+      }
+    });
+    for (std::uint32_t c = 0; c < nc; ++c) lstart[c + 1] = lstart[c] + alive_in[c];
+    out.resize(start[np]);
+    std::vector<std::uint32_t> next_live(lstart[nc]);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        std::uint32_t* cc = cnt.data() + std::size_t{c} * nb;
+        std::uint32_t l = lstart[c];
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        for (std::uint32_t i = c * kChunk; i < end; ++i) {
+          const std::uint32_t b = bk[i];
+          if (b > np) continue;
+          next_live[l++] = live_edges[i];
+          if (b < np) out[cc[b]++] = live_edges[i];
+        }
+      }
+    });
+    live_edges.swap(next_live);
+    start.resize(std::size_t{np} + 1);
+  }
+
   /// The patch phase: the vertex ids are cut into patches of 2^shift
   /// consecutive ids, and each patch, on its own task, runs the classic
   /// sequential greedy loop (cheapest collapse first, from a heap with one
@@ -882,9 +987,19 @@ struct Simplifier {
     // had its whole region in that patch), so only marked vertices are
     // looked at again.
     const bool nested = np > 1 && frozen_shift != 0 && offset == 0 && frozen_offset == 0 && shift >= frozen_shift;
-    // The patch's edges (both ends inside), each once from its lower end;
-    // costs only where not known from an earlier pass (a known cost is
-    // current: every collapse renews the costs of the edges it changes).
+    // The merge levels (one stage to the ceiling) and the single patch do
+    // not depend on the order of a patch's edge list (the heap pops in key
+    // order, keys are distinct, and the one patch's bound is a rank), so
+    // they take their edges from the list of live edges, bucketed by patch
+    // (no ring walk over every live vertex of a mesh that is mostly dead
+    // slots by then). The passes keep the ring-walk order: their stage
+    // limits sample the lists in order.
+    const bool from_list = np == 1 || ceiling != kNoKey;
+    std::vector<std::uint32_t> bucketed, bstart;
+    if (from_list) bucket_live_edges(shift, offset, np, bucketed, bstart);
+    // The patch's edges (both ends inside), each once: costs only where not
+    // known from an earlier pass (a known cost is current: every collapse
+    // renews the costs of the edges it changes).
     for_patches([&](std::uint32_t p, Patch& pt) {
       // Patch p: the ids u with (u + offset) >> shift == p.
       const auto lo = static_cast<std::uint32_t>(std::max<std::int64_t>(0, (std::int64_t{p} << shift) - offset));
@@ -894,34 +1009,71 @@ struct Simplifier {
       // A vertex with a neighbour outside keeps one while it lives (the
       // neighbour never collapses here, and their edge only goes with one of
       // them), so no collapse at it ever has its region inside: its edges
-      // stay out of the lists and the heaps.
-      for (std::uint32_t v = lo; np > 1 && v < hi; ++v) {  // one patch: nothing is outside
-        if (!m.vertex_in_use(VertexID{v}) || (nested && !frozen[v])) continue;
+      // stay out of the lists and the heaps. (One patch: nothing is outside.)
+      auto update_frozen = [&](std::uint32_t v) {
         bool out = false;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
         frozen[v] = out;
-      }
-      for (std::uint32_t v = lo; v < hi; ++v) {
-        if (!m.vertex_in_use(VertexID{v})) continue;
-        ++pt.live;
-        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
-          const std::uint32_t w = m.vert(h).index();
-          if (w <= v || !inside(w)) return;
-          const std::uint32_t e = h.index() >> 1;
-          if (!known[e]) {
-            ekey[e] = edge_key(e);
-            known[e] = 1;
-          }
+      };
+      auto cost = [&](std::uint32_t e) {
+        if (!known[e]) {
+          ekey[e] = edge_key(e);
+          known[e] = 1;
+        }
+      };
+      if (from_list) {
+        for (std::uint32_t v = lo; v < hi; ++v) {
+          if (!m.vertex_in_use(VertexID{v})) continue;
+          ++pt.live;
+          if (np > 1 && (!nested || frozen[v])) update_frozen(v);
+        }
+        for (std::uint32_t i = bstart[p]; i < bstart[p + 1]; ++i) {
+          const std::uint32_t e = bucketed[i];
+          cost(e);
           // Under a ceiling there is one stage, to the ceiling: the edges
           // above it would only be skipped (and the stage limits are not
           // sampled, so frozen edges are not listed at all).
-          if (ceiling != kNoKey) {
-            if (ekey[e] <= ceiling && !frozen[v] && !frozen[w]) pt.edges.push_back(e);
-          } else {
-            (frozen[v] || frozen[w] ? pt.border : pt.edges).push_back(e);
-          }
-        });
+          if (ekey[e] > ceiling) continue;
+          if (np > 1 && (frozen[m.vert(HalfEdgeID{2 * e}).index()] || frozen[m.vert(HalfEdgeID{2 * e + 1}).index()]))
+            continue;
+          pt.edges.push_back(e);
+        }
+        return;
       }
+      // One walk per live vertex: its frozen flag, and its edges to higher
+      // ids inside (each edge once, from its lower end), in walk order; the
+      // edges then go to `edges` or `border` by their ends' flags (all final
+      // once the patch's walks are done), keeping that order.
+      std::vector<std::uint32_t>& cand = pt.edges;
+      for (std::uint32_t v = lo; v < hi; ++v) {
+        if (!m.vertex_in_use(VertexID{v})) continue;
+        ++pt.live;
+        const bool walk_frozen = np > 1 && (!nested || frozen[v]);
+        bool out = false;
+        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+          const std::uint32_t w = m.vert(h).index();
+          const bool in = inside(w);
+          out = out || !in;
+          if (w <= v || !in) return;
+          const std::uint32_t e = h.index() >> 1;
+          cost(e);
+          cand.push_back(e);
+        });
+        if (walk_frozen) frozen[v] = out;
+      }
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < cand.size(); ++i) {
+        const std::uint32_t e = cand[i];
+        const bool fz = frozen[m.vert(HalfEdgeID{2 * e}).index()] || frozen[m.vert(HalfEdgeID{2 * e + 1}).index()];
+        if (ceiling != kNoKey) {
+          if (ekey[e] <= ceiling && !fz) cand[kept++] = e;
+        } else if (fz) {
+          pt.border.push_back(e);
+        } else {
+          cand[kept++] = e;
+        }
+      }
+      cand.resize(kept);
     });
     frozen_shift = np > 1 ? shift : 0;
     frozen_offset = offset;
@@ -968,7 +1120,18 @@ struct Simplifier {
           ++pt.outside;
           continue;
         }
-        bool ok = can_simplify(m, h);
+        // The collapse will read the end points' quadrics, and re-cost
+        // every edge of both rings (the quadrics and keys at their other
+        // ends, their heap slots): their loads are started now, so that
+        // they overlap the checks instead of following each other.
+        prefetch_quadric(v0.index());
+        prefetch_quadric(v1.index());
+        bool ok = can_simplify(m, h, [&](HalfEdgeID y) {
+          const std::uint32_t ey = y.index() >> 1;
+          prefetch_quadric(m.vert(y).index());
+          __builtin_prefetch(&ekey[ey]);
+          __builtin_prefetch(&hslot[ey]);
+        });
         Quadric qq;
         Vec3 x;
         if (ok) {
@@ -1521,7 +1684,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
