@@ -43,6 +43,20 @@ struct detail_access {
   /// restore_grown_arrays()).
   static std::vector<std::uint8_t> take_edge_alive(Manifold& m) { return std::exchange(m.e_alive_, {}); }
   static std::vector<std::uint8_t> take_face_alive(Manifold& m) { return std::exchange(m.f_alive_, {}); }
+  /// m's alive flags, one byte per allocated vertex, edge and face, for
+  /// writing many of them in parallel; set_live_counts() must follow with
+  /// the counts of live elements the flags then hold.
+  struct AliveFlags {
+    std::uint8_t* vertex;
+    std::uint8_t* edge;
+    std::uint8_t* face;
+  };
+  static AliveFlags alive_flags(Manifold& m) { return {m.v_alive_.data(), m.e_alive_.data(), m.f_alive_.data()}; }
+  static void set_live_counts(Manifold& m, std::size_t vertices, std::size_t edges, std::size_t faces) noexcept {
+    m.n_vertices_ = vertices;
+    m.n_edges_ = edges;
+    m.n_faces_ = faces;
+  }
   /// Give back arrays taken by take_arrays(), with their original sizes.
   static void restore_arrays(Manifold& m, MeshArrays&& a) noexcept {
     m.he_next_ = std::move(a.he_next);

@@ -440,6 +440,34 @@ struct Simplifier {
     __builtin_prefetch(p);
     __builtin_prefetch(p + sizeof(Quadric) - 1);
   }
+  /// Start loading what the next pops of a patch loop will need, two deep:
+  /// the next top's end points (the vertex, position and quadric lines,
+  /// reached through its halfedges, asked for one pop earlier) and the
+  /// halfedges and key of the smallest key below it. Where the data lies
+  /// scattered (the final pass, after most vertices died) every pop would
+  /// otherwise wait on these loads one after the other. Only loads: the
+  /// order of the work is unchanged.
+  void look_ahead(const EdgeHeap& heap) const {
+    const std::vector<std::uint64_t>& hv = heap.h;
+    if (hv.empty()) return;
+    const std::uint32_t t1 = EdgeHeap::edge_of(hv[0]);
+    for (std::uint32_t s = 0; s < 2; ++s) {
+      const std::uint32_t v = m.vert(HalfEdgeID{2 * t1 + s}).index();
+      __builtin_prefetch(m.out_array().data() + v);
+      __builtin_prefetch(&m.pos(VertexID{v}));
+      prefetch_quadric(v);
+    }
+    if (hv.size() < 2) return;
+    const std::size_t end = std::min<std::size_t>(hv.size(), 5);
+    std::uint64_t k2 = hv[1];
+    for (std::size_t j = 2; j < end; ++j) k2 = std::min(k2, hv[j]);
+    const std::uint32_t t2 = EdgeHeap::edge_of(k2);
+    __builtin_prefetch(m.vert_array().data() + 2 * t2);
+    __builtin_prefetch(m.next_array().data() + 2 * t2);
+    __builtin_prefetch(m.prev_array().data() + 2 * t2);
+    __builtin_prefetch(m.face_array().data() + 2 * t2);
+    __builtin_prefetch(&ekey[t2]);
+  }
   std::uint64_t vertex_best(std::uint32_t v) const {
     std::uint64_t b = kNoKey;
     m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
@@ -1108,6 +1136,7 @@ struct Simplifier {
         }
         const HalfEdgeID h{2 * e};
         const VertexID v0 = m.source(h), v1 = m.vert(h);
+        look_ahead(heap);
         // Triangles: the region is the two end points' rings, inside as
         // neither end point is frozen. Other faces add their corners.
         bool in = true;
@@ -1282,20 +1311,39 @@ struct Simplifier {
       if (after - before < need / 64) break;  // too little left to gain here
       if (limit == ceiling && after - before < need / 8) break;  // the ceiling's rest is capped
     }
+    // The kills, patch by patch in parallel (each element dies in one
+    // collapse of one patch); the live counts fall by what was cleared.
+    const detail_access::AliveFlags flags = detail_access::alive_flags(m);
+    struct Cleared {
+      std::size_t v = 0, e = 0, f = 0;
+    };
+    std::vector<Cleared> cleared(np);
+    for_patches([&](std::uint32_t p, Patch& pt) {
+      Cleared& c = cleared[p];
+      auto clear = [](std::uint8_t& flag, std::size_t& n) {
+        n += flag != 0;
+        flag = 0;
+      };
+      for (const Kills& k : pt.kills) {
+        clear(flags.vertex[k.v], c.v);
+        for (int i = 0; i < k.ne; ++i) clear(flags.edge[k.e[i]], c.e);
+        for (int i = 0; i < k.nf; ++i) clear(flags.face[k.f[i]], c.f);
+      }
+    });
     std::size_t done = 0;
+    Cleared all;
     for (std::uint32_t p = 0; p < np; ++p) {
       per_patch[p] = patches[p].done;
       counts[0] += patches[p].pops;
       counts[1] += patches[p].stale;
       counts[2] += patches[p].outside;
       counts[3] += patches[p].failed;
-      for (const Kills& k : patches[p].kills) {
-        ++done;
-        m.kill_vertex(VertexID{k.v});
-        for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
-        for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
-      }
+      done += patches[p].kills.size();
+      all.v += cleared[p].v;
+      all.e += cleared[p].e;
+      all.f += cleared[p].f;
     }
+    detail_access::set_live_counts(m, m.no_vertices() - all.v, m.no_edges() - all.e, m.no_faces() - all.f);
     return done;
   }
 };
@@ -1598,12 +1646,20 @@ void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
                         a.f_last[r.fold[i]] = map_he(r.eold, b.f_last[i]);
                     });
   detail_access::restore_arrays(m, std::move(a));
-  for (std::uint32_t i = 0; i < nv; ++i)
-    if (!w.vertex_in_use(VertexID{i})) m.kill_vertex(VertexID{r.vold[i]});
-  for (std::uint32_t i = 0; i < ne; ++i)
-    if (!w.edge_in_use(EdgeID{i})) m.kill_edge(EdgeID{r.eold[i]});
-  for (std::uint32_t i = 0; i < nf; ++i)
-    if (!w.face_in_use(FaceID{i})) m.kill_face(FaceID{r.fold[i]});
+  // m's flags were w's at the copy, and w's only went from alive to dead:
+  // each of m's flags becomes its image's in w (the maps are permutations),
+  // and so do the live counts.
+  const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(w);
+  auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
+                      [&](const tbb::blocked_range<std::size_t>& br) {
+                        for (std::size_t i = br.begin(); i != br.end(); ++i) to[old_of[i]] = from[i];
+                      });
+  };
+  copy_flags(fm.vertex, fw.vertex, r.vold);
+  copy_flags(fm.edge, fw.edge, r.eold);
+  copy_flags(fm.face, fw.face, r.fold);
+  detail_access::set_live_counts(m, w.no_vertices(), w.no_edges(), w.no_faces());
 }
 
 }  // namespace
