@@ -1460,43 +1460,70 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
-  // Vertices: live ones by Morton key, then the dead ones in id order.
-  // A dead vertex's key is above every Morton key (63 bits), so the sort
-  // puts the dead ones last, in id order.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
-  detail::resize_huge(keys, nv);
+  // Vertices: live ones by Morton key (ties by id), then the dead ones in id
+  // order. A counting sort by the key's top kTopBits bits (stable, so by id
+  // inside a bucket), then each bucket's run sorted by (key, id): the same
+  // order as one sort of all (key, id) pairs.
+  constexpr std::uint32_t kTopBits = 21;
+  std::vector<std::uint64_t> mk;
+  detail::resize_huge(mk, nv);
   const Vec3 ext = hi - lo;
   Vec3 scale;
   for (int i = 0; i < 3; ++i) scale[i] = ext[i] > 0 ? 2097151.0 / ext[i] : 0.0;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 8192),
-                    [&](const tbb::blocked_range<std::size_t>& br) {
-                      for (std::size_t i = br.begin(); i != br.end(); ++i) {
-                        keys[i].second = static_cast<std::uint32_t>(i);
-                        if (!m.vertex_in_use(VertexID{keys[i].second})) {
-                          keys[i].first = std::numeric_limits<std::uint64_t>::max();
-                          continue;
-                        }
-                        const Vec3 t = (m.pos(VertexID{keys[i].second}) - lo).cwiseProduct(scale);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        if (!m.vertex_in_use(VertexID{i})) continue;
+                        const Vec3 t = (m.pos(VertexID{i}) - lo).cwiseProduct(scale);
                         std::uint64_t k = 0;
                         for (int c = 0; c < 3; ++c) {
                           const double x = std::clamp(t[c], 0.0, 2097151.0);  // NaN -> 0 below
                           k |= spread3(x == x ? static_cast<std::uint64_t>(x) : 0) << c;
                         }
-                        keys[i].first = k;
+                        mk[i] = k;
                       }
                     });
-  tbb::parallel_sort(keys.begin(), keys.end());
-  const auto nlive = static_cast<std::uint32_t>(m.no_vertices());
-  if (nlive > nv || (nlive < nv && keys[nlive].first != std::numeric_limits<std::uint64_t>::max()) ||
-      (nlive > 0 && keys[nlive - 1].first == std::numeric_limits<std::uint64_t>::max()))
-    return false;  // the live count does not match the flags
   detail::resize_huge(r.vold, nv);
   detail::resize_huge(r.vnew, nv);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+  const std::size_t nsorted = sort_into_buckets(
+      nv, 1u << kTopBits,
+      [&](std::uint32_t i) {
+        return m.vertex_in_use(VertexID{i}) ? static_cast<std::uint32_t>(mk[i] >> (63 - kTopBits)) : kNone;
+      },
+      r.vold);
+  const auto nlive = static_cast<std::uint32_t>(m.no_vertices());
+  if (nsorted != nlive) return false;  // the live count does not match the flags
+  // Each bucket's run by (key, id): a run is sorted by the block it starts
+  // in (the runs are found from a copy of the buckets, which the sorts do
+  // not move).
+  std::vector<std::uint32_t> top;
+  detail::resize_huge(top, nlive);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
-                      for (std::uint32_t u = br.begin(); u != br.end(); ++u) r.vold[u] = keys[u].second;
+                      for (std::uint32_t u = br.begin(); u != br.end(); ++u)
+                        top[u] = static_cast<std::uint32_t>(mk[r.vold[u]] >> (63 - kTopBits));
                     });
-  keys = {};
+  auto top_of = [&](std::uint32_t u) { return top[u]; };
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      std::uint32_t u = br.begin();
+                      while (u > 0 && u < br.end() && top_of(u) == top_of(u - 1)) ++u;  // run from before
+                      while (u < br.end()) {
+                        std::uint32_t e = u + 1;
+                        while (e < nlive && top_of(e) == top_of(u)) ++e;
+                        if (e - u > 1)
+                          std::sort(r.vold.begin() + u, r.vold.begin() + e, [&](std::uint32_t a, std::uint32_t b) {
+                            return mk[a] != mk[b] ? mk[a] < mk[b] : a < b;
+                          });
+                        u = e;
+                      }
+                    });
+  {
+    std::uint32_t k = nlive;
+    for (std::uint32_t i = 0; i < nv; ++i)
+      if (!m.vertex_in_use(VertexID{i})) r.vold[k++] = i;
+  }
+  mk = {};
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
                       for (std::uint32_t i = br.begin(); i != br.end(); ++i) r.vnew[r.vold[i]] = i;
