@@ -9,7 +9,7 @@
 //  b. merge levels: patches of 2^15, 2^16, ... ids (two of the level below
 //     each, so the border between them is now inside), again in parallel,
 //     with one stage whose limit is the largest of phase a (the ceiling):
-//     they bring the borders to the cost the insides reached, up to 97% of
+//     they bring the borders to the cost the insides reached, up to 98% of
 //     the collapses; a level that would be one patch is left out;
 //  c. the whole mesh as a single patch, sequentially, for the rest: the
 //     mesh-wide choice of the last, most expensive collapses (done in

@@ -32,7 +32,7 @@ struct SimplifyOptions {
   /// one, so the border between them is inside) and runs the same staged
   /// greedy loop until level_shares[i] x the collapses asked for are done.
   /// A level that would be a single patch is left to the final pass.
-  std::vector<double> level_shares{0.97, 0.97, 0.97, 0.97, 0.97, 0.97, 0.97};
+  std::vector<double> level_shares{0.98, 0.98, 0.98, 0.98, 0.98, 0.98, 0.98};
   /// The levels take no collapse above the largest stage limit of the
   /// passes: they only bring the borders to the cost the patches' insides
   /// reached, and the final pass makes the mesh-wide choice beyond it.
