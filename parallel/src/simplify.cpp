@@ -63,6 +63,7 @@
 #include <cstdlib>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -72,6 +73,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_group.h>
 
 #include "flip_rounds.h"
 #include "manifold_access.h"
@@ -1689,6 +1691,93 @@ void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
   detail_access::set_live_counts(m, w.no_vertices(), w.no_edges(), w.no_faces());
 }
 
+/// write_back in two parts, so that most of it runs beside the serial final
+/// pass: start() takes m's arrays and notes which elements of w are alive;
+/// part(0) then writes back the elements dead at that moment, which nothing
+/// changes any more (a collapse writes only entries of elements alive before
+/// it), while the final pass works on w; finish() writes back the others and
+/// the alive flags and counts once it is done. The result is write_back's.
+struct SplitWriteBack {
+  Manifold& m;
+  const Manifold& w;
+  const Renumbering& r;
+  MeshArrays a;
+  std::vector<std::uint8_t> vlive, elive, flive;  // w's alive flags at start()
+
+  void start() {
+    a = detail_access::take_arrays(m);
+    const auto nv = static_cast<std::uint32_t>(w.no_allocated_vertices());
+    const auto ne = static_cast<std::uint32_t>(w.no_allocated_edges());
+    const auto nf = static_cast<std::uint32_t>(w.no_allocated_faces());
+    detail::resize_huge(vlive, nv);
+    detail::resize_huge(elive, ne);
+    detail::resize_huge(flive, nf);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, std::max({nv, ne, nf}), 16384),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (i < nv) vlive[i] = w.vertex_in_use(VertexID{i});
+                          if (i < ne) elive[i] = w.edge_in_use(EdgeID{i});
+                          if (i < nf) flive[i] = w.face_in_use(FaceID{i});
+                        }
+                      });
+  }
+  /// Write back the entries of the elements whose flag at start() is `which`.
+  void part(std::uint8_t which) {
+    const auto nv = static_cast<std::uint32_t>(vlive.size());
+    const auto ne = static_cast<std::uint32_t>(elive.size());
+    const auto nf = static_cast<std::uint32_t>(flive.size());
+    const auto& nx = w.next_array();
+    const auto& pv = w.prev_array();
+    const auto& vt = w.vert_array();
+    const auto& fc = w.face_array();
+    const auto& ot = w.out_array();
+    const auto& ls = w.last_array();
+    const auto& ps = w.position_array();
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (elive[i] != which) continue;
+                          for (std::uint32_t s = 0; s < 2; ++s) {
+                            const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                            a.he_next[h] = map_he(r.eold, nx[H]);
+                            a.he_prev[h] = map_he(r.eold, pv[H]);
+                            a.he_vert[h] = map_id(r.vold, vt[H]);
+                            a.he_face[h] = map_id(r.fold, fc[H]);
+                          }
+                        }
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (vlive[i] != which) continue;
+                          a.v_out[r.vold[i]] = map_he(r.eold, ot[i]);
+                          a.pos[r.vold[i]] = ps[i];
+                        }
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                          if (flive[i] == which) a.f_last[r.fold[i]] = map_he(r.eold, ls[i]);
+                      });
+  }
+  /// The rest (after part(0) and the final pass): as write_back's end.
+  void finish(Manifold& wm) {
+    part(1);
+    detail_access::restore_arrays(m, std::move(a));
+    const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(wm);
+    auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
+                        [&](const tbb::blocked_range<std::size_t>& br) {
+                          for (std::size_t i = br.begin(); i != br.end(); ++i) to[old_of[i]] = from[i];
+                        });
+    };
+    copy_flags(fm.vertex, fw.vertex, r.vold);
+    copy_flags(fm.edge, fw.edge, r.eold);
+    copy_flags(fm.face, fw.face, r.fold);
+    detail_access::set_live_counts(m, wm.no_vertices(), wm.no_edges(), wm.no_faces());
+  }
+};
+
 }  // namespace
 
 namespace detail {
@@ -1760,6 +1849,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   Renumbering r;
   const bool renumbered_ok = renumber(m, box.first, box.second, r);
   Manifold w = renumbered_ok ? renumbered(m, r) : Manifold{};
+  std::optional<SplitWriteBack> split;  // set when the final pass runs on w
+  tbb::task_group early;
   Manifold& mw = renumbered_ok ? w : m;
   if (stats && stats->want_patch_of) {
     stats->patch_of.assign(nv, kNone);
@@ -1803,8 +1894,22 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       }
       lap(&SimplifyStats::t_levels);
       if (opt.final_sequential && done < work) {
+        // The final pass is sequential: the write-back of everything it
+        // cannot change any more runs beside it (on the other threads).
+        if (renumbered_ok) {
+          split.emplace(SplitWriteBack{m, w, r, {}, {}, {}, {}});
+          split->start();
+          early.run([&] { split->part(0); });
+        }
         std::vector<std::size_t> one;
-        const std::size_t more = s.patch_phase(31, 0, work - done, one);
+        std::size_t more = 0;
+        try {
+          more = s.patch_phase(31, 0, work - done, one);
+        } catch (...) {
+          early.wait();
+          throw;
+        }
+        early.wait();
         done += more;
         if (stats) stats->final_collapses = more;
       }
@@ -1834,7 +1939,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       stats->failed_checks = s.counts[3];
     }
   }
-  if (renumbered_ok) write_back(m, w, r);
+  if (split) split->finish(w);
+  else if (renumbered_ok) write_back(m, w, r);
   lap(&SimplifyStats::t_write_back);
 }
 
