@@ -199,6 +199,58 @@ TEST(SimplifyPatches, DefaultPatchesAreIdenticalForOneTwoAndThreeThreads) {
   EXPECT_EQ(a.no_vertices(), expected_vertices(base.no_vertices(), 0.1));
 }
 
+/// Every raw array, alive flag and live count of a and b the same.
+bool same_mesh(const Manifold& a, const Manifold& b) {
+  if (!test::same_arrays(a, b) || a.no_vertices() != b.no_vertices() || a.no_edges() != b.no_edges() ||
+      a.no_faces() != b.no_faces())
+    return false;
+  for (std::uint32_t i = 0; i < a.no_allocated_vertices(); ++i)
+    if (a.vertex_in_use(VertexID{i}) != b.vertex_in_use(VertexID{i})) return false;
+  for (std::uint32_t i = 0; i < a.no_allocated_edges(); ++i)
+    if (a.edge_in_use(EdgeID{i}) != b.edge_in_use(EdgeID{i})) return false;
+  for (std::uint32_t i = 0; i < a.no_allocated_faces(); ++i)
+    if (a.face_in_use(FaceID{i}) != b.face_in_use(FaceID{i})) return false;
+  return true;
+}
+
+TEST(SimplifyPatches, EdgeListsAndOverlappedWriteBackChangeNothing) {
+  // The merge levels' and final pass's edges from the bucketed list of live
+  // edges against ring walks, and the write-back beside the final pass
+  // against all of it afterwards: identical meshes, for closed and open
+  // inputs, with dead elements in the input (a first simplification leaves
+  // them), with and without levels, at 1 and 2 threads.
+  for (const bool open : {false, true}) {
+    Manifold base = open ? bumpy_sheet(120, 90) : bumpy_sphere(6);
+    quadric_simplify(base, 0.6);
+    ASSERT_LT(base.no_vertices(), base.no_allocated_vertices());
+    detail::SimplifyOptions no_levels;
+    no_levels.level_shares = {};
+    for (detail::SimplifyOptions opt : {detail::SimplifyOptions{}, no_levels}) {
+      opt.patch_shift = open ? 9 : 10;
+      for (const int threads : {1, 2}) {
+        Manifold ref = base;
+        detail::SimplifyOptions plain = opt;
+        plain.edge_lists = false;
+        plain.overlap_write_back = false;
+        with_threads(threads, [&] { detail::quadric_simplify_with(ref, 0.2, 1e-4, 1, plain, nullptr); });
+        ASSERT_TRUE(valid(ref));
+        for (const bool lists : {false, true})
+          for (const bool overlap : {false, true}) {
+            Manifold m = base;
+            detail::SimplifyOptions o = opt;
+            o.edge_lists = lists;
+            o.overlap_write_back = overlap;
+            detail::SimplifyStats st;
+            with_threads(threads, [&] { detail::quadric_simplify_with(m, 0.2, 1e-4, 1, o, &st); });
+            EXPECT_GT(st.final_collapses, 0u);
+            EXPECT_TRUE(same_mesh(m, ref)) << "open " << open << " lists " << lists << " overlap " << overlap
+                                           << " threads " << threads;
+          }
+      }
+    }
+  }
+}
+
 TEST(SimplifyPatches, PhasesTogetherReachTheTargetAndKeepBoundaries) {
   const Manifold base = bumpy_sheet(120, 90);
   // Boundary vertices stay near the outline of [0, 120] x [0, 90] in x, y

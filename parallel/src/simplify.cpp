@@ -425,6 +425,7 @@ struct Simplifier {
   // The patches frozen[] was last worked out for (shift 0: none, or one patch).
   std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
+  bool edge_lists = true;               // SimplifyOptions::edge_lists
   std::array<std::size_t, 4> counts{};   // patch phase: pops, stale, outside, failed
   std::size_t rounds = 0;               // rounds run() ran
 
@@ -1024,7 +1025,7 @@ struct Simplifier {
     // (no ring walk over every live vertex of a mesh that is mostly dead
     // slots by then). The passes keep the ring-walk order: their stage
     // limits sample the lists in order.
-    const bool from_list = np == 1 || ceiling != kNoKey;
+    const bool from_list = edge_lists && (np == 1 || ceiling != kNoKey);
     std::vector<std::uint32_t> bucketed, bstart;
     if (from_list) bucket_live_edges(shift, offset, np, bucketed, bstart);
     // The patch's edges (both ends inside), each once: costs only where not
@@ -1859,6 +1860,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   }
   {
     Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.edge_lists = opt.edge_lists;
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
@@ -1896,7 +1898,7 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (opt.final_sequential && done < work) {
         // The final pass is sequential: the write-back of everything it
         // cannot change any more runs beside it (on the other threads).
-        if (renumbered_ok) {
+        if (renumbered_ok && opt.overlap_write_back) {
           split.emplace(SplitWriteBack{m, w, r, {}, {}, {}, {}});
           split->start();
           early.run([&] { split->part(0); });

@@ -41,6 +41,14 @@ struct SimplifyOptions {
   /// patch does the rest (the rounds then only run if it runs out of
   /// collapses).
   bool final_sequential = true;
+  /// The merge levels and the final pass take their edges from a list of
+  /// the live edges bucketed by patch (false: from ring walks over every
+  /// live vertex, as the passes do; the same results, for tests).
+  bool edge_lists = true;
+  /// The write-back of the elements already dead when the final pass starts
+  /// runs beside it (false: all of it afterwards; the same results, for
+  /// tests).
+  bool overlap_write_back = true;
 };
 
 struct SimplifyStats {
