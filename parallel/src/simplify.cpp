@@ -1908,7 +1908,14 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
         try {
           more = s.patch_phase(31, 0, work - done, one);
         } catch (...) {
+          // Only an allocation can fail here. m gets its arrays back (with
+          // the entries part(0) wrote: ids in range, so the mesh stays safe
+          // to destroy or overwrite, though not a valid result).
           early.wait();
+          if (split) {
+            detail_access::restore_arrays(m, std::move(split->a));
+            split.reset();
+          }
           throw;
         }
         early.wait();
