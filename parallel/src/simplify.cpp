@@ -9,7 +9,7 @@
 //  b. merge levels: patches of 2^15, 2^16, ... ids (two of the level below
 //     each, so the border between them is now inside), again in parallel,
 //     with one stage whose limit is the largest of phase a (the ceiling):
-//     they bring the borders to the cost the insides reached, up to 97% of
+//     they bring the borders to the cost the insides reached, up to 98% of
 //     the collapses; a level that would be one patch is left out;
 //  c. the whole mesh as a single patch, sequentially, for the rest: the
 //     mesh-wide choice of the last, most expensive collapses (done in
@@ -63,6 +63,7 @@
 #include <cstdlib>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -72,6 +73,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_group.h>
 
 #include "flip_rounds.h"
 #include "manifold_access.h"
@@ -132,9 +134,17 @@ int valency(const Manifold& m, VertexID v) {
   return n;
 }
 
+/// Does nothing with the halfedges can_collapse walks.
+struct NoVisit {
+  void operator()(HalfEdgeID) const {}
+};
+
 /// The kernel's precond_collapse_edge (same seven tests, same answers) on
 /// small stack arrays; very high valencies go to the kernel's version.
-bool can_collapse(const Manifold& m, HalfEdgeID h) {
+/// `visit` sees every outgoing halfedge of both end points first (the
+/// patch loop starts loading what the collapse will need there).
+template <class Visit = NoVisit>
+bool can_collapse(const Manifold& m, HalfEdgeID h, Visit&& visit = {}) {
   constexpr int K = 48;
   const HalfEdgeID ho = Manifold::opp(h);
   const VertexID v0 = m.source(h), v1 = m.vert(h);
@@ -142,6 +152,7 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
   int n0 = 0, n1 = 0, nf0 = 0, nf1 = 0;
   bool overflow = false;
   m.for_each_outgoing(v0, [&](HalfEdgeID x) {
+    visit(x);
     if (n0 == K) {
       overflow = true;
       return;
@@ -150,6 +161,7 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
     if (x != h) faces0[nf0++] = m.face(x).index();
   });
   m.for_each_outgoing(v1, [&](HalfEdgeID x) {
+    visit(x);
     if (n1 == K) {
       overflow = true;
       return;
@@ -190,11 +202,12 @@ bool can_collapse(const Manifold& m, HalfEdgeID h) {
 
 /// can_collapse, and besides (a rule of ours, not the kernel's): a hole of
 /// three edges is not closed by collapsing one of them, so boundaries stay.
-bool can_simplify(const Manifold& m, HalfEdgeID h) {
+template <class Visit = NoVisit>
+bool can_simplify(const Manifold& m, HalfEdgeID h, Visit&& visit = {}) {
   const HalfEdgeID ho = Manifold::opp(h);
   if (!m.face(h).valid() && is_triangle(m, h)) return false;
   if (!m.face(ho).valid() && is_triangle(m, ho)) return false;
-  return can_collapse(m, h);
+  return can_collapse(m, h, visit);
 }
 
 /// No face around v0 or v1 turns by 90 degrees or more, or loses its area,
@@ -405,9 +418,14 @@ struct Simplifier {
   std::vector<std::uint8_t> known;  // patch phase: ekey[e] is current
   std::vector<std::uint8_t> frozen;  // patch phase: the vertex has a neighbour in another patch
   std::vector<std::uint32_t> hslot;  // patch phase: the edge's place in its patch's heap (EdgeHeap)
+  // Merge levels and final pass: the live edges in id order (dead ones are
+  // dropped at each use), once the first such call made it.
+  std::vector<std::uint32_t> live_edges;
+  bool have_live_edges = false;
   // The patches frozen[] was last worked out for (shift 0: none, or one patch).
   std::uint32_t frozen_shift = 0, frozen_offset = 0;
   bool all_tri = true, closed = false;  // set by prepare()
+  bool edge_lists = true;               // SimplifyOptions::edge_lists
   std::array<std::size_t, 4> counts{};   // patch phase: pops, stale, outside, failed
   std::size_t rounds = 0;               // rounds run() ran
 
@@ -418,6 +436,40 @@ struct Simplifier {
     const Placement p = place(qq, m.pos(v0), m.pos(v1), singular_thresh);
     if (p.err > limit2 * qq.weight()) return kNoKey;
     return detail::make_key(p.err, e);
+  }
+  /// Start loading vertex v's quadric (it spans two cache lines).
+  void prefetch_quadric(std::uint32_t v) const {
+    const char* p = reinterpret_cast<const char*>(q.data() + v);
+    __builtin_prefetch(p);
+    __builtin_prefetch(p + sizeof(Quadric) - 1);
+  }
+  /// Start loading what the next pops of a patch loop will need, two deep:
+  /// the next top's end points (the vertex, position and quadric lines,
+  /// reached through its halfedges, asked for one pop earlier) and the
+  /// halfedges and key of the smallest key below it. Where the data lies
+  /// scattered (the final pass, after most vertices died) every pop would
+  /// otherwise wait on these loads one after the other. Only loads: the
+  /// order of the work is unchanged.
+  void look_ahead(const EdgeHeap& heap) const {
+    const std::vector<std::uint64_t>& hv = heap.h;
+    if (hv.empty()) return;
+    const std::uint32_t t1 = EdgeHeap::edge_of(hv[0]);
+    for (std::uint32_t s = 0; s < 2; ++s) {
+      const std::uint32_t v = m.vert(HalfEdgeID{2 * t1 + s}).index();
+      __builtin_prefetch(m.out_array().data() + v);
+      __builtin_prefetch(&m.pos(VertexID{v}));
+      prefetch_quadric(v);
+    }
+    if (hv.size() < 2) return;
+    const std::size_t end = std::min<std::size_t>(hv.size(), 5);
+    std::uint64_t k2 = hv[1];
+    for (std::size_t j = 2; j < end; ++j) k2 = std::min(k2, hv[j]);
+    const std::uint32_t t2 = EdgeHeap::edge_of(k2);
+    __builtin_prefetch(m.vert_array().data() + 2 * t2);
+    __builtin_prefetch(m.next_array().data() + 2 * t2);
+    __builtin_prefetch(m.prev_array().data() + 2 * t2);
+    __builtin_prefetch(m.face_array().data() + 2 * t2);
+    __builtin_prefetch(&ekey[t2]);
   }
   std::uint64_t vertex_best(std::uint32_t v) const {
     std::uint64_t b = kNoKey;
@@ -812,6 +864,90 @@ struct Simplifier {
     return done;
   }
 
+  /// Refresh live_edges (all live edges in id order) and bucket them by
+  /// patch: out[start[p], start[p + 1]) are the live edges with both ends in
+  /// patch p (ids u with (u + offset) >> shift == p), in id order. Parallel
+  /// over a fixed cut of the list, so the same for any thread count.
+  void bucket_live_edges(std::uint32_t shift, std::uint32_t offset, std::uint32_t np,
+                         std::vector<std::uint32_t>& out, std::vector<std::uint32_t>& start) {
+    const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+    constexpr std::uint32_t kChunk = 1u << 15;
+    if (!have_live_edges) {
+      // First use: every edge id is a candidate (a dead one is dropped below).
+      live_edges.resize(ne);
+      tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 1u << 16),
+                        [&](const tbb::blocked_range<std::uint32_t>& r) {
+                          for (std::uint32_t e = r.begin(); e != r.end(); ++e) live_edges[e] = e;
+                        });
+      have_live_edges = true;
+    }
+    const auto n = static_cast<std::uint32_t>(live_edges.size());
+    const std::uint32_t nc = (n + kChunk - 1) / kChunk;
+    // Per list entry its bucket: a patch, np for an edge across patches,
+    // np + 1 for a dead edge; per chunk the count of each bucket.
+    const std::uint32_t nb = np + 2;
+    std::vector<std::uint32_t> bk(n), cnt(std::size_t{nc} * nb, 0);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        std::uint32_t* cc = cnt.data() + std::size_t{c} * nb;
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        for (std::uint32_t i = c * kChunk; i < end; ++i) {
+          const std::uint32_t e = live_edges[i];
+          std::uint32_t b = np + 1;
+          if (m.edge_in_use(EdgeID{e})) {
+            const std::uint64_t pa = (std::uint64_t{m.vert(HalfEdgeID{2 * e}).index()} + offset) >> shift;
+            const std::uint64_t pb = (std::uint64_t{m.vert(HalfEdgeID{2 * e + 1}).index()} + offset) >> shift;
+            b = pa == pb && pa < np ? static_cast<std::uint32_t>(pa) : np;
+          }
+          bk[i] = b;
+          ++cc[b];
+        }
+      }
+    });
+    // Offsets bucket-major, chunk-minor (so each bucket keeps id order), and
+    // for the live list (buckets below np + 1) chunk-major.
+    start.assign(std::size_t{np} + 2, 0);
+    std::uint32_t at = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      start[b] = at;
+      for (std::uint32_t c = 0; c < nc; ++c) {
+        std::uint32_t& x = cnt[std::size_t{c} * nb + b];
+        const std::uint32_t k = x;
+        x = at;
+        at += k;
+      }
+    }
+    // start[np]: the edges across patches begin; start[np + 1]: the dead ones.
+    // The live list keeps buckets 0 .. np in id order: its chunk offsets.
+    std::vector<std::uint32_t> lstart(std::size_t{nc} + 1, 0), alive_in(nc, 0);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        std::uint32_t k = 0;
+        for (std::uint32_t i = c * kChunk; i < end; ++i) k += bk[i] <= np;
+        alive_in[c] = k;
+      }
+    });
+    for (std::uint32_t c = 0; c < nc; ++c) lstart[c + 1] = lstart[c] + alive_in[c];
+    out.resize(start[np]);
+    std::vector<std::uint32_t> next_live(lstart[nc]);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nc, 1), [&](const tbb::blocked_range<std::uint32_t>& r) {
+      for (std::uint32_t c = r.begin(); c != r.end(); ++c) {
+        std::uint32_t* cc = cnt.data() + std::size_t{c} * nb;
+        std::uint32_t l = lstart[c];
+        const std::uint32_t end = std::min(n, (c + 1) * kChunk);
+        for (std::uint32_t i = c * kChunk; i < end; ++i) {
+          const std::uint32_t b = bk[i];
+          if (b > np) continue;
+          next_live[l++] = live_edges[i];
+          if (b < np) out[cc[b]++] = live_edges[i];
+        }
+      }
+    });
+    live_edges.swap(next_live);
+    start.resize(std::size_t{np} + 1);
+  }
+
   /// The patch phase: the vertex ids are cut into patches of 2^shift
   /// consecutive ids, and each patch, on its own task, runs the classic
   /// sequential greedy loop (cheapest collapse first, from a heap with one
@@ -882,9 +1018,19 @@ struct Simplifier {
     // had its whole region in that patch), so only marked vertices are
     // looked at again.
     const bool nested = np > 1 && frozen_shift != 0 && offset == 0 && frozen_offset == 0 && shift >= frozen_shift;
-    // The patch's edges (both ends inside), each once from its lower end;
-    // costs only where not known from an earlier pass (a known cost is
-    // current: every collapse renews the costs of the edges it changes).
+    // The merge levels (one stage to the ceiling) and the single patch do
+    // not depend on the order of a patch's edge list (the heap pops in key
+    // order, keys are distinct, and the one patch's bound is a rank), so
+    // they take their edges from the list of live edges, bucketed by patch
+    // (no ring walk over every live vertex of a mesh that is mostly dead
+    // slots by then). The passes keep the ring-walk order: their stage
+    // limits sample the lists in order.
+    const bool from_list = edge_lists && (np == 1 || ceiling != kNoKey);
+    std::vector<std::uint32_t> bucketed, bstart;
+    if (from_list) bucket_live_edges(shift, offset, np, bucketed, bstart);
+    // The patch's edges (both ends inside), each once: costs only where not
+    // known from an earlier pass (a known cost is current: every collapse
+    // renews the costs of the edges it changes).
     for_patches([&](std::uint32_t p, Patch& pt) {
       // Patch p: the ids u with (u + offset) >> shift == p.
       const auto lo = static_cast<std::uint32_t>(std::max<std::int64_t>(0, (std::int64_t{p} << shift) - offset));
@@ -894,34 +1040,71 @@ struct Simplifier {
       // A vertex with a neighbour outside keeps one while it lives (the
       // neighbour never collapses here, and their edge only goes with one of
       // them), so no collapse at it ever has its region inside: its edges
-      // stay out of the lists and the heaps.
-      for (std::uint32_t v = lo; np > 1 && v < hi; ++v) {  // one patch: nothing is outside
-        if (!m.vertex_in_use(VertexID{v}) || (nested && !frozen[v])) continue;
+      // stay out of the lists and the heaps. (One patch: nothing is outside.)
+      auto update_frozen = [&](std::uint32_t v) {
         bool out = false;
         m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) { out = out || !inside(m.vert(h).index()); });
         frozen[v] = out;
-      }
-      for (std::uint32_t v = lo; v < hi; ++v) {
-        if (!m.vertex_in_use(VertexID{v})) continue;
-        ++pt.live;
-        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
-          const std::uint32_t w = m.vert(h).index();
-          if (w <= v || !inside(w)) return;
-          const std::uint32_t e = h.index() >> 1;
-          if (!known[e]) {
-            ekey[e] = edge_key(e);
-            known[e] = 1;
-          }
+      };
+      auto cost = [&](std::uint32_t e) {
+        if (!known[e]) {
+          ekey[e] = edge_key(e);
+          known[e] = 1;
+        }
+      };
+      if (from_list) {
+        for (std::uint32_t v = lo; v < hi; ++v) {
+          if (!m.vertex_in_use(VertexID{v})) continue;
+          ++pt.live;
+          if (np > 1 && (!nested || frozen[v])) update_frozen(v);
+        }
+        for (std::uint32_t i = bstart[p]; i < bstart[p + 1]; ++i) {
+          const std::uint32_t e = bucketed[i];
+          cost(e);
           // Under a ceiling there is one stage, to the ceiling: the edges
           // above it would only be skipped (and the stage limits are not
           // sampled, so frozen edges are not listed at all).
-          if (ceiling != kNoKey) {
-            if (ekey[e] <= ceiling && !frozen[v] && !frozen[w]) pt.edges.push_back(e);
-          } else {
-            (frozen[v] || frozen[w] ? pt.border : pt.edges).push_back(e);
-          }
-        });
+          if (ekey[e] > ceiling) continue;
+          if (np > 1 && (frozen[m.vert(HalfEdgeID{2 * e}).index()] || frozen[m.vert(HalfEdgeID{2 * e + 1}).index()]))
+            continue;
+          pt.edges.push_back(e);
+        }
+        return;
       }
+      // One walk per live vertex: its frozen flag, and its edges to higher
+      // ids inside (each edge once, from its lower end), in walk order; the
+      // edges then go to `edges` or `border` by their ends' flags (all final
+      // once the patch's walks are done), keeping that order.
+      std::vector<std::uint32_t>& cand = pt.edges;
+      for (std::uint32_t v = lo; v < hi; ++v) {
+        if (!m.vertex_in_use(VertexID{v})) continue;
+        ++pt.live;
+        const bool walk_frozen = np > 1 && (!nested || frozen[v]);
+        bool out = false;
+        m.for_each_outgoing(VertexID{v}, [&](HalfEdgeID h) {
+          const std::uint32_t w = m.vert(h).index();
+          const bool in = inside(w);
+          out = out || !in;
+          if (w <= v || !in) return;
+          const std::uint32_t e = h.index() >> 1;
+          cost(e);
+          cand.push_back(e);
+        });
+        if (walk_frozen) frozen[v] = out;
+      }
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < cand.size(); ++i) {
+        const std::uint32_t e = cand[i];
+        const bool fz = frozen[m.vert(HalfEdgeID{2 * e}).index()] || frozen[m.vert(HalfEdgeID{2 * e + 1}).index()];
+        if (ceiling != kNoKey) {
+          if (ekey[e] <= ceiling && !fz) cand[kept++] = e;
+        } else if (fz) {
+          pt.border.push_back(e);
+        } else {
+          cand[kept++] = e;
+        }
+      }
+      cand.resize(kept);
     });
     frozen_shift = np > 1 ? shift : 0;
     frozen_offset = offset;
@@ -956,6 +1139,7 @@ struct Simplifier {
         }
         const HalfEdgeID h{2 * e};
         const VertexID v0 = m.source(h), v1 = m.vert(h);
+        look_ahead(heap);
         // Triangles: the region is the two end points' rings, inside as
         // neither end point is frozen. Other faces add their corners.
         bool in = true;
@@ -968,7 +1152,18 @@ struct Simplifier {
           ++pt.outside;
           continue;
         }
-        bool ok = can_simplify(m, h);
+        // The collapse will read the end points' quadrics, and re-cost
+        // every edge of both rings (the quadrics and keys at their other
+        // ends, their heap slots): their loads are started now, so that
+        // they overlap the checks instead of following each other.
+        prefetch_quadric(v0.index());
+        prefetch_quadric(v1.index());
+        bool ok = can_simplify(m, h, [&](HalfEdgeID y) {
+          const std::uint32_t ey = y.index() >> 1;
+          prefetch_quadric(m.vert(y).index());
+          __builtin_prefetch(&ekey[ey]);
+          __builtin_prefetch(&hslot[ey]);
+        });
         Quadric qq;
         Vec3 x;
         if (ok) {
@@ -1119,20 +1314,39 @@ struct Simplifier {
       if (after - before < need / 64) break;  // too little left to gain here
       if (limit == ceiling && after - before < need / 8) break;  // the ceiling's rest is capped
     }
+    // The kills, patch by patch in parallel (each element dies in one
+    // collapse of one patch); the live counts fall by what was cleared.
+    const detail_access::AliveFlags flags = detail_access::alive_flags(m);
+    struct Cleared {
+      std::size_t v = 0, e = 0, f = 0;
+    };
+    std::vector<Cleared> cleared(np);
+    for_patches([&](std::uint32_t p, Patch& pt) {
+      Cleared& c = cleared[p];
+      auto clear = [](std::uint8_t& flag, std::size_t& n) {
+        n += flag != 0;
+        flag = 0;
+      };
+      for (const Kills& k : pt.kills) {
+        clear(flags.vertex[k.v], c.v);
+        for (int i = 0; i < k.ne; ++i) clear(flags.edge[k.e[i]], c.e);
+        for (int i = 0; i < k.nf; ++i) clear(flags.face[k.f[i]], c.f);
+      }
+    });
     std::size_t done = 0;
+    Cleared all;
     for (std::uint32_t p = 0; p < np; ++p) {
       per_patch[p] = patches[p].done;
       counts[0] += patches[p].pops;
       counts[1] += patches[p].stale;
       counts[2] += patches[p].outside;
       counts[3] += patches[p].failed;
-      for (const Kills& k : patches[p].kills) {
-        ++done;
-        m.kill_vertex(VertexID{k.v});
-        for (int i = 0; i < k.ne; ++i) m.kill_edge(EdgeID{k.e[i]});
-        for (int i = 0; i < k.nf; ++i) m.kill_face(FaceID{k.f[i]});
-      }
+      done += patches[p].kills.size();
+      all.v += cleared[p].v;
+      all.e += cleared[p].e;
+      all.f += cleared[p].f;
     }
+    detail_access::set_live_counts(m, m.no_vertices() - all.v, m.no_edges() - all.e, m.no_faces() - all.f);
     return done;
   }
 };
@@ -1249,43 +1463,70 @@ bool renumber(const Manifold& m, const Vec3& lo, const Vec3& hi, Renumbering& r)
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
-  // Vertices: live ones by Morton key, then the dead ones in id order.
-  // A dead vertex's key is above every Morton key (63 bits), so the sort
-  // puts the dead ones last, in id order.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys;
-  detail::resize_huge(keys, nv);
+  // Vertices: live ones by Morton key (ties by id), then the dead ones in id
+  // order. A counting sort by the key's top kTopBits bits (stable, so by id
+  // inside a bucket), then each bucket's run sorted by (key, id): the same
+  // order as one sort of all (key, id) pairs.
+  constexpr std::uint32_t kTopBits = 21;
+  std::vector<std::uint64_t> mk;
+  detail::resize_huge(mk, nv);
   const Vec3 ext = hi - lo;
   Vec3 scale;
   for (int i = 0; i < 3; ++i) scale[i] = ext[i] > 0 ? 2097151.0 / ext[i] : 0.0;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 8192),
-                    [&](const tbb::blocked_range<std::size_t>& br) {
-                      for (std::size_t i = br.begin(); i != br.end(); ++i) {
-                        keys[i].second = static_cast<std::uint32_t>(i);
-                        if (!m.vertex_in_use(VertexID{keys[i].second})) {
-                          keys[i].first = std::numeric_limits<std::uint64_t>::max();
-                          continue;
-                        }
-                        const Vec3 t = (m.pos(VertexID{keys[i].second}) - lo).cwiseProduct(scale);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        if (!m.vertex_in_use(VertexID{i})) continue;
+                        const Vec3 t = (m.pos(VertexID{i}) - lo).cwiseProduct(scale);
                         std::uint64_t k = 0;
                         for (int c = 0; c < 3; ++c) {
                           const double x = std::clamp(t[c], 0.0, 2097151.0);  // NaN -> 0 below
                           k |= spread3(x == x ? static_cast<std::uint64_t>(x) : 0) << c;
                         }
-                        keys[i].first = k;
+                        mk[i] = k;
                       }
                     });
-  tbb::parallel_sort(keys.begin(), keys.end());
-  const auto nlive = static_cast<std::uint32_t>(m.no_vertices());
-  if (nlive > nv || (nlive < nv && keys[nlive].first != std::numeric_limits<std::uint64_t>::max()) ||
-      (nlive > 0 && keys[nlive - 1].first == std::numeric_limits<std::uint64_t>::max()))
-    return false;  // the live count does not match the flags
   detail::resize_huge(r.vold, nv);
   detail::resize_huge(r.vnew, nv);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
+  const std::size_t nsorted = sort_into_buckets(
+      nv, 1u << kTopBits,
+      [&](std::uint32_t i) {
+        return m.vertex_in_use(VertexID{i}) ? static_cast<std::uint32_t>(mk[i] >> (63 - kTopBits)) : kNone;
+      },
+      r.vold);
+  const auto nlive = static_cast<std::uint32_t>(m.no_vertices());
+  if (nsorted != nlive) return false;  // the live count does not match the flags
+  // Each bucket's run by (key, id): a run is sorted by the block it starts
+  // in (the runs are found from a copy of the buckets, which the sorts do
+  // not move).
+  std::vector<std::uint32_t> top;
+  detail::resize_huge(top, nlive);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
-                      for (std::uint32_t u = br.begin(); u != br.end(); ++u) r.vold[u] = keys[u].second;
+                      for (std::uint32_t u = br.begin(); u != br.end(); ++u)
+                        top[u] = static_cast<std::uint32_t>(mk[r.vold[u]] >> (63 - kTopBits));
                     });
-  keys = {};
+  auto top_of = [&](std::uint32_t u) { return top[u]; };
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nlive, 8192),
+                    [&](const tbb::blocked_range<std::uint32_t>& br) {
+                      std::uint32_t u = br.begin();
+                      while (u > 0 && u < br.end() && top_of(u) == top_of(u - 1)) ++u;  // run from before
+                      while (u < br.end()) {
+                        std::uint32_t e = u + 1;
+                        while (e < nlive && top_of(e) == top_of(u)) ++e;
+                        if (e - u > 1)
+                          std::sort(r.vold.begin() + u, r.vold.begin() + e, [&](std::uint32_t a, std::uint32_t b) {
+                            return mk[a] != mk[b] ? mk[a] < mk[b] : a < b;
+                          });
+                        u = e;
+                      }
+                    });
+  {
+    std::uint32_t k = nlive;
+    for (std::uint32_t i = 0; i < nv; ++i)
+      if (!m.vertex_in_use(VertexID{i})) r.vold[k++] = i;
+  }
+  mk = {};
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 8192),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
                       for (std::uint32_t i = br.begin(); i != br.end(); ++i) r.vnew[r.vold[i]] = i;
@@ -1435,13 +1676,108 @@ void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
                         a.f_last[r.fold[i]] = map_he(r.eold, b.f_last[i]);
                     });
   detail_access::restore_arrays(m, std::move(a));
-  for (std::uint32_t i = 0; i < nv; ++i)
-    if (!w.vertex_in_use(VertexID{i})) m.kill_vertex(VertexID{r.vold[i]});
-  for (std::uint32_t i = 0; i < ne; ++i)
-    if (!w.edge_in_use(EdgeID{i})) m.kill_edge(EdgeID{r.eold[i]});
-  for (std::uint32_t i = 0; i < nf; ++i)
-    if (!w.face_in_use(FaceID{i})) m.kill_face(FaceID{r.fold[i]});
+  // m's flags were w's at the copy, and w's only went from alive to dead:
+  // each of m's flags becomes its image's in w (the maps are permutations),
+  // and so do the live counts.
+  const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(w);
+  auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
+                      [&](const tbb::blocked_range<std::size_t>& br) {
+                        for (std::size_t i = br.begin(); i != br.end(); ++i) to[old_of[i]] = from[i];
+                      });
+  };
+  copy_flags(fm.vertex, fw.vertex, r.vold);
+  copy_flags(fm.edge, fw.edge, r.eold);
+  copy_flags(fm.face, fw.face, r.fold);
+  detail_access::set_live_counts(m, w.no_vertices(), w.no_edges(), w.no_faces());
 }
+
+/// write_back in two parts, so that most of it runs beside the serial final
+/// pass: start() takes m's arrays and notes which elements of w are alive;
+/// part(0) then writes back the elements dead at that moment, which nothing
+/// changes any more (a collapse writes only entries of elements alive before
+/// it), while the final pass works on w; finish() writes back the others and
+/// the alive flags and counts once it is done. The result is write_back's.
+struct SplitWriteBack {
+  Manifold& m;
+  const Manifold& w;
+  const Renumbering& r;
+  MeshArrays a;
+  std::vector<std::uint8_t> vlive, elive, flive;  // w's alive flags at start()
+
+  void start() {
+    a = detail_access::take_arrays(m);
+    const auto nv = static_cast<std::uint32_t>(w.no_allocated_vertices());
+    const auto ne = static_cast<std::uint32_t>(w.no_allocated_edges());
+    const auto nf = static_cast<std::uint32_t>(w.no_allocated_faces());
+    detail::resize_huge(vlive, nv);
+    detail::resize_huge(elive, ne);
+    detail::resize_huge(flive, nf);
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, std::max({nv, ne, nf}), 16384),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (i < nv) vlive[i] = w.vertex_in_use(VertexID{i});
+                          if (i < ne) elive[i] = w.edge_in_use(EdgeID{i});
+                          if (i < nf) flive[i] = w.face_in_use(FaceID{i});
+                        }
+                      });
+  }
+  /// Write back the entries of the elements whose flag at start() is `which`.
+  void part(std::uint8_t which) {
+    const auto nv = static_cast<std::uint32_t>(vlive.size());
+    const auto ne = static_cast<std::uint32_t>(elive.size());
+    const auto nf = static_cast<std::uint32_t>(flive.size());
+    const auto& nx = w.next_array();
+    const auto& pv = w.prev_array();
+    const auto& vt = w.vert_array();
+    const auto& fc = w.face_array();
+    const auto& ot = w.out_array();
+    const auto& ls = w.last_array();
+    const auto& ps = w.position_array();
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (elive[i] != which) continue;
+                          for (std::uint32_t s = 0; s < 2; ++s) {
+                            const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
+                            a.he_next[h] = map_he(r.eold, nx[H]);
+                            a.he_prev[h] = map_he(r.eold, pv[H]);
+                            a.he_vert[h] = map_id(r.vold, vt[H]);
+                            a.he_face[h] = map_id(r.fold, fc[H]);
+                          }
+                        }
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                          if (vlive[i] != which) continue;
+                          a.v_out[r.vold[i]] = map_he(r.eold, ot[i]);
+                          a.pos[r.vold[i]] = ps[i];
+                        }
+                      });
+    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
+                      [&](const tbb::blocked_range<std::uint32_t>& br) {
+                        for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                          if (flive[i] == which) a.f_last[r.fold[i]] = map_he(r.eold, ls[i]);
+                      });
+  }
+  /// The rest (after part(0) and the final pass): as write_back's end.
+  void finish(Manifold& wm) {
+    part(1);
+    detail_access::restore_arrays(m, std::move(a));
+    const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(wm);
+    auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
+                        [&](const tbb::blocked_range<std::size_t>& br) {
+                          for (std::size_t i = br.begin(); i != br.end(); ++i) to[old_of[i]] = from[i];
+                        });
+    };
+    copy_flags(fm.vertex, fw.vertex, r.vold);
+    copy_flags(fm.edge, fw.edge, r.eold);
+    copy_flags(fm.face, fw.face, r.fold);
+    detail_access::set_live_counts(m, wm.no_vertices(), wm.no_edges(), wm.no_faces());
+  }
+};
 
 }  // namespace
 
@@ -1514,6 +1850,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   Renumbering r;
   const bool renumbered_ok = renumber(m, box.first, box.second, r);
   Manifold w = renumbered_ok ? renumbered(m, r) : Manifold{};
+  std::optional<SplitWriteBack> split;  // set when the final pass runs on w
+  tbb::task_group early;
   Manifold& mw = renumbered_ok ? w : m;
   if (stats && stats->want_patch_of) {
     stats->patch_of.assign(nv, kNone);
@@ -1521,7 +1859,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       if (m.vertex_in_use(VertexID{v})) stats->patch_of[v] = (renumbered_ok ? r.vnew[v] : v) >> opt.patch_shift;
   }
   {
-    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    Simplifier s{mw, singular_thresh, limit2, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}, {}};
+    s.edge_lists = opt.edge_lists;
     lap(&SimplifyStats::t_copy);
     s.prepare();
     lap(&SimplifyStats::t_prepare);
@@ -1557,8 +1896,29 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       }
       lap(&SimplifyStats::t_levels);
       if (opt.final_sequential && done < work) {
+        // The final pass is sequential: the write-back of everything it
+        // cannot change any more runs beside it (on the other threads).
+        if (renumbered_ok && opt.overlap_write_back) {
+          split.emplace(SplitWriteBack{m, w, r, {}, {}, {}, {}});
+          split->start();
+          early.run([&] { split->part(0); });
+        }
         std::vector<std::size_t> one;
-        const std::size_t more = s.patch_phase(31, 0, work - done, one);
+        std::size_t more = 0;
+        try {
+          more = s.patch_phase(31, 0, work - done, one);
+        } catch (...) {
+          // Only an allocation can fail here. m gets its arrays back (with
+          // the entries part(0) wrote: ids in range, so the mesh stays safe
+          // to destroy or overwrite, though not a valid result).
+          early.wait();
+          if (split) {
+            detail_access::restore_arrays(m, std::move(split->a));
+            split.reset();
+          }
+          throw;
+        }
+        early.wait();
         done += more;
         if (stats) stats->final_collapses = more;
       }
@@ -1588,7 +1948,8 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
       stats->failed_checks = s.counts[3];
     }
   }
-  if (renumbered_ok) write_back(m, w, r);
+  if (split) split->finish(w);
+  else if (renumbered_ok) write_back(m, w, r);
   lap(&SimplifyStats::t_write_back);
 }
 

@@ -32,7 +32,7 @@ struct SimplifyOptions {
   /// one, so the border between them is inside) and runs the same staged
   /// greedy loop until level_shares[i] x the collapses asked for are done.
   /// A level that would be a single patch is left to the final pass.
-  std::vector<double> level_shares{0.97, 0.97, 0.97, 0.97, 0.97, 0.97, 0.97};
+  std::vector<double> level_shares{0.98, 0.98, 0.98, 0.98, 0.98, 0.98, 0.98};
   /// The levels take no collapse above the largest stage limit of the
   /// passes: they only bring the borders to the cost the patches' insides
   /// reached, and the final pass makes the mesh-wide choice beyond it.
@@ -41,6 +41,14 @@ struct SimplifyOptions {
   /// patch does the rest (the rounds then only run if it runs out of
   /// collapses).
   bool final_sequential = true;
+  /// The merge levels and the final pass take their edges from a list of
+  /// the live edges bucketed by patch (false: from ring walks over every
+  /// live vertex, as the passes do; the same results, for tests).
+  bool edge_lists = true;
+  /// The write-back of the elements already dead when the final pass starts
+  /// runs beside it (false: all of it afterwards; the same results, for
+  /// tests).
+  bool overlap_write_back = true;
 };
 
 struct SimplifyStats {
