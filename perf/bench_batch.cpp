@@ -160,11 +160,13 @@ BENCHMARK(BM_load_small)
     ->ArgNames({"threads", "mesh"})
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
+// CPU time, not wall time: each iteration renames its file over the last
+// one's, and on a file system mounted with `discard` (this VM's) that waits
+// for the disk to discard the old blocks, 0.2-5 ms at random.
 BENCHMARK(BM_save_small)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->ArgNames({"threads", "mesh"})
-    ->Unit(benchmark::kMicrosecond)
-    ->UseRealTime();
+    ->Unit(benchmark::kMicrosecond);
 
 namespace {
 
