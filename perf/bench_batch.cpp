@@ -68,7 +68,9 @@ void time_summarize(benchmark::State& st, const Manifold& m) {
   st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(m.no_halfedges()));
 }
 
-void BM_summarize(benchmark::State& st) {
+// Shared by the small-mesh benchmarks: threads, the mesh, the label and
+// counters, skipping where the bunny is absent; null where skipped.
+const Manifold* small_setup(benchmark::State& st) {
   static std::deque<std::string> messages;  // SkipWithError may keep the pointer
   hmesh::set_num_threads(static_cast<int>(st.range(0)));
   const Manifold* m = nullptr;
@@ -77,16 +79,21 @@ void BM_summarize(benchmark::State& st) {
   } catch (const std::exception& e) {
     messages.push_back(std::string("setup failed: ") + e.what());
     st.SkipWithError(messages.back().c_str());
-    return;
+    return nullptr;
   }
   if (!m) {
     messages.push_back(bunny_path() + " not found (set HMESH_DATA_DIR)");
     st.SkipWithError(messages.back().c_str());
-    return;
+    return nullptr;
   }
-  time_summarize(st, *m);
   st.SetLabel(st.range(1) == 0 ? "torus 60x58" : "igl-bunny.off");
   st.counters["threads"] = hmesh::num_threads();
+  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
+  return m;
+}
+
+void BM_summarize(benchmark::State& st) {
+  if (const Manifold* m = small_setup(st)) time_summarize(st, *m);
 }
 
 }  // namespace
@@ -110,29 +117,6 @@ const std::string& small_file(int id, const std::string& ext) {
   return files.emplace(std::make_pair(id, ext), std::move(path)).first->second;
 }
 
-// Shared by both: threads, the mesh, skipping where the bunny is absent;
-// null where skipped.
-const Manifold* small_setup(benchmark::State& st) {
-  static std::deque<std::string> messages;  // SkipWithError may keep the pointer
-  hmesh::set_num_threads(static_cast<int>(st.range(0)));
-  const Manifold* m = nullptr;
-  try {
-    m = small_mesh(static_cast<int>(st.range(1)));
-  } catch (const std::exception& e) {
-    messages.push_back(std::string("setup failed: ") + e.what());
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
-  if (!m) {
-    messages.push_back(bunny_path() + " not found (set HMESH_DATA_DIR)");
-    st.SkipWithError(messages.back().c_str());
-    return nullptr;
-  }
-  st.SetLabel(st.range(1) == 0 ? "torus 60x58" : "igl-bunny.off");
-  st.counters["threads"] = hmesh::num_threads();
-  st.counters["halfedges"] = static_cast<double>(m->no_halfedges());
-  return m;
-}
 
 void BM_load_small(benchmark::State& st) {
   const Manifold* m = small_setup(st);
