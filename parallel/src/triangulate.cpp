@@ -463,6 +463,21 @@ std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear, const Vec3& n, c
   return 0;  // not reached: every corner has level 1 or 2
 }
 
+/// One step of the walks below: false if the ring's halfedge h rules v out
+/// (h points to v, or a lower face than f on h has v as a corner that is not
+/// a neighbour of the ring's centre; see diagonal_allowed).
+inline bool ring_step_allows(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
+                             const std::uint32_t* fc, std::uint32_t f, std::uint32_t h, std::uint32_t v) {
+  if (vt[h] == v) return false;
+  const std::uint32_t g = fc[h];
+  if (g != kNone && g < f) {
+    const std::uint32_t stop = pv[h];
+    for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
+      if (vt[x] == v) return false;
+  }
+  return true;
+}
+
 /// ring_allows(nx, pv, vt, fc, f, hs, v) for a halfedge hs of f whose target
 /// is not v, from h1 = nx[hs ^ 1] on: the walk's first step (hs) can only
 /// fail by vt[hs] == v, since its face fc[hs] = f is not lower than f, so the
@@ -471,15 +486,8 @@ std::uint32_t first_diagonal(const Vec3 (&p)[4], bool clip_ear, const Vec3& n, c
 bool ring_allows_after(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
                        const std::uint32_t* fc, std::uint32_t f, std::uint32_t hs, std::uint32_t h1,
                        std::uint32_t v) {
-  for (std::uint32_t h = h1; h != hs; h = nx[h ^ 1u]) {
-    if (vt[h] == v) return false;
-    const std::uint32_t g = fc[h];
-    if (g != kNone && g < f) {
-      const std::uint32_t stop = pv[h];
-      for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
-        if (vt[x] == v) return false;
-    }
-  }
+  for (std::uint32_t h = h1; h != hs; h = nx[h ^ 1u])
+    if (!ring_step_allows(nx, pv, vt, fc, f, h, v)) return false;
   return true;
 }
 
@@ -491,19 +499,7 @@ bool ring_allows_after(const std::uint32_t* nx, const std::uint32_t* pv, const s
 /// u == v is the caller's test.
 bool ring_allows(const std::uint32_t* nx, const std::uint32_t* pv, const std::uint32_t* vt,
                  const std::uint32_t* fc, std::uint32_t f, std::uint32_t hs, std::uint32_t v) {
-  std::uint32_t h = hs;
-  do {
-    if (vt[h] == v) return false;
-    const std::uint32_t g = fc[h];
-    if (g != kNone && g < f) {
-      // g's corners that are not u's neighbours (see diagonal_allowed).
-      const std::uint32_t stop = pv[h];
-      for (std::uint32_t x = nx[h]; nx[x] != stop; x = nx[x])
-        if (vt[x] == v) return false;
-    }
-    h = nx[h ^ 1u];
-  } while (h != hs);
-  return true;
+  return ring_step_allows(nx, pv, vt, fc, f, hs, v) && ring_allows_after(nx, pv, vt, fc, f, hs, nx[hs ^ 1u], v);
 }
 
 void cut_face(const Manifold& m, std::uint32_t f, bool clip_ear, Cut& c) {
