@@ -4,7 +4,6 @@
 // first-touch fault costs tens of microseconds, so a 100 MB scene would
 // spend most of its build time in the kernel. With THP in "madvise" mode the
 // hint turns ~500 faults per MB into one per 2 MB.
-#include <sys/mman.h>
 
 #include <cstddef>
 #include <cstdint>
@@ -15,6 +14,8 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+
+#include "../../kernel/src/huge_hint.h"
 
 namespace hmesh::accel_detail {
 
@@ -53,15 +54,9 @@ using Buffer = std::vector<T, NoInitAllocator<T>>;
 /// Fresh storage for n elements of v (old contents dropped), hinted.
 template <class V>
 void reserve_hinted(V& v, std::size_t n) {
-  constexpr std::uintptr_t kPage = std::uintptr_t{1} << 21;
   V fresh;
   fresh.reserve(n);
-  const std::size_t bytes = n * sizeof(typename V::value_type);
-  if (bytes >= 2 * kPage) {
-    const auto p = reinterpret_cast<std::uintptr_t>(fresh.data());
-    const std::uintptr_t lo = (p + kPage - 1) & ~(kPage - 1), hi = (p + bytes) & ~(kPage - 1);
-    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-  }
+  ::hmesh::detail::hint_huge_pages(fresh.data(), n * sizeof(typename V::value_type));
   v.swap(fresh);
 }
 

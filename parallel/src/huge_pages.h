@@ -11,6 +11,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "../../kernel/src/huge_hint.h"
+
 namespace hmesh::detail {
 
 /// First touch of the bytes [from, to) of v's reserved storage from all
@@ -37,14 +39,8 @@ void touch_reserved(V& v, std::size_t from, std::size_t to) {
 /// storage (before its first touch, where the storage is new).
 template <class V>
 void reserve_hinted(V& v, std::size_t n) {
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   v.reserve(n);
-  const std::size_t bytes = n * sizeof(typename V::value_type);
-  if (bytes >= 2 * kHuge) {
-    const auto p = reinterpret_cast<std::uintptr_t>(v.data());
-    const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
-    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-  }
+  hint_huge_pages(v.data(), n * sizeof(typename V::value_type));
 }
 
 /// v.resize(n), with the huge-page hint on the new storage first; large

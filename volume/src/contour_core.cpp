@@ -30,6 +30,7 @@
 #include <tbb/parallel_invoke.h>
 
 #include "hmesh/errors.h"
+#include "../../kernel/src/huge_hint.h"
 
 namespace hmesh::detail {
 namespace {
@@ -977,14 +978,8 @@ void Engine::fill_direct(std::size_t b, Scratch& s) {
 /// its first touch (first-touch page faults are slow on virtual machines).
 template <class V>
 void resize_huge(V& v, std::size_t n) {
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   v.reserve(n);
-  const std::size_t bytes = n * sizeof(typename V::value_type);
-  if (bytes >= kHuge) {
-    const auto p = reinterpret_cast<std::uintptr_t>(v.data());
-    const std::uintptr_t lo = (p + kHuge - 1) & ~(kHuge - 1), hi = (p + bytes) & ~(kHuge - 1);
-    if (hi > lo) ::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-  }
+  hint_huge_pages(v.data(), n * sizeof(typename V::value_type), std::size_t{2} << 20);
   v.resize(n);
 }
 

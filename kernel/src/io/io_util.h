@@ -5,6 +5,8 @@
 // with fast_float / std::from_chars. Nothing here allocates per token.
 #include <algorithm>
 #include <charconv>
+
+#include "../huge_hint.h"
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -55,7 +57,7 @@ class FileData {
 /// (not yet touched) allocation of >= 4 MiB. First-touch page faults dominate
 /// big loads on virtual machines (measured: 200 MB of fresh 4 KiB pages took
 /// 1.4 s here, 0.05 s with huge pages); this is only a hint.
-void hint_huge_pages(const void* p, std::size_t bytes);
+using detail::hint_huge_pages;  // kernel/src/huge_hint.h
 
 /// reserve(n), then hint_huge_pages on the new storage (before it is touched).
 template <class V>
