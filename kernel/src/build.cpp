@@ -306,22 +306,21 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
     });
     b.keys = Scratch<std::uint64_t>(nc);
     for (std::size_t i = 0; i < nc; ++i) b.keys[b.start[lo_of[i]]++] = by_hi[i];
-    std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
-    b.start[0] = 0;
-    return b;
+  } else {
+    for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) { bump(b.start[std::min(a, d)]); });
+    exclusive_scan_inplace(b.start);
+    b.keys = Scratch<std::uint64_t>(nc);
+    for_corner_edges([&](std::uint32_t c, std::uint32_t a, std::uint32_t d) {
+      const std::uint32_t lo = std::min(a, d), hi = std::max(a, d);
+      const std::uint32_t slot = bump(b.start[lo]);
+      b.keys[slot] = (std::uint64_t(hi) << 32) | c;
+    });
   }
-  for_corner_edges([&](std::uint32_t, std::uint32_t a, std::uint32_t d) { bump(b.start[std::min(a, d)]); });
-  exclusive_scan_inplace(b.start);
-  b.keys = Scratch<std::uint64_t>(nc);
-  // start[v] doubles as bucket v's cursor; afterwards it holds the bucket's
-  // end, and shifting by one restores the starts.
-  for_corner_edges([&](std::uint32_t c, std::uint32_t a, std::uint32_t d) {
-    const std::uint32_t lo = std::min(a, d), hi = std::max(a, d);
-    const std::uint32_t slot = bump(b.start[lo]);
-    b.keys[slot] = (std::uint64_t(hi) << 32) | c;
-  });
+  // start[v] served as bucket v's cursor; it now holds the bucket's end, and
+  // shifting by one restores the starts.
   std::copy_backward(b.start.begin(), b.start.end() - 1, b.start.end());
   b.start[0] = 0;
+  if (serial) return b;  // sorted already
   // Sort each bucket: makes the order independent of the fill order above.
   detail::for_range(std::size_t{nv}, 4096, [&](const Range& r) {
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
@@ -331,7 +330,7 @@ EdgeBuckets bucket_edges(const Faces& fc, std::size_t nv) {
         // Insertion sort holding the moving key in a register. (The form with
         // std::swap compiled to 16-byte loads of two keys just stored 8 bytes
         // at a time, which cannot be forwarded from the store buffer: a stall
-        // per step, a seventh of loading the bunny.)
+        // per step.)
         for (std::size_t i = 1; i < n; ++i) {
           const std::uint64_t x = p[i];
           std::size_t j = i;
@@ -376,7 +375,6 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
   };
   // Pass B's work on one bucket's group: assign halfedges from edge e on;
   // the bad groups counted (3+ corners, or two in the same direction).
-  std::vector<std::uint32_t> fw, bw;  // the serial pass's scratch
   auto assign_group = [&](std::uint32_t& e, std::uint32_t& bad, const std::uint64_t* g, std::size_t n,
                           std::size_t v, std::vector<std::uint32_t>& fwd, std::vector<std::uint32_t>& bwd) {
     if (n == 2 && is_forward(g[0], v) != is_forward(g[1], v)) {  // the common case
@@ -404,6 +402,7 @@ Pairing pair_corners(const Faces& fc, const EdgeBuckets& b, std::size_t nv) {
     // One pass: the edges are numbered in bucket order as they are met, the
     // numbering pass A's counts and their scan give the parallel pass B.
     std::uint32_t e = 0, bad = 0;
+    std::vector<std::uint32_t> fw, bw;
     for (std::size_t v = 0; v != nv; ++v)
       for_each_group(b, v, [&](const std::uint64_t* g, std::size_t n) { assign_group(e, bad, g, n, v, fw, bw); });
     p.n_edges = e;

@@ -522,14 +522,23 @@ std::size_t count_boundary_curves(const Manifold& m) {
 
 namespace {
 
-// Union-find over face indices, path halving, the smaller root wins (so the
-// result does not depend on the order of the unions, only the count matters).
+// Union-find over vertex or face indices, path halving, the smaller root wins
+// (so the result does not depend on the order of the unions, only the count
+// matters).
 inline std::uint32_t uf_find(std::uint32_t* parent, std::uint32_t x) {
   while (parent[x] != x) {
     parent[x] = parent[parent[x]];
     x = parent[x];
   }
   return x;
+}
+/// Join the sets of x and y; true if they were two.
+inline bool uf_join(std::uint32_t* parent, std::uint32_t x, std::uint32_t y) {
+  x = uf_find(parent, x);
+  y = uf_find(parent, y);
+  if (x == y) return false;
+  parent[std::max(x, y)] = std::min(x, y);
+  return true;
 }
 
 // Buffers of the serial fused pass, kept per thread between calls: hmesh
@@ -980,11 +989,7 @@ bool fused_summary(const Manifold& m, MeshSummary& s) {
       if (!flags.edge(e)) continue;
       const std::uint32_t f = face[2 * e], g = face[2 * e + 1];
       if (f == kNone || g == kNone || fp[f] == fp[g]) continue;
-      const std::uint32_t x = uf_find(fp, f), y = uf_find(fp, g);
-      if (x != y) {
-        fp[std::max(x, y)] = std::min(x, y);
-        ++face_merges;
-      }
+      face_merges += uf_join(fp, f, g);
     }
     components = ft.faces - face_merges;
   }
@@ -1062,8 +1067,7 @@ bool fused_summary_parallel(const Manifold& m, MeshSummary& s) {
           if (!a.h_live(h)) continue;
           const std::uint32_t f = a.face[h], g = a.face[h - 1];
           if (f == kNone || g == kNone) continue;
-          const std::uint32_t x = uf_find(parent.data(), f), y = uf_find(parent.data(), g);
-          if (x != y) parent[std::max(x, y)] = std::min(x, y);
+          uf_join(parent.data(), f, g);
         }
         for (std::uint32_t f = 0; f < a.nf; ++f) components += a.f_live(f) && parent[f] == f;
       },
