@@ -30,32 +30,9 @@
 
 #include "../parallel/src/simplify_internal.h"
 #include "../tests/support/hausdorff.h"
+#include "probe_hash.h"
 
 using namespace hmesh;
-
-namespace {
-
-template <class T>
-std::uint64_t fnv(std::uint64_t h, const std::vector<T>& v) {
-  const auto* p = reinterpret_cast<const unsigned char*>(v.data());
-  for (std::size_t i = 0; i < v.size() * sizeof(T); ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
-
-std::uint64_t hash_of(const Manifold& m) {
-  std::uint64_t h = 1469598103934665603ull;
-  h = fnv(h, m.next_array());
-  h = fnv(h, m.prev_array());
-  h = fnv(h, m.vert_array());
-  h = fnv(h, m.face_array());
-  h = fnv(h, m.out_array());
-  h = fnv(h, m.last_array());
-  h = fnv(h, m.position_array());
-  for (std::uint32_t v = 0; v < m.no_allocated_vertices(); ++v) h = (h ^ m.vertex_in_use(VertexID{v})) * 1099511628211ull;
-  return h;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   int loops = 3, threads = 1, reps = 1;
@@ -113,7 +90,7 @@ int main(int argc, char** argv) {
                 rep, wall, st.cpu_total, st.t_copy, st.cpu_of[0], st.t_prepare, st.cpu_of[1], st.t_patches,
                 st.cpu_of[2], st.t_final, st.cpu_of[3], st.t_rounds, st.cpu_of[4], st.t_write_back, st.cpu_of[5],
                 st.patches, st.patch_collapses, st.final_collapses, st.round_collapses, m.no_vertices(),
-                static_cast<unsigned long long>(hash_of(m)));
+                static_cast<unsigned long long>(perf::array_hash(m)));
     std::printf("  levels %.3f/%.3f s;", st.t_levels, st.cpu_of[6]);
     std::printf("  pops %zu stale %zu outside %zu failed %zu; levels:", st.heap_pops, st.stale_pops, st.outside_pops,
                 st.failed_checks);

@@ -29,34 +29,20 @@
 #include <hmesh/threads.h>
 #include <hmesh/triangulate.h>
 
+#include "probe_hash.h"
+
 using namespace hmesh;
 namespace fs = std::filesystem;
 
 namespace {
 
-template <class T>
-std::uint64_t fnv(std::uint64_t h, const std::vector<T>& v) {
-  const auto* p = reinterpret_cast<const unsigned char*>(v.data());
-  for (std::size_t i = 0; i < v.size() * sizeof(T); ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
-
-/// Every raw array, the element counts and the alive flags.
 std::uint64_t hash_of(const Manifold& m) {
-  std::uint64_t h = 1469598103934665603ull;
-  h = fnv(h, m.next_array());
-  h = fnv(h, m.prev_array());
-  h = fnv(h, m.vert_array());
-  h = fnv(h, m.face_array());
-  h = fnv(h, m.out_array());
-  h = fnv(h, m.last_array());
-  h = fnv(h, m.position_array());
-  for (std::uint32_t v = 0; v < m.no_allocated_vertices(); ++v) h = (h ^ m.vertex_in_use(VertexID{v})) * 1099511628211ull;
-  for (std::uint32_t e = 0; e < m.no_allocated_edges(); ++e) h = (h ^ m.edge_in_use(EdgeID{e})) * 1099511628211ull;
-  for (std::uint32_t f = 0; f < m.no_allocated_faces(); ++f) h = (h ^ m.face_in_use(FaceID{f})) * 1099511628211ull;
-  h = (h ^ m.no_vertices()) * 1099511628211ull;
-  h = (h ^ m.no_edges()) * 1099511628211ull;
-  h = (h ^ m.no_faces()) * 1099511628211ull;
+  std::uint64_t h = perf::array_hash(m);
+  for (std::uint32_t e = 0; e < m.no_allocated_edges(); ++e) h = (h ^ m.edge_in_use(EdgeID{e})) * perf::kFnvPrime;
+  for (std::uint32_t f = 0; f < m.no_allocated_faces(); ++f) h = (h ^ m.face_in_use(FaceID{f})) * perf::kFnvPrime;
+  h = (h ^ m.no_vertices()) * perf::kFnvPrime;
+  h = (h ^ m.no_edges()) * perf::kFnvPrime;
+  h = (h ^ m.no_faces()) * perf::kFnvPrime;
   return h;
 }
 
@@ -120,7 +106,7 @@ int main(int argc, char** argv) {
           Manifold m = base;
           triangulate(m, ce);
           const std::uint64_t h = hash_of(m);
-          all = (all ^ h) * 1099511628211ull;
+          all = (all ^ h) * perf::kFnvPrime;
           std::printf("%-50s %s %s %016llx\n", p.filename().c_str(), sub ? "cc" : "--", ce ? "ear" : "short",
                       static_cast<unsigned long long>(h));
         }

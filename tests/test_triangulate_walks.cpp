@@ -17,6 +17,7 @@
 #include "hmesh/subdivide.h"
 #include "hmesh/threads.h"
 #include "hmesh/triangulate.h"
+#include "support/ear_clip_rule.h"
 #include "support/shapes.h"
 #include "support/test_util.h"
 
@@ -126,29 +127,6 @@ struct Soup {
   }
 };
 
-/// GEL's ear-clipping rule on a quad (as in test_triangulate.cpp): 0 for the
-/// diagonal between corners 0 and 2, 1 for corners 1 and 3.
-int ear_clip_quad_rule(const std::array<Vec3, 4>& p) {
-  const Vec3 n = p[0].cross(p[1]) + p[1].cross(p[2]) + p[2].cross(p[3]) + p[3].cross(p[0]);
-  auto orient = [&](int a, int b, int x) { return (p[b] - p[a]).cross(p[x] - p[a]).dot(n); };
-  int level[4];
-  double score[4];
-  for (int i = 0; i < 4; ++i) {
-    const int a = (i + 3) % 4, b = (i + 1) % 4, o = (i + 2) % 4;
-    const Vec3 e0 = p[i] - p[a], e1 = p[b] - p[i], e2 = p[a] - p[b];
-    const double s = e0.squaredNorm() + e1.squaredNorm() + e2.squaredNorm();
-    score[i] = s > 0 ? 2.0 * std::sqrt(3.0) * e0.cross(e2).norm() / s : 0.0;
-    const bool inside = orient(a, i, o) >= 0 && orient(i, b, o) >= 0 && orient(b, a, o) >= 0;
-    level[i] = orient(a, i, b) > 0 && !inside ? 2 : 1;
-  }
-  for (int want = 2; want >= 1; --want) {
-    int cand = -1;
-    for (int i = 0; i < 4; ++i)
-      if (level[i] == want && (cand < 0 || score[i] > score[cand])) cand = i;
-    if (cand >= 0) return 1 - (cand & 1);
-  }
-  return -1;
-}
 
 /// May quad f insert u-v? Not if u == v, not if an edge u-v exists, not if a
 /// face of lower id has both u and v as corners. Written with the public
@@ -189,7 +167,7 @@ std::vector<QuadCase> expected(const Manifold& m, bool clip_ear, int& second, in
     });
     int s = 0;
     if (clip_ear)
-      s = ear_clip_quad_rule(p);
+      s = test::ear_clip_quad_rule(p);
     else
       s = (p[1] - p[3]).squaredNorm() < (p[0] - p[2]).squaredNorm() ? 1 : 0;
     if (allowed(m, f, q.c[s], q.c[s + 2]))
