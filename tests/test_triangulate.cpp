@@ -87,16 +87,6 @@ std::vector<std::vector<Vec3>> planar_polygons() {
   return r;
 }
 
-
-// Counter-based hash to [0, 1).
-double hash01(std::uint64_t x) {
-  x = x * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
-  x ^= x >> 31;
-  x *= 0x94D049BB133111EBull;
-  x ^= x >> 29;
-  return static_cast<double>(x >> 11) * 0x1p-53;
-}
-
 }  // namespace
 
 class TriangulateShapes : public ::testing::TestWithParam<ShapeCase> {};
@@ -178,7 +168,7 @@ TEST(Triangulate, QuadsFollowTheEarClippingRule) {
   // that the shape scores are NaN or so small that they are all 0. Each must get the rule's diagonal.
   Manifold m;
   std::uint64_t k = 0;
-  auto u = [&] { return hash01(k++); };
+  auto u = [&] { return test::hash01(k++); };
   for (int q = 0; q < 4000; ++q) {
     std::array<Vec3, 4> p;
     for (Vec3& x : p) x = Vec3(u(), u(), u());

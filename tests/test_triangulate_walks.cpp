@@ -25,14 +25,6 @@ using namespace hmesh;
 
 namespace {
 
-double hash01(std::uint64_t x) {
-  x = x * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
-  x ^= x >> 31;
-  x *= 0x94D049BB133111EBull;
-  x ^= x >> 29;
-  return static_cast<double>(x >> 11) * 0x1p-53;
-}
-
 /// A polygon soup being assembled: components with their own vertices.
 struct Soup {
   std::vector<double> xyz;
@@ -41,9 +33,9 @@ struct Soup {
 
   /// A vertex near p, moved by up to `jitter` in each coordinate.
   int vertex(double x, double y, double z, double jitter) {
-    xyz.push_back(x + jitter * (hash01(seed++) - 0.5));
-    xyz.push_back(y + jitter * (hash01(seed++) - 0.5));
-    xyz.push_back(z + jitter * (hash01(seed++) - 0.5));
+    xyz.push_back(x + jitter * (test::hash01(seed++) - 0.5));
+    xyz.push_back(y + jitter * (test::hash01(seed++) - 0.5));
+    xyz.push_back(z + jitter * (test::hash01(seed++) - 0.5));
     return static_cast<int>(xyz.size() / 3 - 1);
   }
   /// A flat closed "pillow": an nx x ny grid of quads on top, the same grid
@@ -116,7 +108,7 @@ struct Soup {
     std::vector<std::size_t> order(faces.size());
     std::iota(order.begin(), order.end(), 0);
     std::vector<double> key(faces.size());
-    for (std::size_t i = 0; i < faces.size(); ++i) key[i] = hash01(order_seed * 1000003 + i);
+    for (std::size_t i = 0; i < faces.size(); ++i) key[i] = test::hash01(order_seed * 1000003 + i);
     std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return key[x] < key[y]; });
     std::vector<int> sizes, idx;
     for (std::size_t o : order) {

@@ -1,5 +1,6 @@
 #pragma once
 // Helpers shared by the tests: data folder, byte comparison, temp files.
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -35,6 +36,16 @@ bool same_arrays(const Manifold& a, const Manifold& b);
 std::size_t corners(const Manifold& m);
 /// Every live face has d sides.
 bool all_degree(const Manifold& m, int d);
+
+/// A counter-based hash of x to [0, 1): reproducible pseudo-random values
+/// (the triangulate tests' mesh jitter and face orders).
+inline double hash01(std::uint64_t x) {
+  x = x * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+  x ^= x >> 31;
+  x *= 0x94D049BB133111EBull;
+  x ^= x >> 29;
+  return static_cast<double>(x >> 11) * 0x1p-53;
+}
 
 }  // namespace hmesh::test
 
