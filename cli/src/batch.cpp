@@ -541,14 +541,25 @@ bool reset_peak_rss(const ProcFiles& files) {
 // that one huge item does not pin its heap for the rest of the batch.
 constexpr long long kRetireRssBytes = 1LL << 30;
 
+// Blocks at least this big get their own mmap in a worker (glibc's largest
+// adaptive value on 64-bit systems).
+constexpr int kWorkerMmapThreshold = 32 << 20;
+
 // The worker's life: run items until the parent closes the pipe. Never returns.
 [[noreturn]] void worker_main(int in, int out, const std::vector<const Item*>& todo,
                               const OperationRegistry& registry, int threads,
                               const std::atomic<int>* stop) {
   // The worker lives for many items: keep freed memory in the heap rather than
   // hand it back to the kernel and fault it in again (each brk shrink or munmap
-  // is a TLB flush, and a first touch costs a page fault).
+  // is a TLB flush, and a first touch costs a page fault). Setting one
+  // threshold turns off glibc's adaptation of the other, so the mmap
+  // threshold is set too, to the top of that adaptation (32 MiB): left at its
+  // start value (128 KiB) every block of a mesh above a few thousand faces
+  // would get its own mmap, and be faulted in afresh and unmapped per item
+  // (on 200 loop-subdivided, simplified bunnies that was 1.3-1.9 s of system
+  // time, +50 % on the in-process loop).
   ::mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  ::mallopt(M_MMAP_THRESHOLD, kWorkerMmapThreshold);
   if (threads >= 0) set_num_threads(threads);
   ProcFiles proc;
   proc.status = ::open("/proc/self/status", O_RDONLY | O_CLOEXEC);
