@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "../kernel/src/loops.h"
 #include "hmesh/flips.h"
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
@@ -240,6 +241,9 @@ TEST(Flips, OptimizeValencyLowersTheValencyEnergy) {
 }
 
 TEST(Determinism, FlipsAreIdenticalForOneAndTwoThreads) {
+  // The parallel rounds even on this small mesh (optimize_valency and
+  // randomize_mesh would otherwise run it on one thread).
+  const detail::KeepParallel keep;
   Manifold base = shapes::icosphere(4);
   randomize_mesh(base, 2);
   for (const auto& op : flip_ops()) {
@@ -248,6 +252,34 @@ TEST(Determinism, FlipsAreIdenticalForOneAndTwoThreads) {
     with_threads(2, [&] { op.run(b); });
     EXPECT_TRUE(test::same_arrays(a, b)) << op.name;
   }
+}
+
+TEST(Determinism, SmallMeshesFlipOnOneThreadWithTheSameResult) {
+  // Below kFlipsOneThreadBelow optimize_valency and randomize_mesh narrow
+  // oneTBB to the calling thread: inside, one thread; the same bits as the
+  // parallel rounds.
+  Manifold base = shapes::icosphere(4);
+  ASSERT_LT(base.no_allocated_halfedges(), std::size_t{1} << 17);
+  int seen = 0;
+  detail::one_thread_below(base.no_allocated_halfedges(), std::size_t{1} << 17,
+                           [&] { seen = tbb::this_task_arena::max_concurrency(); });
+  EXPECT_EQ(seen, 1);
+  with_threads(2, [&] {
+    detail::one_thread_below(1u << 17, std::size_t{1} << 17, [&] { seen = tbb::this_task_arena::max_concurrency(); });
+  });
+  EXPECT_EQ(seen, 2);
+  for (const bool valency : {true, false}) {
+    Manifold a = base, b = base;
+    with_threads(2, [&] { valency ? optimize_valency(a) : randomize_mesh(a, 2); });
+    with_threads(2, [&] {
+      const detail::KeepParallel keep;
+      valency ? optimize_valency(b) : randomize_mesh(b, 2);
+    });
+    ASSERT_TRUE(valid(a));
+    EXPECT_TRUE(test::same_arrays(a, b)) << (valency ? "optimize_valency" : "randomize_mesh");
+  }
+  // An exception from inside the narrowed arena reaches the caller.
+  EXPECT_THROW(detail::one_thread_below(0, 1, [] { throw InvalidArgument("inside"); }), InvalidArgument);
 }
 
 TEST(RealMeshes, FlipsKeepEverySharedMeshValid) {

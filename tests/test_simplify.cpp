@@ -200,10 +200,10 @@ TEST(Determinism, SimplifyIsIdenticalForOneAndTwoThreads) {
 }
 
 TEST(Determinism, SmallMeshesRunOnOneThreadWithTheSameResult) {
-  // Below kSimplifySerialBelow the public function runs on one thread; its
-  // result is the parallel passes' at any thread count.
+  // Below kSimplifyOneThreadBelow the public function runs on one thread;
+  // its result is the parallel passes' at any thread count.
   Manifold base = shapes::icosphere(4);
-  ASSERT_LT(base.no_allocated_halfedges(), detail::kSimplifySerialBelow);
+  ASSERT_LT(base.no_allocated_halfedges(), detail::kSimplifyOneThreadBelow);
   Manifold a = base, b = base, c = base;
   with_threads(2, [&] { quadric_simplify(a, 0.2); });
   with_threads(2, [&] { simplify_in_parallel(b, 0.2); });

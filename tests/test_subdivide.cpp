@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../kernel/src/loops.h"
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
 #include "hmesh/subdivide.h"
@@ -244,10 +245,29 @@ TEST(Subdivide, VertexAttributesAreCarried) {
   for (VertexID v : t.vertices()) EXPECT_FLOAT_EQ(u2[v], 1.0f);
 }
 
+TEST(Determinism, SmallMeshesSubdivideOnOneThreadWithTheSameResult) {
+  // Below kSubdivideOneThreadBelow the public subdivisions narrow oneTBB to
+  // the calling thread; the same bits as their parallel loops.
+  const Manifold tri = shapes::icosphere(4), quad = shapes::torus(60, 40);
+  Manifold a = tri, b = tri, c = quad, d = quad;
+  with_threads(2, [&] { loop_subdivide(a); cc_subdivide(c); });
+  with_threads(2, [&] {
+    const detail::KeepParallel keep;
+    loop_subdivide(b);
+    cc_subdivide(d);
+  });
+  ASSERT_TRUE(valid(a));
+  EXPECT_TRUE(test::same_arrays(a, b));
+  EXPECT_TRUE(test::same_arrays(c, d));
+}
+
 TEST(Determinism, SubdivisionIsIdenticalForOneAndTwoThreads) {
   // Both sizes: below the size where the loops run on the calling thread
   // (kernel/src/loops.h) and above it (40 962 and 38 400 vertices), where two
   // threads really split the work.
+  // KeepParallel: the small meshes too, which the public subdivisions would
+  // otherwise run on one thread (kSubdivideOneThreadBelow).
+  const detail::KeepParallel keep;
   for (const bool big : {false, true}) {
     const Manifold tri = shapes::icosphere(big ? 6 : 4), quad = big ? shapes::torus(240, 160) : shapes::torus(60, 40);
     Manifold a[2] = {tri, tri}, b[2] = {quad, quad}, c[2] = {tri, tri}, d[2] = {tri, tri};

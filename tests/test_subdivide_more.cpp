@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../kernel/src/loops.h"
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
 #include "hmesh/smooth.h"
@@ -510,6 +511,9 @@ TEST(RegularizeQuads, SquaresAreFixedAndJitterShrinks) {
 TEST(Determinism, TheseSchemesAreIdenticalForOneAndTwoThreads) {
   // Both sizes: below the size where the loops run on the calling thread
   // (kernel/src/loops.h) and above it (40 962 and 38 400 vertices).
+  // KeepParallel: the small meshes too, which the public subdivisions would
+  // otherwise run on one thread (kSubdivideOneThreadBelow).
+  const detail::KeepParallel keep;
   for (const bool big : {false, true}) {
     const Manifold tri = shapes::icosphere(big ? 6 : 4), quad = big ? shapes::torus(240, 160) : shapes::torus(60, 40);
     using Op = std::function<void(Manifold&)>;

@@ -21,6 +21,7 @@
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_arena.h>
 
 namespace hmesh::detail {
 
@@ -86,6 +87,34 @@ void invoke(std::size_t work, const F&... f) {
     return;
   }
   tbb::parallel_invoke(f...);
+}
+
+/// Tests only: while a KeepParallel lives on a thread, one_thread_below()
+/// called there runs its function as it is, so that the tests' small meshes
+/// still go through the parallel code they compare across thread counts.
+inline thread_local int t_keep_parallel = 0;
+struct KeepParallel {
+  KeepParallel() { ++t_keep_parallel; }
+  ~KeepParallel() { --t_keep_parallel; }
+  KeepParallel(const KeepParallel&) = delete;
+  KeepParallel& operator=(const KeepParallel&) = delete;
+};
+
+/// f() with oneTBB narrowed to the calling thread (an arena of one slot)
+/// when the mesh has fewer than `below` allocated halfedges: for the
+/// operations whose loops are, on such a mesh, too short for a second thread
+/// to pay for its wake-ups, spinning and the cache lines moving to it, even
+/// where single loops pass kSerialBelow. The operations give the same bits
+/// for any thread count, so this changes only the time. Exceptions pass
+/// through to the caller.
+template <class F>
+void one_thread_below(std::size_t halfedges, std::size_t below, const F& f) {
+  if (halfedges >= below || t_keep_parallel != 0 || tbb::this_task_arena::max_concurrency() <= 1) {
+    f();
+    return;
+  }
+  tbb::task_arena arena(1);
+  arena.execute(f);
 }
 
 }  // namespace hmesh::detail

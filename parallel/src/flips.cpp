@@ -36,6 +36,7 @@
 #endif
 #endif
 
+#include "../../kernel/src/loops.h"
 #include "flip_rounds.h"
 #include "huge_pages.h"
 #include "hmesh/errors.h"
@@ -1190,6 +1191,15 @@ void anneal(State& s, int max_iter) {
   }
 }
 
+// Below this many allocated halfedges optimize_valency() and
+// randomize_mesh() run on one thread (detail::one_thread_below): their
+// rounds are short, and on the 2-vCPU test machine two oneTBB threads against
+// one took 1.26x / 1.50x the time on the 3.5 k-vertex bunny (20.9 k
+// halfedges) and 1.43x / 1.34x on its loop subdivision (84 k). The other
+// energies' rounds cost more per edge and gain from the second thread
+// there (minimize_curvature 0.73x on the bunny), so they are left alone.
+constexpr std::size_t kFlipsOneThreadBelow = std::size_t{1} << 17;
+
 void run(Manifold& m, const Params& p, bool do_anneal, int max_iter) {
   if (m.no_faces() == 0) return;
   State s{p, m, {}, {}, {}, {}, false, false, false};
@@ -1235,7 +1245,7 @@ void maximize_min_angle(Manifold& m, double dihedral_thresh, bool anneal) {
 void optimize_valency(Manifold& m, bool anneal) {
   Params p;
   p.energy = Energy::Valency;
-  run(m, p, anneal, 10000);
+  detail::one_thread_below(m.no_allocated_halfedges(), kFlipsOneThreadBelow, [&] { run(m, p, anneal, 10000); });
 }
 
 void randomize_mesh(Manifold& m, int max_iter) {
@@ -1243,7 +1253,7 @@ void randomize_mesh(Manifold& m, int max_iter) {
     throw InvalidArgument("randomize_mesh: max_iter must be >= 0, got " + std::to_string(max_iter));
   Params p;
   p.energy = Energy::Random;
-  run(m, p, true, max_iter);
+  detail::one_thread_below(m.no_allocated_halfedges(), kFlipsOneThreadBelow, [&] { run(m, p, true, max_iter); });
 }
 
 }  // namespace hmesh

@@ -73,9 +73,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
-#include <tbb/task_arena.h>
 #include <tbb/task_group.h>
 
+#include "../../kernel/src/loops.h"
 #include "flip_rounds.h"
 #include "manifold_access.h"
 #include "quadric_place.h"
@@ -1798,17 +1798,6 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
   const double n = static_cast<double>(m.no_vertices());
   const auto work = static_cast<std::size_t>(n - keep_fraction * n);
   if (work == 0 || m.no_faces() == 0) return;
-  if (m.no_allocated_halfedges() < opt.serial_below && tbb::this_task_arena::max_concurrency() > 1) {
-    // Waking the other threads, and the cache lines moving to them, cost more
-    // than they take off on a small mesh; one thread gives the same bits.
-    SimplifyOptions one_thread = opt;
-    one_thread.serial_below = 0;
-    tbb::task_arena arena(1);
-    arena.execute([&] {
-      quadric_simplify_with(m, keep_fraction, singular_thresh, error_thresh, one_thread, stats);
-    });
-    return;
-  }
   // Radius: half the bounding-box diagonal (min/max: exact in any order).
   const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
   using Box = std::pair<Vec3, Vec3>;
@@ -1969,9 +1958,10 @@ void quadric_simplify_with(Manifold& m, double keep_fraction, double singular_th
 
 void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
                       double error_thresh) {
-  detail::SimplifyOptions opt;
-  opt.serial_below = detail::kSimplifySerialBelow;
-  detail::quadric_simplify_with(m, keep_fraction, singular_thresh, error_thresh, opt, nullptr);
+  detail::one_thread_below(m.no_allocated_halfedges(), detail::kSimplifyOneThreadBelow, [&] {
+    detail::quadric_simplify_with(m, keep_fraction, singular_thresh, error_thresh, detail::SimplifyOptions{},
+                                  nullptr);
+  });
 }
 
 int refine_edges(Manifold& m, double threshold) {

@@ -49,19 +49,16 @@ struct SimplifyOptions {
   /// runs beside it (false: all of it afterwards; the same results, for
   /// tests).
   bool overlap_write_back = true;
-  /// A mesh with fewer allocated halfedges than this is simplified on the
-  /// calling thread alone (a oneTBB arena of one slot); 0: never. The public
-  /// quadric_simplify() sets kSimplifySerialBelow; the tests leave 0, so that
-  /// their small meshes go through the parallel passes.
-  std::size_t serial_below = 0;
 };
 
-/// Below this many allocated halfedges quadric_simplify() runs on one thread:
-/// on the 2-vCPU test machine (batch of 10-200 items, one vs two oneTBB
-/// threads) two threads took 1.45x the time of one on the 3.5 k-vertex bunny
-/// (20.9 k halfedges: 6.0 vs 4.2 ms), 1.04x on its loop subdivision (84 k),
-/// 1.0x on pmp-sphere (96 k) and 0.67x on gel-armadillo (130 k).
-inline constexpr std::size_t kSimplifySerialBelow = std::size_t{1} << 16;
+/// Below this many allocated halfedges quadric_simplify() runs on one thread
+/// (detail::one_thread_below; the internal quadric_simplify_with() never
+/// narrows, so the tests' small meshes go through the parallel passes). On
+/// the 2-vCPU test machine two oneTBB threads against one took 1.45x the time
+/// on the 3.5 k-vertex bunny (20.9 k halfedges: 6.0 vs 4.2 ms), 0.96-1.04x on
+/// its loop subdivision (84 k; two threads' times varying by 30 % from run to
+/// run), 1.0x on pmp-sphere (96 k) and 0.67x on gel-armadillo (130 k).
+inline constexpr std::size_t kSimplifyOneThreadBelow = std::size_t{96} << 10;
 
 struct SimplifyStats {
   std::size_t patches = 0;            // patches with live vertices

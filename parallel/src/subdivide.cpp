@@ -660,12 +660,27 @@ Vec3 butterfly_point(const Manifold& m, std::uint32_t e, const std::vector<int>&
   return 0.5 * (p[a] + p[b]);
 }
 
+// Below this many allocated halfedges of the input the subdivisions run on
+// one thread (detail::one_thread_below): on the 2-vCPU test machine two
+// oneTBB threads against one took 1.07-1.23x the time on the 3.5 k-vertex
+// bunny (20.9 k halfedges) and 1.25-1.35x on its loop subdivision (84 k;
+// loop, Catmull-Clark and root-3), and 0.60-0.66x on the twice-subdivided
+// bunny (334 k).
+constexpr std::size_t kSubdivideOneThreadBelow = std::size_t{1} << 17;
+
+template <class F>
+void small_on_one_thread(const Manifold& m, const F& f) {
+  detail::one_thread_below(m.no_allocated_halfedges(), kSubdivideOneThreadBelow, f);
+}
+
 }  // namespace
 
 void loop_split(Manifold& m) {
-  compact(m);
-  require_triangles(m, "loop_split");
-  m = refine(m, Scheme::Loop, false);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    require_triangles(m, "loop_split");
+    m = refine(m, Scheme::Loop, false);
+  });
 }
 
 void loop_smooth(Manifold& m) {
@@ -677,14 +692,18 @@ void loop_smooth(Manifold& m) {
 }
 
 void loop_subdivide(Manifold& m) {
-  compact(m);
-  require_triangles(m, "loop_subdivide");
-  m = refine(m, Scheme::Loop, true);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    require_triangles(m, "loop_subdivide");
+    m = refine(m, Scheme::Loop, true);
+  });
 }
 
 void cc_split(Manifold& m) {
-  compact(m);
-  m = refine(m, Scheme::CC, false);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    m = refine(m, Scheme::CC, false);
+  });
 }
 
 void cc_smooth(Manifold& m, int iter) {
@@ -700,28 +719,36 @@ void cc_smooth(Manifold& m, int iter) {
 }
 
 void cc_subdivide(Manifold& m) {
-  compact(m);
-  m = refine(m, Scheme::CC, true);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    m = refine(m, Scheme::CC, true);
+  });
 }
 
 void root3_subdivide(Manifold& m) {
-  compact(m);
-  m = face_point_refine(m, FacePointScheme::Root3);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    m = face_point_refine(m, FacePointScheme::Root3);
+  });
 }
 
 void rootCC_subdivide(Manifold& m) {
-  compact(m);
-  m = face_point_refine(m, FacePointScheme::RootCC);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    m = face_point_refine(m, FacePointScheme::RootCC);
+  });
 }
 
 void butterfly_subdivide(Manifold& m) {
-  compact(m);
-  require_triangles(m, "butterfly_subdivide");
-  const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  std::vector<int> val;
-  resize_huge(val, nv);
-  par(nv, [&](std::uint32_t v) { val[v] = m.out(VertexID{v}).valid() ? interior_valence(m, VertexID{v}) : 0; });
-  m = refine(m, Scheme::Loop, false, &val);
+  small_on_one_thread(m, [&] {
+    compact(m);
+    require_triangles(m, "butterfly_subdivide");
+    const std::uint32_t nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+    std::vector<int> val;
+    resize_huge(val, nv);
+    par(nv, [&](std::uint32_t v) { val[v] = m.out(VertexID{v}).valid() ? interior_valence(m, VertexID{v}) : 0; });
+    m = refine(m, Scheme::Loop, false, &val);
+  });
 }
 
 void volume_preserving_cc_smooth(Manifold& m, int iter) {
