@@ -12,6 +12,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 
+#include "../kernel/src/loops.h"
 #include "hmesh/manifold.h"
 #include "hmesh/measures.h"
 #include "hmesh/threads.h"
@@ -413,6 +414,9 @@ TEST(Summarize, SerialPassOffTheCommonPath) {
 // thread the serial fused pass, with several the parallel one; both must give
 // the separate measures' bits.
 TEST(Summarize, LargeMeshesTakeTheParallelPass) {
+  // KeepParallel: the parallel pass from the kernel's loop threshold on
+  // (summarize() alone would keep these sizes serial, kSummarySerialBelow).
+  const detail::KeepParallel keep;
   expect_summary_matches(shapes::icosphere(5), "icosphere(5)");
   expect_summary_matches(shapes::torus(200, 110), "torus 200 x 110");
   expect_summary_matches(shapes::triangle_grid(160, 120), "triangle grid 160 x 120");
@@ -469,6 +473,7 @@ TEST(Summarize, LargeMeshesTakeTheParallelPass) {
 // and summarize() build it in one fixed tree, so it is the same bits for any
 // thread count and for both.
 TEST(Summarize, NanBoxIsTheSameForAnyThreadCount) {
+  const detail::KeepParallel keep;  // icosphere(5) through the parallel pass
   for (int n : {2, 5}) {  // serial and parallel sizes
     Manifold m = shapes::icosphere(n);
     m.pos(VertexID{3}) = Vec3(std::numeric_limits<double>::quiet_NaN(), 0.5, -2.0);

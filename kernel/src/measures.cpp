@@ -37,6 +37,16 @@ using detail::kSerialBelow;
 
 bool serial(std::size_t n) { return detail::run_serially(n) || num_threads() <= 1; }
 
+// summarize() takes its serial fused pass below this many allocated
+// elements, past the kernel's loop threshold: its three parallel passes cost
+// more than they save on a mid-size mesh. On the 2-vCPU test machine
+// (BM_summarize_large) the parallel pass took 1.11x the serial one's time on
+// gel-bunny-zipper (209 k halfedges: 2.53 vs 2.28 ms), and 0.52x on the
+// twice loop-subdivided armadillo (2.1 M). hmesh batch summarizes each output;
+// after quadric_simplify that is a mesh of many dead elements (the
+// loop-subdivided bunny at 20 %: 84 k halfedges, 17 k alive).
+constexpr std::size_t kSummarySerialBelow = std::size_t{1} << 18;
+
 // The value parallel_deterministic_reduce computes with a simple partitioner,
 // without tasks: it splits a range in halves (blocked_range's split) while it
 // is longer than the grain, sums each leaf from the identity and adds the two
@@ -1124,8 +1134,11 @@ MeshSummary summarize(const Manifold& m) {
   s.faces = m.no_faces();
   s.edges = m.no_edges();
   s.halfedges = m.no_halfedges();
-  const bool serial_pass = serial(m.no_allocated_halfedges()) && serial(m.no_allocated_vertices()) &&
-                           serial(m.no_allocated_faces());
+  // The serial pass up to kSummarySerialBelow (the kernel's own threshold
+  // where a test keeps the parallel pass, detail::KeepParallel).
+  const std::size_t below = detail::t_keep_parallel != 0 ? kSerialBelow : kSummarySerialBelow;
+  const bool serial_pass = num_threads() <= 1 || (m.no_allocated_halfedges() < below &&
+                                                  m.no_allocated_vertices() < below && m.no_allocated_faces() < below);
   if (serial_pass ? fused_summary(m, s) : fused_summary_parallel(m, s)) return s;
 
   // Invalid (or ids beyond 32 bits): valid() decides. On a broken structure
