@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../kernel/src/loops.h"
 #include "../parallel/src/simplify_internal.h"
 #include "hmesh/io.h"
 #include "hmesh/measures.h"
@@ -36,13 +37,6 @@ namespace {
 double diagonal(const Manifold& m) {
   const auto [lo, hi] = bbox(m);
   return (hi - lo).norm();
-}
-
-// quadric_simplify() through its parallel passes whatever the mesh's size
-// (the public function runs small meshes on one thread, which would make the
-// one- and two-thread comparisons below compare one thread with itself).
-void simplify_in_parallel(Manifold& m, double keep) {
-  detail::quadric_simplify_with(m, keep, 1e-4, 1, detail::SimplifyOptions{}, nullptr);
 }
 
 std::size_t expected_vertices(std::size_t n, double keep) {
@@ -145,6 +139,9 @@ TEST(Simplify, DeadElementsAreLeftForCleanup) {
 // dead elements already present, attributes and the ids of survivors must
 // come through unchanged.
 TEST(Simplify, MeshWithDeadElementsKeepsIdsAndAttributes) {
+  // KeepParallel: the parallel passes on this small mesh too (the public
+  // function would run it on one thread, comparing one thread with itself).
+  const detail::KeepParallel keep;
   Manifold base = shapes::icosphere(4);
   for (FaceID f : base.faces().to_vector())
     if (base.centre(f).z() > 0.5) base.remove_face(f);
@@ -155,8 +152,8 @@ TEST(Simplify, MeshWithDeadElementsKeepsIdsAndAttributes) {
   for (VertexID v : base.vertices()) tag[v] = 3 * v.index() + 1;
   for (FaceID f : base.faces()) ftag[f] = 5 * f.index() + 2;
   Manifold a = base, b = base;
-  with_threads(1, [&] { simplify_in_parallel(a, 0.5); });
-  with_threads(2, [&] { simplify_in_parallel(b, 0.5); });
+  with_threads(1, [&] { quadric_simplify(a, 0.5); });
+  with_threads(2, [&] { quadric_simplify(b, 0.5); });
   ASSERT_TRUE(valid(a));
   EXPECT_TRUE(test::same_arrays(a, b));
   EXPECT_EQ(a.no_vertices(), expected_vertices(base.no_vertices(), 0.5));
@@ -185,16 +182,17 @@ TEST(Simplify, MeshWithDeadElementsKeepsIdsAndAttributes) {
 }
 
 TEST(Determinism, SimplifyIsIdenticalForOneAndTwoThreads) {
+  const detail::KeepParallel keep;  // icosphere(5) is below kSimplifyOneThreadBelow
   Manifold base = shapes::icosphere(5);
   Manifold a = base, b = base;
-  with_threads(1, [&] { simplify_in_parallel(a, 0.1); });
-  with_threads(2, [&] { simplify_in_parallel(b, 0.1); });
+  with_threads(1, [&] { quadric_simplify(a, 0.1); });
+  with_threads(2, [&] { quadric_simplify(b, 0.1); });
   EXPECT_TRUE(test::same_arrays(a, b));
   if (!test::data_dir().empty()) {
     Manifold arma = load(test::data_path("meshes/closed/gel-armadillo.obj"));
     Manifold c = arma, d = arma;
-    with_threads(1, [&] { simplify_in_parallel(c, 0.2); });
-    with_threads(2, [&] { simplify_in_parallel(d, 0.2); });
+    with_threads(1, [&] { quadric_simplify(c, 0.2); });
+    with_threads(2, [&] { quadric_simplify(d, 0.2); });
     EXPECT_TRUE(test::same_arrays(c, d));
   }
 }
@@ -206,7 +204,10 @@ TEST(Determinism, SmallMeshesRunOnOneThreadWithTheSameResult) {
   ASSERT_LT(base.no_allocated_halfedges(), detail::kSimplifyOneThreadBelow);
   Manifold a = base, b = base, c = base;
   with_threads(2, [&] { quadric_simplify(a, 0.2); });
-  with_threads(2, [&] { simplify_in_parallel(b, 0.2); });
+  with_threads(2, [&] {
+    const detail::KeepParallel keep;
+    quadric_simplify(b, 0.2);
+  });
   with_threads(1, [&] { quadric_simplify(c, 0.2); });
   ASSERT_TRUE(valid(a));
   EXPECT_TRUE(test::same_arrays(a, b));

@@ -1645,41 +1645,51 @@ Manifold renumbered(const Manifold& m, const Renumbering& r) {
   return w;
 }
 
-/// Write w (renumbered by r) back into m: every array entry mapped through
-/// the new -> old maps, and m's elements that died in w killed.
-void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
-  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
-  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
-  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
-  const MeshArrays b = detail_access::take_arrays(w);
-  MeshArrays a = detail_access::take_arrays(m);
+/// The arrays of a renumbered copy, read by the write-backs.
+struct CopyArrays {
+  const std::uint32_t *next, *prev, *vert, *face, *out, *last;
+  const Vec3* pos;
+};
+
+/// m's arrays `a` get the entries of the copy's (renumbered by r) elements i
+/// with keep_e(i), keep_v(i), keep_f(i), every id mapped through the new ->
+/// old maps; ne, nv, nf: the copy's allocated edges, vertices and faces.
+template <class KeepE, class KeepV, class KeepF>
+void scatter_back(MeshArrays& a, const CopyArrays& b, const Renumbering& r, std::uint32_t ne, std::uint32_t nv,
+                  std::uint32_t nf, const KeepE& keep_e, const KeepV& keep_v, const KeepF& keep_f) {
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
-                      for (std::uint32_t i = br.begin(); i != br.end(); ++i)
+                      for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
+                        if (!keep_e(i)) continue;
                         for (std::uint32_t s = 0; s < 2; ++s) {
                           const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
-                          a.he_next[h] = map_he(r.eold, b.he_next[H]);
-                          a.he_prev[h] = map_he(r.eold, b.he_prev[H]);
-                          a.he_vert[h] = map_id(r.vold, b.he_vert[H]);
-                          a.he_face[h] = map_id(r.fold, b.he_face[H]);
+                          a.he_next[h] = map_he(r.eold, b.next[H]);
+                          a.he_prev[h] = map_he(r.eold, b.prev[H]);
+                          a.he_vert[h] = map_id(r.vold, b.vert[H]);
+                          a.he_face[h] = map_id(r.fold, b.face[H]);
                         }
+                      }
                     });
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
                       for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
-                        a.v_out[r.vold[i]] = map_he(r.eold, b.v_out[i]);
+                        if (!keep_v(i)) continue;
+                        a.v_out[r.vold[i]] = map_he(r.eold, b.out[i]);
                         a.pos[r.vold[i]] = b.pos[i];
                       }
                     });
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
                     [&](const tbb::blocked_range<std::uint32_t>& br) {
                       for (std::uint32_t i = br.begin(); i != br.end(); ++i)
-                        a.f_last[r.fold[i]] = map_he(r.eold, b.f_last[i]);
+                        if (keep_f(i)) a.f_last[r.fold[i]] = map_he(r.eold, b.last[i]);
                     });
-  detail_access::restore_arrays(m, std::move(a));
-  // m's flags were w's at the copy, and w's only went from alive to dead:
-  // each of m's flags becomes its image's in w (the maps are permutations),
-  // and so do the live counts.
+}
+
+/// The end of both write-backs, once m has its arrays back: m's flags were
+/// w's at the copy, and w's only went from alive to dead, so each of m's
+/// flags becomes its image's in w (the maps are permutations), and so do the
+/// live counts.
+void write_back_flags(Manifold& m, Manifold& w, const Renumbering& r) {
   const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(w);
   auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
@@ -1691,6 +1701,22 @@ void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
   copy_flags(fm.edge, fw.edge, r.eold);
   copy_flags(fm.face, fw.face, r.fold);
   detail_access::set_live_counts(m, w.no_vertices(), w.no_edges(), w.no_faces());
+}
+
+/// Write w (renumbered by r) back into m: every array entry mapped through
+/// the new -> old maps, and m's elements that died in w killed.
+void write_back(Manifold& m, Manifold& w, const Renumbering& r) {
+  const auto nv = static_cast<std::uint32_t>(m.no_allocated_vertices());
+  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
+  const auto nf = static_cast<std::uint32_t>(m.no_allocated_faces());
+  const MeshArrays b = detail_access::take_arrays(w);
+  MeshArrays a = detail_access::take_arrays(m);
+  const CopyArrays from{b.he_next.data(), b.he_prev.data(), b.he_vert.data(), b.he_face.data(),
+                        b.v_out.data(),   b.f_last.data(),  b.pos.data()};
+  auto all = [](std::uint32_t) { return true; };
+  scatter_back(a, from, r, ne, nv, nf, all, all, all);
+  detail_access::restore_arrays(m, std::move(a));
+  write_back_flags(m, w, r);
 }
 
 /// write_back in two parts, so that most of it runs beside the serial final
@@ -1725,58 +1751,19 @@ struct SplitWriteBack {
   }
   /// Write back the entries of the elements whose flag at start() is `which`.
   void part(std::uint8_t which) {
-    const auto nv = static_cast<std::uint32_t>(vlive.size());
-    const auto ne = static_cast<std::uint32_t>(elive.size());
-    const auto nf = static_cast<std::uint32_t>(flive.size());
-    const auto& nx = w.next_array();
-    const auto& pv = w.prev_array();
-    const auto& vt = w.vert_array();
-    const auto& fc = w.face_array();
-    const auto& ot = w.out_array();
-    const auto& ls = w.last_array();
-    const auto& ps = w.position_array();
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, ne, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& br) {
-                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
-                          if (elive[i] != which) continue;
-                          for (std::uint32_t s = 0; s < 2; ++s) {
-                            const std::uint32_t h = 2 * r.eold[i] + s, H = 2 * i + s;
-                            a.he_next[h] = map_he(r.eold, nx[H]);
-                            a.he_prev[h] = map_he(r.eold, pv[H]);
-                            a.he_vert[h] = map_id(r.vold, vt[H]);
-                            a.he_face[h] = map_id(r.fold, fc[H]);
-                          }
-                        }
-                      });
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nv, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& br) {
-                        for (std::uint32_t i = br.begin(); i != br.end(); ++i) {
-                          if (vlive[i] != which) continue;
-                          a.v_out[r.vold[i]] = map_he(r.eold, ot[i]);
-                          a.pos[r.vold[i]] = ps[i];
-                        }
-                      });
-    tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, nf, 4096),
-                      [&](const tbb::blocked_range<std::uint32_t>& br) {
-                        for (std::uint32_t i = br.begin(); i != br.end(); ++i)
-                          if (flive[i] == which) a.f_last[r.fold[i]] = map_he(r.eold, ls[i]);
-                      });
+    const CopyArrays from{w.next_array().data(), w.prev_array().data(), w.vert_array().data(),
+                          w.face_array().data(), w.out_array().data(),  w.last_array().data(),
+                          w.position_array().data()};
+    scatter_back(
+        a, from, r, static_cast<std::uint32_t>(elive.size()), static_cast<std::uint32_t>(vlive.size()),
+        static_cast<std::uint32_t>(flive.size()), [&](std::uint32_t i) { return elive[i] == which; },
+        [&](std::uint32_t i) { return vlive[i] == which; }, [&](std::uint32_t i) { return flive[i] == which; });
   }
   /// The rest (after part(0) and the final pass): as write_back's end.
   void finish(Manifold& wm) {
     part(1);
     detail_access::restore_arrays(m, std::move(a));
-    const detail_access::AliveFlags fm = detail_access::alive_flags(m), fw = detail_access::alive_flags(wm);
-    auto copy_flags = [](std::uint8_t* to, const std::uint8_t* from, const std::vector<std::uint32_t>& old_of) {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, old_of.size(), 16384),
-                        [&](const tbb::blocked_range<std::size_t>& br) {
-                          for (std::size_t i = br.begin(); i != br.end(); ++i) to[old_of[i]] = from[i];
-                        });
-    };
-    copy_flags(fm.vertex, fw.vertex, r.vold);
-    copy_flags(fm.edge, fw.edge, r.eold);
-    copy_flags(fm.face, fw.face, r.fold);
-    detail_access::set_live_counts(m, wm.no_vertices(), wm.no_edges(), wm.no_faces());
+    write_back_flags(m, wm, r);
   }
 };
 

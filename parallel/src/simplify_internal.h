@@ -52,8 +52,8 @@ struct SimplifyOptions {
 };
 
 /// Below this many allocated halfedges quadric_simplify() runs on one thread
-/// (detail::one_thread_below; the internal quadric_simplify_with() never
-/// narrows, so the tests' small meshes go through the parallel passes). On
+/// (detail::one_thread_below; the tests keep their small meshes on the
+/// parallel passes with detail::KeepParallel). On
 /// the 2-vCPU test machine two oneTBB threads against one took 1.45x the time
 /// on the 3.5 k-vertex bunny (20.9 k halfedges: 6.0 vs 4.2 ms), 0.96-1.04x on
 /// its loop subdivision (84 k; two threads' times varying by 30 % from run to
