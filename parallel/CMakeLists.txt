@@ -18,7 +18,7 @@ target_link_libraries(hmesh_parallel PUBLIC hmesh::kernel
                       PRIVATE TBB::tbb $<BUILD_INTERFACE:hmesh_warnings>)
 
 # Edge flips, quadric simplification, edge refinement (issue 4, second half).
-target_sources(hmesh_parallel PRIVATE src/flips.cpp src/simplify.cpp)
+target_sources(hmesh_parallel PRIVATE src/flips.cpp src/simplify.cpp src/refine.cpp)
 
 # glibc's vector math library (libmvec, part of libc6-dev on x86-64): the
 # anisotropic filter evaluates its exp weights two at a time through it.

@@ -1,4 +1,5 @@
 // quadric_simplify and refine_edges: validity on every shape and shared mesh,
+// refine_edges against split_edge() one by one,
 // counts at keep_fraction, boundaries kept, no turned faces, a sampled
 // symmetric Hausdorff distance on the armadillo, GEL parity at 50%,
 // determinism for 1 and 2 threads.
@@ -304,6 +305,125 @@ TEST(GelParity, QuadricSimplifyAtHalf) {
     }
   }
   EXPECT_GT(compared, 5);
+}
+
+namespace {
+
+// refine_edges as a loop of split_edge() calls in edge order (GEL's rule, and
+// hmesh's implementation before the splits ran in parallel).
+int refine_one_by_one(Manifold& m, double threshold) {
+  std::vector<HalfEdgeID> split;
+  for (std::uint32_t e = 0; e < m.no_allocated_edges(); ++e) {
+    if (!m.edge_in_use(EdgeID{e})) continue;
+    HalfEdgeID h{2 * e};
+    if (!m.face(h).valid()) h = Manifold::opp(h);
+    if (!m.face(h).valid()) continue;
+    if ((m.pos(m.vert(h)) - m.pos(m.source(h))).norm() >= threshold) split.push_back(h);
+  }
+  for (HalfEdgeID h : split) m.split_edge(h);
+  return static_cast<int>(split.size());
+}
+
+// refine_edges at 1 and 2 threads against the one-by-one loop: the same
+// count, arrays, counts and alive flags.
+void expect_refine_matches(const Manifold& base, double threshold, const std::string& what) {
+  Manifold ref = base;
+  const int n = refine_one_by_one(ref, threshold);
+  for (int t : {1, 2}) {
+    Manifold m = base;
+    int got = -1;
+    with_threads(t, [&] { got = refine_edges(m, threshold); });
+    EXPECT_EQ(got, n) << what << " threads " << t;
+    EXPECT_TRUE(test::same_arrays(m, ref)) << what << " threads " << t;
+    EXPECT_EQ(m.no_vertices(), ref.no_vertices()) << what;
+    EXPECT_EQ(m.no_edges(), ref.no_edges()) << what;
+    EXPECT_EQ(m.no_faces(), ref.no_faces()) << what;
+    EXPECT_EQ(m.no_allocated_vertices(), ref.no_allocated_vertices()) << what;
+    bool alive_same = true;
+    for (std::uint32_t v = 0; v < ref.no_allocated_vertices(); ++v)
+      alive_same &= m.vertex_in_use(VertexID{v}) == ref.vertex_in_use(VertexID{v});
+    for (std::uint32_t e = 0; e < ref.no_allocated_edges(); ++e)
+      alive_same &= m.edge_in_use(EdgeID{e}) == ref.edge_in_use(EdgeID{e});
+    EXPECT_TRUE(alive_same) << what;
+    if (n > 0) {
+      EXPECT_TRUE(valid(m)) << what;
+    }
+  }
+}
+
+}  // namespace
+
+// Above kSerialBelow edges (icosphere(6): 122,880) the splits run in
+// parallel blocks; every threshold from "none" to "all" on each mesh.
+TEST(RefineEdges, MatchesSplitEdgeOneByOne) {
+  const Manifold sphere = shapes::icosphere(6);
+  const double med = median_edge_length(sphere);
+  for (double t : {-1.0, 0.0, 0.9 * med, med, 1.1 * med, 1e9})
+    expect_refine_matches(sphere, t, "icosphere(6) at " + std::to_string(t));
+  // Dead elements and boundaries: a cap removed.
+  Manifold open = sphere;
+  for (FaceID f : open.faces().to_vector())
+    if (open.centre(f).z() > 0.6) open.remove_face(f);
+  ASSERT_LT(open.no_edges(), open.no_allocated_edges());
+  expect_refine_matches(open, med, "open icosphere(6)");
+  // Polygons: a quad grid, and a mesh refined twice.
+  expect_refine_matches(shapes::grid(200, 200), 0.0, "quad grid");
+  for (const auto& c : shapes::all_shapes()) {
+    const Manifold small = c.make();
+    expect_refine_matches(small, 0.0, c.name);
+    if (small.no_edges() > 0) expect_refine_matches(small, median_edge_length(small), c.name);
+  }
+  Manifold twice = sphere;
+  refine_edges(twice, med);
+  expect_refine_matches(twice, 0.5 * med, "refined icosphere(6)");
+}
+
+TEST(RefineEdges, SharedMeshesMatchSplitEdgeOneByOne) {
+  HMESH_REQUIRE_DATA();
+  std::size_t compared = 0;
+  for (const auto& f : test::data_files()) {
+    Manifold m;
+    try {
+      m = load(f.string());
+    } catch (const std::exception&) {
+      continue;  // the loaders' tests cover the files that do not load
+    }
+    if (m.no_edges() == 0) continue;
+    expect_refine_matches(m, median_edge_length(m), f.filename().string());
+    ++compared;
+  }
+  EXPECT_GT(compared, 5u);
+}
+
+// New halfedges and edges copy the split ones' attributes, new vertices take
+// the default, faces keep theirs; as split_edge() does.
+TEST(RefineEdges, CarriesAttributesAsSplitEdgeDoes) {
+  Manifold base = shapes::icosphere(6);
+  auto vt = base.add_vertex_attribute<double>("vt", -1.0);
+  auto ht = base.add_halfedge_attribute<std::uint32_t>("ht", 7u);
+  auto et = base.add_edge_attribute<Vec3>("et", Vec3(1, 2, 3));
+  auto ft = base.add_face_attribute<int>("ft", 4);
+  for (VertexID v : base.vertices()) vt[v] = 0.5 * v.index();
+  for (HalfEdgeID h : base.halfedges()) ht[h] = 3 * h.index() + 1;
+  for (EdgeID e : base.edges()) et[e] = Vec3(e.index(), 0, 1);
+  for (FaceID f : base.faces()) ft[f] = static_cast<int>(f.index()) - 5;
+  const double med = median_edge_length(base);
+  Manifold ref = base, m = base;
+  refine_one_by_one(ref, med);
+  with_threads(2, [&] { refine_edges(m, med); });
+  ASSERT_TRUE(test::same_arrays(m, ref));
+  auto same = [](const auto& x, const auto& y) {
+    if (x.size() != y.size()) return false;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      if (!(x.data()[i] == y.data()[i])) return false;
+    return true;
+  };
+  EXPECT_TRUE(same(m.vertex_attribute<double>("vt"), ref.vertex_attribute<double>("vt")));
+  EXPECT_TRUE(same(m.halfedge_attribute<std::uint32_t>("ht"), ref.halfedge_attribute<std::uint32_t>("ht")));
+  EXPECT_TRUE(same(m.edge_attribute<Vec3>("et"), ref.edge_attribute<Vec3>("et")));
+  EXPECT_TRUE(same(m.face_attribute<int>("ft"), ref.face_attribute<int>("ft")));
+  EXPECT_EQ(m.vertex_attribute<double>("vt").size(), m.no_allocated_vertices());
+  EXPECT_EQ(m.halfedge_attribute<std::uint32_t>("ht").size(), m.no_allocated_halfedges());
 }
 
 TEST(RefineEdges, SplitsLongEdgesOnce) {

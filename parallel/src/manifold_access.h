@@ -4,6 +4,7 @@
 // Manifold declares `friend struct detail_access;` for this kind of internal
 // use. Only this header defines it; keep every use inside the parallel
 // component's sources.
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -57,6 +58,26 @@ struct detail_access {
     m.n_edges_ = edges;
     m.n_faces_ = faces;
   }
+  /// Move out m's vertex alive flags (to grow them; see restore_added()).
+  static std::vector<std::uint8_t> take_vertex_alive(Manifold& m) { return std::exchange(m.v_alive_, {}); }
+  /// Give back arrays taken by take_arrays() (m may hold dead elements) and
+  /// the vertex and edge alive flags taken with them, all grown by
+  /// `added_vertices` vertices and `added_edges` edges that are alive; the
+  /// faces are unchanged.
+  static void restore_added(Manifold& m, MeshArrays&& a, std::vector<std::uint8_t>&& vertex_alive,
+                            std::vector<std::uint8_t>&& edge_alive, std::size_t added_vertices,
+                            std::size_t added_edges) noexcept {
+    restore_arrays(m, std::move(a));
+    m.v_alive_ = std::move(vertex_alive);
+    m.e_alive_ = std::move(edge_alive);
+    m.n_vertices_ += added_vertices;
+    m.n_edges_ += added_edges;
+  }
+  /// m's attribute sets, to grow them beside arrays grown here (each must
+  /// end with one element per allocated element of its kind).
+  static detail::AttributeSet& vertex_attributes(Manifold& m) { return m.vattr_; }
+  static detail::AttributeSet& halfedge_attributes(Manifold& m) { return m.hattr_; }
+  static detail::AttributeSet& edge_attributes(Manifold& m) { return m.eattr_; }
   /// Give back arrays taken by take_arrays(), with their original sizes.
   static void restore_arrays(Manifold& m, MeshArrays&& a) noexcept {
     m.he_next_ = std::move(a.he_next);

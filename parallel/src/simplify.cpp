@@ -1,4 +1,4 @@
-// Quadric simplification, and refine_edges.
+// Quadric simplification (refine_edges is in refine.cpp).
 //
 // quadric_simplify runs on a Morton-renumbered copy of the mesh (see the end
 // of this comment) in three phases (Simplifier::patch_phase):
@@ -1949,23 +1949,6 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh,
     detail::quadric_simplify_with(m, keep_fraction, singular_thresh, error_thresh, detail::SimplifyOptions{},
                                   nullptr);
   });
-}
-
-int refine_edges(Manifold& m, double threshold) {
-  if (std::isnan(threshold)) throw InvalidArgument("refine_edges: threshold is NaN");
-  const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
-  std::vector<HalfEdgeID> split;
-  for (std::uint32_t e = 0; e < ne; ++e) {
-    if (!m.edge_in_use(EdgeID{e})) continue;
-    // GEL visits halfedges in id order and splits the first with a face.
-    HalfEdgeID h{2 * e};
-    if (!m.face(h).valid()) h = Manifold::opp(h);
-    if (!m.face(h).valid()) continue;
-    const double len = (m.pos(m.vert(h)) - m.pos(m.source(h))).norm();
-    if (len >= threshold) split.push_back(h);
-  }
-  for (HalfEdgeID h : split) m.split_edge(h);
-  return static_cast<int>(split.size());
 }
 
 }  // namespace hmesh

@@ -58,7 +58,10 @@ void quadric_simplify(Manifold& m, double keep_fraction, double singular_thresh 
 /// (pygel3d refine_edges, GEL's rule): the new midpoint vertex has valency two
 /// and its faces gain a corner (triangles become quads). Each edge is split at
 /// most once; lengths are those before any split. Returns the number of splits.
-/// Sequential: O(#edges), new ids in increasing edge order.
+/// New ids in increasing edge order (those of split_edge() called edge by
+/// edge), with the splits applied in parallel: the same result for any thread
+/// count. Attributes of new halfedges and edges are copied from the split
+/// ones; new vertices take their attributes' defaults.
 /// @throws hmesh::InvalidArgument on a NaN threshold
 int refine_edges(Manifold& m, double threshold);
 
