@@ -2,6 +2,7 @@ add_library(hmesh_kernel
   src/errors.cpp
   src/threads.cpp
   src/manifold.cpp
+  src/pages.cpp
   src/build.cpp
   src/edit.cpp
   src/measures.cpp

@@ -12,8 +12,8 @@ namespace hmesh::perf {
 inline constexpr std::uint64_t kFnvPrime = 1099511628211ull;
 
 /// h folded with the bytes of v.
-template <class T>
-std::uint64_t fnv(std::uint64_t h, const std::vector<T>& v) {
+template <class T, class A>
+std::uint64_t fnv(std::uint64_t h, const std::vector<T, A>& v) {
   const auto* p = reinterpret_cast<const unsigned char*>(v.data());
   for (std::size_t i = 0; i < v.size() * sizeof(T); ++i) h = (h ^ p[i]) * kFnvPrime;
   return h;

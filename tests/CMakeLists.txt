@@ -84,3 +84,7 @@ hmesh_test(test_io_format_double)
 
 # issue 4 (quadric_simplify speed, sixth pass): the placement's singular solve
 hmesh_test(test_simplify_place hmesh::parallel)
+
+# issue 4 (triangulate speed, eighth pass): the connectivity arrays' vector
+# type and growth by moving pages
+hmesh_test(test_pod_vector hmesh::parallel TBB::tbb)

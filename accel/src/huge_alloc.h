@@ -7,49 +7,24 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <memory>
-#include <new>
-#include <utility>
 #include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "../../kernel/src/huge_hint.h"
+#include "hmesh/pod_vector.h"
 
 namespace hmesh::accel_detail {
 
-/// An allocator whose value-less construct() default-initialises (leaves
-/// trivial types unwritten), so resize() does not write the whole array in
-/// one thread: the big arrays are first written, and their pages faulted
-/// in, by the parallel passes that fill them.
-template <class T>
-struct NoInitAllocator : std::allocator<T> {
-  using value_type = T;
-  template <class U>
-  struct rebind {
-    using other = NoInitAllocator<U>;
-  };
-  NoInitAllocator() noexcept = default;
-  template <class U>
-  NoInitAllocator(const NoInitAllocator<U>&) noexcept {}
-  template <class U>
-  void construct(U* p) noexcept {
-    ::new (static_cast<void*>(p)) U;
-  }
-  template <class U, class... A>
-  void construct(U* p, A&&... a) {
-    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
-  }
-};
-template <class T, class U>
-bool operator==(const NoInitAllocator<T>&, const NoInitAllocator<U>&) noexcept {
-  return true;
-}
+using ::hmesh::PodVector;
 
-/// A vector whose resize() leaves trivial elements unwritten.
+/// A vector whose resize() leaves trivial elements unwritten (the kernel's
+/// PodVector), so resize() does not write the whole array in one thread: the
+/// big arrays are first written, and their pages faulted in, by the parallel
+/// passes that fill them.
 template <class T>
-using Buffer = std::vector<T, NoInitAllocator<T>>;
+using Buffer = PodVector<T>;
 
 /// Fresh storage for n elements of v (old contents dropped), hinted.
 template <class V>

@@ -322,8 +322,8 @@ namespace {
 /// keeping their order, and shrink it. new index <= old index, so one forward
 /// pass does it in place without fresh memory (on virtual machines first-touch
 /// page faults cost more than the copy).
-template <class T>
-void compact_in_place(std::vector<T>& a, const std::vector<std::uint8_t>& alive, std::size_t stride) {
+template <class V>
+void compact_in_place(V& a, const std::vector<std::uint8_t>& alive, std::size_t stride) {
   std::size_t k = 0;
   for (std::size_t i = 0; i < alive.size(); ++i) {
     if (!alive[i]) continue;

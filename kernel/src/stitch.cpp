@@ -240,8 +240,8 @@ void flip_orientation(Manifold& m) {
   // Ids stay as they are (GEL rebuilds the mesh instead); applying it twice
   // restores every array. Each link(h, p) writes next[h] and prev[p], distinct
   // slots for distinct h, so the loop runs in parallel without locks.
-  const std::vector<std::uint32_t> old_prev = m.prev_array();
-  const std::vector<std::uint32_t> old_vert = m.vert_array();
+  const PodVector<std::uint32_t> old_prev = m.prev_array();
+  const PodVector<std::uint32_t> old_vert = m.vert_array();
   const auto nh = static_cast<std::uint32_t>(m.no_allocated_halfedges());
   detail::for_range(nh, 4096, [&](const tbb::blocked_range<std::uint32_t>& r) {
     for (std::uint32_t i = r.begin(); i != r.end(); ++i) {

@@ -10,6 +10,10 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+#include "hmesh/pod_vector.h"
 
 #include "../../kernel/src/huge_hint.h"
 
@@ -78,7 +82,7 @@ void assign_huge(V& v, std::size_t n, const T& x) {
 /// The first 2 MiB of the old storage (where the allocator keeps its
 /// bookkeeping) is left alone and freed with the rest at the end.
 template <class V>
-void grow_huge(V& v, std::size_t n, typename V::value_type fill = {}) {
+void grow_copying(V& v, std::size_t n, typename V::value_type fill = {}) {
   using T = typename V::value_type;
   constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
   constexpr std::size_t kStep = kHuge / sizeof(T);
@@ -100,6 +104,41 @@ void grow_huge(V& v, std::size_t n, typename V::value_type fill = {}) {
   V().swap(v);
   w.resize(n, fill);
   v.swap(w);
+}
+
+/// Grow a PodVector whose old and new storage PageAllocator maps itself: the
+/// whole 2 MiB pages of the old values are moved into the new storage by the
+/// kernel (mremap), without a copy or the zeroing of fresh pages; the rest
+/// (under 2 MiB) is copied. Otherwise as grow_copying().
+template <class T>
+bool grow_by_moving_pages(PodVector<T>& v, std::size_t n, const T& fill) {
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  if (!PageAllocator<T>::mapped(v.capacity()) || !PageAllocator<T>::mapped(n) || n < v.size()) return false;
+  PodVector<T> w;
+  w.reserve(n);  // 2 MiB-aligned, as v's storage
+  const std::size_t old_n = v.size(), bytes = old_n * sizeof(T), moved = bytes & ~(kHuge - 1);
+  if (moved > 0 && ::mremap(v.data(), moved, moved, MREMAP_MAYMOVE | MREMAP_FIXED, w.data()) == MAP_FAILED)
+    return false;  // v is as it was; w is freed
+  // From here on v's first `moved` bytes are gone (a hole its free unmaps).
+  std::memcpy(reinterpret_cast<char*>(w.data()) + moved, reinterpret_cast<const char*>(v.data()) + moved,
+              bytes - moved);
+  w.resize(old_n);  // no writes: PodVector leaves new elements as they are
+  touch_reserved(w, bytes, n * sizeof(T));
+  PodVector<T>().swap(v);
+  w.resize(n, fill);
+  v.swap(w);
+  return true;
+}
+
+/// Grow v to n elements, the new ones = fill: by moving pages where v is a
+/// large PodVector (grow_by_moving_pages), else by grow_copying().
+template <class V>
+void grow_huge(V& v, std::size_t n, typename V::value_type fill = {}) {
+  using T = typename V::value_type;
+  if constexpr (std::is_same_v<V, PodVector<T>>) {
+    if (grow_by_moving_pages(v, n, fill)) return;
+  }
+  grow_copying(v, n, fill);
 }
 
 }  // namespace hmesh::detail

@@ -20,8 +20,8 @@ std::vector<std::filesystem::path> data_files(const std::string& sub = "meshes")
 /// A fresh empty folder under the system temp directory, removed at exit.
 std::filesystem::path temp_dir();
 
-template <class T>
-bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+template <class T, class A>
+bool same_bytes(const std::vector<T, A>& a, const std::vector<T, A>& b) {
   return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 /// |a - b| relative to the larger magnitude.

@@ -26,6 +26,7 @@
 #include "hmesh/build.h"
 #include "hmesh/errors.h"
 #include "hmesh/ids.h"
+#include "hmesh/pod_vector.h"
 
 namespace hmesh {
 
@@ -43,11 +44,12 @@ struct CleanupMaps {
 
 /// The raw arrays of a mesh with every element alive, for algorithms that build
 /// a whole new mesh at once (subdivision, isocontouring). Halfedge arrays have
-/// even length; he_face / v_out / f_last use 0xffffffff for "none".
+/// even length; he_face / v_out / f_last use 0xffffffff for "none". The
+/// connectivity arrays are PodVectors: resize(n) leaves new elements unset.
 struct MeshArrays {
-  std::vector<std::uint32_t> he_next, he_prev, he_vert, he_face;
-  std::vector<std::uint32_t> v_out;
-  std::vector<std::uint32_t> f_last;
+  PodVector<std::uint32_t> he_next, he_prev, he_vert, he_face;
+  PodVector<std::uint32_t> v_out;
+  PodVector<std::uint32_t> f_last;
   std::vector<Vec3> pos;
 };
 
@@ -330,12 +332,12 @@ class Manifold {
   void swap_positions(std::vector<Vec3>& p);
   /// Read-only access to the raw arrays.
   const std::vector<Vec3>& position_array() const { return pos_; }
-  const std::vector<std::uint32_t>& next_array() const { return he_next_; }
-  const std::vector<std::uint32_t>& prev_array() const { return he_prev_; }
-  const std::vector<std::uint32_t>& vert_array() const { return he_vert_; }
-  const std::vector<std::uint32_t>& face_array() const { return he_face_; }
-  const std::vector<std::uint32_t>& out_array() const { return v_out_; }
-  const std::vector<std::uint32_t>& last_array() const { return f_last_; }
+  const PodVector<std::uint32_t>& next_array() const { return he_next_; }
+  const PodVector<std::uint32_t>& prev_array() const { return he_prev_; }
+  const PodVector<std::uint32_t>& vert_array() const { return he_vert_; }
+  const PodVector<std::uint32_t>& face_array() const { return he_face_; }
+  const PodVector<std::uint32_t>& out_array() const { return v_out_; }
+  const PodVector<std::uint32_t>& last_array() const { return f_last_; }
 
  private:
   friend struct detail_access;
@@ -345,14 +347,14 @@ class Manifold {
   void check_halfedge(HalfEdgeID h, const char* fn) const;
 
   // Halfedges (2 per edge).
-  std::vector<std::uint32_t> he_next_, he_prev_, he_vert_, he_face_;
+  PodVector<std::uint32_t> he_next_, he_prev_, he_vert_, he_face_;
   std::vector<std::uint8_t> e_alive_;  // per edge
   // Vertices.
-  std::vector<std::uint32_t> v_out_;
+  PodVector<std::uint32_t> v_out_;
   std::vector<Vec3> pos_;
   std::vector<std::uint8_t> v_alive_;
   // Faces.
-  std::vector<std::uint32_t> f_last_;
+  PodVector<std::uint32_t> f_last_;
   std::vector<std::uint8_t> f_alive_;
 
   std::size_t n_vertices_ = 0, n_faces_ = 0, n_edges_ = 0;
