@@ -2,8 +2,13 @@
 // a large array's pages into its new storage instead of copying them.
 #include <gtest/gtest.h>
 
+#include <sys/mman.h>
+
 #include <cstdint>
+#include <cstring>
 #include <vector>
+
+#include <tbb/parallel_for.h>
 
 #include "../parallel/src/huge_pages.h"
 #include "hmesh/pod_vector.h"
@@ -64,7 +69,8 @@ TEST(PodVector, GrowingMovesTheOldValuesAndFillsTheRest) {
       PodVector<std::uint32_t> v = patterned(old_n);
       const std::size_t n1 = old_n + 3 * old_n / 2, n2 = n1 + 1000;
       bool moved = false;
-      with_threads(threads, [&] { moved = detail::grow_by_moving_pages(v, n1, 0xabcdu); });
+      const std::uint32_t fill = 0xabcdu;
+      with_threads(threads, [&] { moved = detail::grow_by_moving_pages(v, n1, &fill); });
       EXPECT_EQ(moved, detail::pages_mapped_here());
       if (!moved) detail::grow_huge(v, n1, 0xabcdu);
       ASSERT_EQ(v.size(), n1);
@@ -75,6 +81,60 @@ TEST(PodVector, GrowingMovesTheOldValuesAndFillsTheRest) {
       ASSERT_EQ(v.size(), n2);
       EXPECT_EQ(first_wrong(v, n1, 5u), n2) << old_n;
     }
+}
+
+// Several arrays grown at once, as triangulate grows its four halfedge
+// arrays: each thread maps new storage while others move pages out of
+// theirs, so an old array's storage must stay mapped until it is freed (with
+// a hole there, another thread's new array could be mapped into it and then
+// unmapped with the old array).
+TEST(PodVector, ArraysGrownSideBySideKeepTheirValues) {
+  std::vector<PodVector<std::uint32_t>> v;
+  std::vector<std::size_t> sizes;
+  for (std::size_t k = 0; k < 3; ++k) {
+    sizes.push_back(kMapped + 1000 * k + 3);
+    v.push_back(patterned(sizes.back()));
+  }
+  for (int round = 0; round < 3; ++round) {
+    with_threads(2, [&] {
+      tbb::parallel_for(std::size_t{0}, v.size(), [&](std::size_t k) {
+        const std::size_t n = sizes[k] + sizes[k] / 2 + 4096;
+        detail::grow_unset(v[k], n);
+        for (std::size_t i = sizes[k]; i < n; ++i) v[k][i] = pattern(i);
+        sizes[k] = n;
+      });
+    });
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      ASSERT_EQ(v[k].size(), sizes[k]);
+      EXPECT_EQ(first_wrong(v[k], sizes[k], 0), sizes[k]) << "round " << round << " array " << k;
+    }
+  }
+}
+
+// The source of a move stays mapped (empty) until its owner unmaps it, so no
+// other mapping can be placed there in the meantime.
+TEST(PodVector, MovedFromStorageStaysMapped) {
+  if (!detail::pages_mapped_here()) GTEST_SKIP() << "PageAllocator uses operator new in this build";
+  const std::size_t bytes = std::size_t{8} << 20;
+  void* src = detail::map_pages(bytes);
+  void* dst = detail::map_pages(bytes);
+  std::memset(src, 0x5a, bytes);
+  detail::move_pages(dst, src, bytes);
+  EXPECT_EQ(static_cast<unsigned char*>(dst)[bytes - 1], 0x5a);
+  EXPECT_EQ(::msync(src, bytes, MS_ASYNC), 0) << "the moved-from range was unmapped";
+  detail::unmap_pages(src, bytes);
+  detail::unmap_pages(dst, bytes);
+}
+
+TEST(PodVector, GrowingUnsetKeepsTheOldValues) {
+  for (std::size_t old_n : {std::size_t{1000}, kMapped + 77}) {
+    PodVector<std::uint32_t> v = patterned(old_n);
+    detail::grow_unset(v, 2 * old_n);
+    ASSERT_EQ(v.size(), 2 * old_n);
+    bool same = true;
+    for (std::size_t i = 0; i < old_n; ++i) same &= v[i] == pattern(i);
+    EXPECT_TRUE(same) << old_n;
+  }
 }
 
 TEST(PodVector, SmallAndPlainVectorsGrowByCopying) {

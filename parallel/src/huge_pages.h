@@ -106,26 +106,46 @@ void grow_copying(V& v, std::size_t n, typename V::value_type fill = {}) {
   v.swap(w);
 }
 
-/// Grow a PodVector whose old and new storage PageAllocator maps itself: the
-/// whole 2 MiB pages of the old values are moved into the new storage by the
-/// kernel (mremap), without a copy or the zeroing of fresh pages; the rest
-/// (under 2 MiB) is copied. Otherwise as grow_copying().
+/// Move the `bytes` (a multiple of 2 MiB) at src into the mapping at dst,
+/// both 2 MiB-aligned anonymous memory of PageAllocator: the kernel moves
+/// the pages (mremap), which needs no copy and no zeroing of fresh pages.
+/// MREMAP_DONTUNMAP leaves src mapped (empty), so that no other mapping can
+/// take its place before its owner unmaps it. One call when src is one
+/// mapping; else (src was itself partly moved into) 2 MiB at a time, each
+/// copied where the kernel refuses to move it.
+inline void move_pages(void* dst, void* src, std::size_t bytes) {
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  constexpr int kFlags = MREMAP_MAYMOVE | MREMAP_FIXED | MREMAP_DONTUNMAP;
+  if (bytes == 0 || ::mremap(src, bytes, bytes, kFlags, dst) != MAP_FAILED) return;
+  for (std::size_t off = 0; off < bytes; off += kHuge) {
+    char* d = static_cast<char*>(dst) + off;
+    char* s = static_cast<char*>(src) + off;
+    if (::mremap(s, kHuge, kHuge, kFlags, d) == MAP_FAILED) std::memcpy(d, s, kHuge);
+  }
+}
+
+/// Grow a PodVector whose old and new storage PageAllocator maps itself:
+/// the whole 2 MiB pages of the old values are moved into the new storage
+/// (move_pages), the rest (under 2 MiB) is copied. False (and v unchanged)
+/// otherwise. With fill null the new elements are left unset (their pages
+/// are faulted in, from all threads, either way).
 template <class T>
-bool grow_by_moving_pages(PodVector<T>& v, std::size_t n, const T& fill) {
+bool grow_by_moving_pages(PodVector<T>& v, std::size_t n, const T* fill) {
   constexpr std::size_t kHuge = std::size_t{2} << 20;
   if (!PageAllocator<T>::mapped(v.capacity()) || !PageAllocator<T>::mapped(n) || n < v.size()) return false;
   PodVector<T> w;
   w.reserve(n);  // 2 MiB-aligned, as v's storage
   const std::size_t old_n = v.size(), bytes = old_n * sizeof(T), moved = bytes & ~(kHuge - 1);
-  if (moved > 0 && ::mremap(v.data(), moved, moved, MREMAP_MAYMOVE | MREMAP_FIXED, w.data()) == MAP_FAILED)
-    return false;  // v is as it was; w is freed
-  // From here on v's first `moved` bytes are gone (a hole its free unmaps).
+  move_pages(w.data(), v.data(), moved);
   std::memcpy(reinterpret_cast<char*>(w.data()) + moved, reinterpret_cast<const char*>(v.data()) + moved,
               bytes - moved);
   w.resize(old_n);  // no writes: PodVector leaves new elements as they are
   touch_reserved(w, bytes, n * sizeof(T));
   PodVector<T>().swap(v);
-  w.resize(n, fill);
+  if (fill)
+    w.resize(n, *fill);
+  else
+    w.resize(n);
   v.swap(w);
   return true;
 }
@@ -136,9 +156,16 @@ template <class V>
 void grow_huge(V& v, std::size_t n, typename V::value_type fill = {}) {
   using T = typename V::value_type;
   if constexpr (std::is_same_v<V, PodVector<T>>) {
-    if (grow_by_moving_pages(v, n, fill)) return;
+    if (grow_by_moving_pages(v, n, &fill)) return;
   }
   grow_copying(v, n, fill);
+}
+
+/// grow_huge() of a PodVector whose new elements the caller writes all of:
+/// where the pages are moved, they are not filled first.
+template <class T>
+void grow_unset(PodVector<T>& v, std::size_t n) {
+  if (!grow_by_moving_pages(v, n, static_cast<const T*>(nullptr))) grow_copying(v, n);
 }
 
 }  // namespace hmesh::detail

@@ -697,9 +697,10 @@ void triangulate(Manifold& m, bool clip_ear) {
     // Each array's copy runs on one thread (its released pages are reused by
     // that thread's next faults); the arrays grow side by side.
     const std::size_t nh2 = std::size_t(2) * ne2;
-    tbb::parallel_invoke([&] { detail::grow_huge(a.he_vert, nh2); }, [&] { detail::grow_huge(a.he_next, nh2); },
-                         [&] { detail::grow_huge(a.he_prev, nh2); }, [&] { detail::grow_huge(a.he_face, nh2); },
-                         [&] { detail::grow_huge(a.f_last, nf2); });
+    // Pass 2 writes every new slot.
+    tbb::parallel_invoke([&] { detail::grow_unset(a.he_vert, nh2); }, [&] { detail::grow_unset(a.he_next, nh2); },
+                         [&] { detail::grow_unset(a.he_prev, nh2); }, [&] { detail::grow_unset(a.he_face, nh2); },
+                         [&] { detail::grow_unset(a.f_last, nf2); });
   } catch (...) {  // out of memory: m as it was (shrinking does not allocate)
     for (auto* vec : {&a.he_vert, &a.he_next, &a.he_prev, &a.he_face}) vec->resize(nh);
     a.f_last.resize(nf);
