@@ -63,12 +63,14 @@ void resize_huge(V& v, std::size_t n) {
 
 namespace hmesh::detail {
 
-/// v = n copies of x, with the huge-page hint before the first touch.
+/// v = n copies of x, with the huge-page hint before the first touch (a
+/// std::vector's resize() has written zeros already; a PodVector's has not).
 template <class V, class T>
 void assign_huge(V& v, std::size_t n, const T& x) {
+  using E = typename V::value_type;
   v.clear();
   resize_huge(v, n);
-  if (!(x == typename V::value_type{})) std::fill(v.begin(), v.end(), x);
+  if (std::is_same_v<V, PodVector<E>> || !(x == E{})) std::fill(v.begin(), v.end(), x);
 }
 
 /// Grow v to n elements (n >= v.size(), new ones = fill) into new storage that
