@@ -487,7 +487,7 @@ TEST(Vdb, BadFilesThrowIoError) {
   const std::string good = (dir / "good.vdb").string();
   VdbGrid::from_dense(DenseGridView(v, {n, n, n}), 50.0).write(good);
   const auto size = std::filesystem::file_size(good);
-  for (double frac : {0.1, 0.5, 0.9}) {
+  for (double frac : {0.1, 0.3, 0.5, 0.7, 0.9, 0.95, 0.99}) {
     std::ifstream in(good, std::ios::binary);
     std::vector<char> bytes(std::size_t(double(size) * frac));
     in.read(bytes.data(), std::streamsize(bytes.size()));

@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <string>
 #include <system_error>
@@ -14,6 +17,7 @@
 #include <vector>
 
 #include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/MeshToVolume.h>
 #include <tbb/blocked_range.h>
@@ -286,11 +290,17 @@ VdbGrid::VdbGrid(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
 VdbGrid VdbGrid::read(const std::string& path, const std::string& grid_name) {
   init_openvdb();
   openvdb::GridPtrVecPtr grids;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path, std::string("cannot open: ") + std::strerror(errno));
   try {
-    openvdb::io::File file(path);
-    file.open(/*delayLoad=*/false);
-    grids = file.getGrids();
-    file.close();
+    // Read through a stream that throws at the end of the file: OpenVDB reads
+    // a block's size without checking that the read succeeded, and in a
+    // truncated file then allocates whatever the unset size holds (seen:
+    // 600 PB, an abort under AddressSanitizer, and a possible giant
+    // allocation otherwise).
+    in.exceptions(std::ios::failbit | std::ios::badbit | std::ios::eofbit);
+    openvdb::io::Stream stream(in, /*delayLoad=*/false);
+    grids = stream.getGrids();
   } catch (const openvdb::Exception& e) {
     throw IoError(path, std::string("not a readable .vdb file (") + e.what() + ")");
   } catch (const std::exception& e) {
