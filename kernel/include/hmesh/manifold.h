@@ -330,7 +330,8 @@ class Manifold {
   void fix_out(VertexID v);
   /// Swap in a whole position array of no_allocated_vertices() entries.
   void swap_positions(std::vector<Vec3>& p);
-  /// Read-only access to the raw arrays.
+  /// Read-only access to the raw arrays (the connectivity arrays are
+  /// PodVectors, hmesh/pod_vector.h: bind them with auto&).
   const std::vector<Vec3>& position_array() const { return pos_; }
   const PodVector<std::uint32_t>& next_array() const { return he_next_; }
   const PodVector<std::uint32_t>& prev_array() const { return he_prev_; }
