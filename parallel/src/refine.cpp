@@ -38,8 +38,8 @@ namespace {
 constexpr std::uint32_t kNone = Manifold::kNone;
 constexpr std::uint32_t kBlockShift = 14;  // edges per block of pass 1: 16 Ki
 
-/// v grown to n elements, the new ones = fill; large arrays through
-/// grow_huge (which reuses the old storage's pages for the copy).
+/// v grown to n elements, the new ones = fill; arrays of 4 MiB and up
+/// through grow_huge (which moves or reuses the old storage's pages).
 template <class V>
 void grow(V& v, std::size_t n, typename V::value_type fill = {}) {
   if (n * sizeof(typename V::value_type) >= (std::size_t{4} << 20))
@@ -56,6 +56,11 @@ int refine_edges(Manifold& m, double threshold) {
   const auto ne = static_cast<std::uint32_t>(m.no_allocated_edges());
   if (ne == 0) return 0;
   const std::uint32_t nblocks = ((ne - 1) >> kBlockShift) + 1;
+  // The edges [first, end) of block b.
+  auto block_edges = [ne](std::size_t b) {
+    const std::uint32_t e0 = static_cast<std::uint32_t>(b) << kBlockShift;
+    return std::pair<std::uint32_t, std::uint32_t>(e0, std::min(ne, e0 + (1u << kBlockShift)));
+  };
 
   // Pass 1: per edge, kNone or (its index in its block << 1 | the side split);
   // per block, the number of splits, then their offsets.
@@ -67,8 +72,7 @@ int refine_edges(Manifold& m, double threshold) {
     const std::uint32_t* FC = m.face_array().data();
     const Vec3* P = m.position_array().data();
     detail::for_each_piece(nblocks, ne, [&](std::size_t b) {
-      const std::uint32_t e0 = static_cast<std::uint32_t>(b) << kBlockShift;
-      const std::uint32_t e1 = std::min(ne, e0 + (1u << kBlockShift));
+      const auto [e0, e1] = block_edges(b);
       std::uint32_t k = 0;
       for (std::uint32_t e = e0; e < e1; ++e) {
         code[e] = kNone;
@@ -145,8 +149,7 @@ int refine_edges(Manifold& m, double threshold) {
   // f(e, j, h) for split j, of edge e's halfedge h, by the task of e's block.
   auto each_split = [&](const auto& f) {
     detail::for_each_piece(nblocks, ne, [&](std::size_t b) {
-      const std::uint32_t e0 = static_cast<std::uint32_t>(b) << kBlockShift;
-      const std::uint32_t e1 = std::min(ne, e0 + (1u << kBlockShift));
+      const auto [e0, e1] = block_edges(b);
       for (std::uint32_t e = e0; e < e1; ++e)
         if (const std::uint32_t c = code[e]; c != kNone) f(e, boff[b] + (c >> 1), 2 * e + (c & 1u));
     });

@@ -694,10 +694,10 @@ void triangulate(Manifold& m, bool clip_ear) {
   // the links of cut faces change.
   MeshArrays a = detail_access::take_arrays(m);
   try {
-    // Each array's copy runs on one thread (its released pages are reused by
-    // that thread's next faults); the arrays grow side by side.
+    // The arrays grow side by side, each on one task (its old pages moved
+    // into the new storage, or copied where they cannot be), and their new
+    // slots are left unset: pass 2 writes every one.
     const std::size_t nh2 = std::size_t(2) * ne2;
-    // Pass 2 writes every new slot.
     tbb::parallel_invoke([&] { detail::grow_unset(a.he_vert, nh2); }, [&] { detail::grow_unset(a.he_next, nh2); },
                          [&] { detail::grow_unset(a.he_prev, nh2); }, [&] { detail::grow_unset(a.he_face, nh2); },
                          [&] { detail::grow_unset(a.f_last, nf2); });

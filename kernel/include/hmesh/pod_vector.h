@@ -8,7 +8,7 @@
 ///    maps every block afresh anyway) straight from the kernel, aligned to
 ///    2 MiB and hinted for transparent huge pages, so that growing one can
 ///    move its pages into the larger array instead of copying them (see
-///    grow_pod_vector() in the parallel component).
+///    grow_by_moving_pages() in parallel/src/huge_pages.h).
 /// Everything else is std::vector's.
 #include <cstddef>
 #include <new>
